@@ -1,0 +1,4 @@
+mocap_core_library(motion
+  SOURCES motion.cc
+  HEADERS motion.h
+  DEPS mocap::skeleton Eigen3::Eigen)
