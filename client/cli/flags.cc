@@ -1,0 +1,121 @@
+#include "client/cli/flags.h"
+
+#include <cmath>
+#include <string>
+#include <utility>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+
+namespace mocap::cli {
+
+FlagSet::FlagSet(std::string command, std::string summary)
+    : command_(std::move(command)), summary_(std::move(summary)) {}
+
+void FlagSet::Add(const std::string& name, const std::string& value_name, const std::string& help,
+                  std::optional<std::string> default_value) {
+  order_.push_back(name);
+  definitions_[name] = Definition{value_name, help, std::move(default_value)};
+}
+
+void FlagSet::AddSwitch(const std::string& name, const std::string& help) {
+  order_.push_back(name);
+  definitions_[name] = Definition{"", help, std::nullopt};
+}
+
+absl::Status FlagSet::Parse(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    absl::string_view argument = argv[i];
+    if (argument == "--help" || argument == "-h") {
+      help_requested_ = true;
+      continue;
+    }
+    if (!absl::ConsumePrefix(&argument, "--")) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(command_, ": unexpected argument '", argument, "' (flags start with --)"));
+    }
+    std::string name(argument);
+    std::optional<std::string> value;
+    if (const size_t equals = name.find('='); equals != std::string::npos) {
+      value = name.substr(equals + 1);
+      name.resize(equals);
+    }
+    auto definition = definitions_.find(name);
+    if (definition == definitions_.end()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(command_, ": unknown flag --", name, " (see --help)"));
+    }
+    if (definition->second.value_name.empty()) {
+      if (value) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(command_, ": --", name, " takes no value"));
+      }
+      values_[name].push_back("");
+      continue;
+    }
+    if (!value) {
+      if (i + 1 >= argc) {
+        return absl::InvalidArgumentError(absl::StrCat(command_, ": --", name, " needs a value (",
+                                                       definition->second.value_name, ")"));
+      }
+      value = argv[++i];
+    }
+    values_[name].push_back(*value);
+  }
+  return absl::OkStatus();
+}
+
+std::string FlagSet::Usage() const {
+  std::string usage = absl::StrCat("usage: mocap-refine ", command_, " [flags]\n", summary_, "\n\n");
+  for (const std::string& name : order_) {
+    const Definition& definition = definitions_.at(name);
+    std::string left = absl::StrCat("  --", name);
+    if (!definition.value_name.empty()) absl::StrAppend(&left, " ", definition.value_name);
+    if (left.size() < 30) left.resize(30, ' ');
+    absl::StrAppend(&usage, left, " ", definition.help);
+    if (definition.default_value) absl::StrAppend(&usage, " (default ", *definition.default_value, ")");
+    absl::StrAppend(&usage, "\n");
+  }
+  return usage;
+}
+
+bool FlagSet::Has(const std::string& name) const { return values_.count(name) > 0; }
+
+std::optional<std::string> FlagSet::Get(const std::string& name) const {
+  if (auto found = values_.find(name); found != values_.end()) return found->second.back();
+  if (auto definition = definitions_.find(name); definition != definitions_.end()) {
+    return definition->second.default_value;
+  }
+  return std::nullopt;
+}
+
+std::vector<std::string> FlagSet::All(const std::string& name) const {
+  if (auto found = values_.find(name); found != values_.end()) return found->second;
+  if (std::optional<std::string> value = Get(name)) return {*value};
+  return {};
+}
+
+absl::StatusOr<std::optional<double>> FlagSet::GetDouble(const std::string& name) const {
+  std::optional<std::string> text = Get(name);
+  if (!text) return std::optional<double>();
+  double value = 0.0;
+  if (!absl::SimpleAtod(*text, &value) || !std::isfinite(value)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(command_, ": --", name, " expects a number, got '", *text, "'"));
+  }
+  return std::optional<double>(value);
+}
+
+absl::StatusOr<std::optional<int64_t>> FlagSet::GetInt(const std::string& name) const {
+  std::optional<std::string> text = Get(name);
+  if (!text) return std::optional<int64_t>();
+  int64_t value = 0;
+  if (!absl::SimpleAtoi(*text, &value)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(command_, ": --", name, " expects an integer, got '", *text, "'"));
+  }
+  return std::optional<int64_t>(value);
+}
+
+}  // namespace mocap::cli

@@ -1,0 +1,40 @@
+// mocap-refine: the command-line client. `mocap-refine help` lists the
+// subcommands; `mocap-refine SUBCOMMAND --help` shows a subcommand's flags.
+#include <cstdio>
+#include <cstring>
+#include <vector>
+
+#include "client/cli/commands.h"
+
+namespace mocap::cli {
+namespace {
+
+const std::vector<Command>& Commands() {
+  static const auto* const kCommands = new std::vector<Command>{};
+  return *kCommands;
+}
+
+void PrintHelp(std::FILE* out) {
+  std::fprintf(out, "usage: mocap-refine SUBCOMMAND [flags]\n\nsubcommands:\n");
+  for (const Command& command : Commands()) {
+    std::fprintf(out, "  %-10s %s\n", command.name, command.summary);
+  }
+  std::fprintf(out, "\n`mocap-refine SUBCOMMAND --help` lists its flags.\n");
+}
+
+}  // namespace
+}  // namespace mocap::cli
+
+int main(int argc, char** argv) {
+  using mocap::cli::Commands;
+  if (argc < 2 || std::strcmp(argv[1], "help") == 0 || std::strcmp(argv[1], "--help") == 0) {
+    mocap::cli::PrintHelp(argc < 2 ? stderr : stdout);
+    return argc < 2 ? 2 : 0;
+  }
+  for (const mocap::cli::Command& command : Commands()) {
+    if (std::strcmp(argv[1], command.name) == 0) return command.run(argc - 1, argv + 1);
+  }
+  std::fprintf(stderr, "mocap-refine: unknown subcommand '%s'\n\n", argv[1]);
+  mocap::cli::PrintHelp(stderr);
+  return 2;
+}

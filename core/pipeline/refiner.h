@@ -1,0 +1,134 @@
+// Refiner: one capture session's pipeline, a frame in, a refined frame out.
+//
+//   raw frame -> validation (bad joints become "missing") -> per-joint filter bank
+//             -> bone-length stage (DE of the paper, or our covariance-weighted
+//                projection) -> optional fixed-lag smoothing -> joint angles
+//
+// The method decides which stages run; every row of the paper's Tables 1-2
+// is a Method plus a BoneLengthSource, and the project's own methods are
+// further Methods. A Refiner is a plain value: copying it copies the whole
+// session state (that is what a checkpoint holds). It never reads a clock;
+// the same frames, options and seed give bit-identical results.
+//
+//   absl::StatusOr<Refiner> refiner = Refiner::Create(*skeleton::BuiltIn("cmu21"), {});
+//   std::vector<RefinedFrame> out;
+//   refiner->Push(/*sequence=*/1, frame, out);   // appends 0 or 1 results (0 while a lag fills)
+//   refiner->Flush(out);                         // end of stream: the lagged rest
+#ifndef MOCAP_CORE_PIPELINE_REFINER_H_
+#define MOCAP_CORE_PIPELINE_REFINER_H_
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "Eigen/Core"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "core/motion/motion.h"
+#include "core/skeleton/skeleton.h"
+
+namespace mocap::pipeline {
+
+enum class Method {
+  kRaw,               // input passed through (missing joints hold their last value)
+  kKalman,            // per-joint constant-velocity Kalman filter
+  kExtendedKalman,    // EKF with the censoring as the nonlinearity (algorithms.md §2.1a)
+  kUnscentedKalman,   // UKF, Merwe scaled sigma points through the censoring
+  kTobit,             // Tobit Kalman filter (paper §3.2)
+  kTobitPlusDe,       // TKF+DE: speed-weighted average of TKF and DE (paper §3.4)
+  kTobitUniformDe,    // TKF_U-DE: DE population uniform in the TKF band (eq. 28)
+  kTobitGaussianDe,   // TKF_G-DE: DE population from N(χ_j, P_j) (eq. 27)
+  kDefault,           // the project's recommended causal method (docs/methods.md)
+  kOneEuro,           // peer: One Euro filter per coordinate
+  kKalmanProjection,  // peer: KF + bone-length projection with estimated lengths
+};
+
+// Where the reference bone lengths of the bone-length stage come from.
+enum class BoneLengthSource {
+  kFromFilter,  // estimated online from the filter output ("_tkf" in the tables)
+  kFromRaw,     // estimated online from the raw input ("_raw")
+  kGiven,       // given by the client ("_ref")
+};
+
+// The names used on the command line and in reports: "raw", "kf", "ekf",
+// "ukf", "tkf", "tkf+de_raw", "tkf+de_tkf", "tkf+de_ref", "tkf_u-de_tkf",
+// "tkf_u-de_ref", "tkf_g-de_tkf", "tkf_g-de_ref", "default", "one_euro",
+// "kf+projection". INVALID_ARGUMENT listing them for anything else.
+struct MethodChoice {
+  Method method = Method::kDefault;
+  BoneLengthSource bone_lengths = BoneLengthSource::kFromFilter;
+};
+absl::StatusOr<MethodChoice> ParseMethodName(absl::string_view name);
+std::string MethodName(MethodChoice choice);
+std::vector<std::string> MethodNames();
+
+struct Options {
+  Method method = Method::kDefault;
+  BoneLengthSource bone_lengths = BoneLengthSource::kFromFilter;
+  // kGiven: one length per skeleton bone, metres, in skeleton bone order.
+  std::vector<double> reference_bone_lengths_m;
+  uint64_t seed = 1;              // seeds every random draw of the session (DE)
+  double nominal_rate_hz = 30.0;  // Δt fallback when capture times do not advance
+  int lag_ms = 0;                 // fixed-lag smoothing window; 0 = causal, no delay
+  // Further numeric options (filter noise, DE settings, ...) are documented in
+  // docs/methods.md and live in the implementation's option structs.
+
+  absl::Status Validate(const skeleton::Skeleton& skeleton) const;
+};
+
+// What happened to one frame's input; counted, never fatal.
+struct FrameReport {
+  int missing_joints = 0;    // confidence 0, NaN/Inf or absurd: predicted only
+  int coasting_joints = 0;   // TKF saw no usable measurement (p_U ≈ 0)
+  int censored_axes = 0;     // measurements clipped to the TKF band
+  int optimiser_generations = 0;
+  int optimiser_evaluations = 0;
+  double bone_error_m = 0.0;  // mean |L_m − L̄_m| after refinement (0 until lengths are known)
+};
+
+struct RefinedFrame {
+  uint64_t sequence = 0;               // the caller's tag of the input frame refined
+  int64_t capture_time_us = 0;         // that frame's capture time
+  motion::Positions positions_m;       // 3×J, metres
+  Eigen::VectorXd position_sigma_m;    // J: sqrt(trace(P_j)/3), metres
+  Eigen::VectorXd bone_lengths_m;      // per skeleton bone, metres
+  Eigen::VectorXd angles_deg;          // per skeleton angle definition, degrees (NaN: undefined)
+  FrameReport report;
+};
+
+class Refiner final {
+ public:
+  // Copyable and movable: a copy is an independent session with the same state.
+  Refiner(const Refiner&);
+  Refiner& operator=(const Refiner&);
+  Refiner(Refiner&&) noexcept;
+  Refiner& operator=(Refiner&&) noexcept;
+  ~Refiner();
+
+  // INVALID_ARGUMENT when the options do not fit the skeleton.
+  static absl::StatusOr<Refiner> Create(skeleton::Skeleton skeleton, Options options);
+
+  // Refines one frame and appends the result(s) now ready to out: one per
+  // frame without lag, none while the lag window fills. INVALID_ARGUMENT (and
+  // nothing changes) when the frame's joint count differs from the skeleton's.
+  absl::Status Push(uint64_t sequence, const motion::Frame& frame, std::vector<RefinedFrame>& out);
+
+  // End of stream: appends the frames still held by the lag window.
+  void Flush(std::vector<RefinedFrame>& out);
+
+  const skeleton::Skeleton& skeleton() const;
+  const Options& options() const;
+  // Frames pushed so far.
+  int64_t frames_pushed() const;
+
+ private:
+  struct State;
+  explicit Refiner(std::unique_ptr<State> state);
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace mocap::pipeline
+
+#endif  // MOCAP_CORE_PIPELINE_REFINER_H_
