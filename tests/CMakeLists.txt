@@ -4,8 +4,12 @@ include(GoogleTest)
 
 add_subdirectory(testing)
 
+set(service_test_dirs)
+if(MOCAP_BUILD_SERVICE)
+  set(service_test_dirs proto server client)
+endif()
 file(GLOB test_dirs LIST_DIRECTORIES true RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}"
-  core/* proto server client install)
+  core/* install ${service_test_dirs})
 list(SORT test_dirs)
 foreach(dir ${test_dirs})
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
