@@ -1,0 +1,47 @@
+// Test helper: writes a small text file under a folder of this test process
+// and returns its path, for readers that take file names. The folder
+// (TempDir()/mocap_io_<pid>/) keeps concurrent test processes apart and is
+// removed when the process ends.
+//
+//   std::string path = WriteTempFile("chain.bvh", "HIERARCHY\nROOT A\n...");
+#ifndef MOCAP_TESTS_CORE_IO_TEMP_FILE_H_
+#define MOCAP_TESTS_CORE_IO_TEMP_FILE_H_
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <system_error>
+
+#include "gtest/gtest.h"
+
+namespace mocap::io {
+
+// The process's folder, created on first use and removed at exit.
+inline const std::string& TempFolder() {
+  struct Folder {
+    Folder() : path(::testing::TempDir() + "mocap_io_" + std::to_string(::getpid()) + "/") {
+      std::filesystem::create_directories(path);
+    }
+    ~Folder() {
+      std::error_code ignored;
+      std::filesystem::remove_all(path, ignored);
+    }
+    std::string path;
+  };
+  static const Folder folder;
+  return folder.path;
+}
+
+inline std::string TempPath(const std::string& name) { return TempFolder() + name; }
+
+inline std::string WriteTempFile(const std::string& name, const std::string& contents) {
+  const std::string path = TempPath(name);
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << contents;
+  return path;
+}
+
+}  // namespace mocap::io
+
+#endif  // MOCAP_TESTS_CORE_IO_TEMP_FILE_H_
