@@ -11,6 +11,10 @@ struct Command {
   int (*run)(int argc, char** argv);
 };
 
+int RunConvert(int argc, char** argv);  // convert_command.cc
+int RunEval(int argc, char** argv);     // eval_command.cc
+int RunTune(int argc, char** argv);     // tune_command.cc
+
 }  // namespace mocap::cli
 
 #endif  // MOCAP_CLIENT_CLI_COMMANDS_H_

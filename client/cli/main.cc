@@ -10,7 +10,11 @@ namespace mocap::cli {
 namespace {
 
 const std::vector<Command>& Commands() {
-  static const auto* const kCommands = new std::vector<Command>{};
+  static const auto* const kCommands = new std::vector<Command>{
+      {"convert", "loads a recording spec, optionally adds noise, writes CSV/TRC", RunConvert},
+      {"eval", "evaluates methods offline against the truth (the paper's tables)", RunEval},
+      {"tune", "searches method parameters on named clips, writes a --params file", RunTune},
+  };
   return *kCommands;
 }
 

@@ -26,7 +26,13 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "core/angles/joint_angles.h"
+#include "core/filters/filter_bank.h"
+#include "core/filters/one_euro_filter.h"
 #include "core/motion/motion.h"
+#include "core/optimise/bone_length_estimator.h"
+#include "core/optimise/bone_projection.h"
+#include "core/optimise/differential_evolution.h"
 #include "core/skeleton/skeleton.h"
 
 namespace mocap::pipeline {
@@ -64,6 +70,14 @@ absl::StatusOr<MethodChoice> ParseMethodName(absl::string_view name);
 std::string MethodName(MethodChoice choice);
 std::vector<std::string> MethodNames();
 
+struct Options;
+// The options a method runs with by default: the project's tuned values
+// (docs/methods.md says where each comes from).
+Options DefaultOptions(MethodChoice choice);
+
+// Whether a method supports lag_ms > 0 (fixed-lag smoothing).
+bool SupportsLag(Method method);
+
 struct Options {
   Method method = Method::kDefault;
   BoneLengthSource bone_lengths = BoneLengthSource::kFromFilter;
@@ -72,9 +86,29 @@ struct Options {
   uint64_t seed = 1;              // seeds every random draw of the session (DE)
   double nominal_rate_hz = 30.0;  // Δt fallback when capture times do not advance
   int lag_ms = 0;                 // fixed-lag smoothing window; 0 = causal, no delay
-  // Further numeric options (filter noise, DE settings, ...) are documented in
-  // docs/methods.md and live in the implementation's option structs.
 
+  // The stages' own options. DefaultOptions(choice) fills them with the
+  // project's tuned values for a method; the filter's method is set from
+  // `method` by the Refiner.
+  filters::FilterBank::Options filter;
+  optimise::BoneLengthEstimator::Options bone_estimator;
+  optimise::DifferentialEvolution::Options evolution;
+  optimise::BoneProjection::Options projection;
+  angles::JointAngles::Options angles;
+  filters::OneEuroFilter::Options one_euro;
+  // TKF+DE weighting ζ_j = clip(1 − |v̂_j|/speed, ζ_min, ζ_max) (algorithms.md
+  // §3.6: a documented placeholder, the source's formula is unpublished).
+  double plus_de_reference_speed_mps = 2.0;  // v_ref, m/s
+  double plus_de_min_weight = 0.2;           // ζ_min in [0, 1]
+  double plus_de_max_weight = 0.8;           // ζ_max in [ζ_min, 1]
+  // TKF_U-DE before the band exists (first N frames): half-width of the box
+  // in position standard deviations around χ_j.
+  double uniform_box_sigmas = 3.0;
+  // Our methods: after the projection, the projected position is fed back into
+  // the filter state (the next prediction starts from it).
+  bool projection_feedback = true;
+
+  // INVALID_ARGUMENT naming the field that does not fit the skeleton or its range.
   absl::Status Validate(const skeleton::Skeleton& skeleton) const;
 };
 
@@ -82,7 +116,7 @@ struct Options {
 struct FrameReport {
   int missing_joints = 0;    // confidence 0, NaN/Inf or absurd: predicted only
   int coasting_joints = 0;   // TKF saw no usable measurement (p_U ≈ 0)
-  int censored_axes = 0;     // measurements clipped to the TKF band
+  int censored_axes = 0;     // measurement axes clipped to the TKF band
   int optimiser_generations = 0;
   int optimiser_evaluations = 0;
   double bone_error_m = 0.0;  // mean |L_m − L̄_m| after refinement (0 until lengths are known)
@@ -122,6 +156,8 @@ class Refiner final {
   const Options& options() const;
   // Frames pushed so far.
   int64_t frames_pushed() const;
+  // Frames the lag window holds back (lag in frames; 0 without lag).
+  int lag_frames() const;
 
  private:
   struct State;

@@ -1,0 +1,197 @@
+// mocap-refine eval: the paper's evaluation, offline and in-process.
+//
+//   mocap-refine eval --input 02.asf+02_01_walk.amc --rate 30 --noise awgn --sigma 0.07
+//       --methods raw,kf,tkf,tkf_g-de_tkf,default --json results.json --report report.html
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "client/cli/commands.h"
+#include "client/cli/evaluation.h"
+#include "client/cli/flags.h"
+#include "client/cli/json_writer.h"
+#include "client/cli/params.h"
+#include "client/cli/report_html.h"
+
+namespace mocap::cli {
+namespace {
+
+constexpr char kDefaultMethods[] =
+    "raw,kf,ekf,ukf,tkf,tkf+de_raw,tkf+de_tkf,tkf+de_ref,tkf_u-de_tkf,tkf_u-de_ref,tkf_g-de_tkf,"
+    "tkf_g-de_ref,default,offline";
+
+std::string Percent(double value, double raw) {
+  if (!std::isfinite(value) || !std::isfinite(raw) || raw <= 0) return "-";
+  return absl::StrFormat("%.1f%%", 100.0 * (raw - value) / raw);
+}
+
+void PrintTable1(const std::vector<MethodResult>& results) {
+  std::printf("\nTable 1 layout: bone lengths and joint positions (per-coordinate RMSE, cm)\n");
+  std::printf("%-18s %7s %8s   %7s %8s   %8s %8s %10s\n", "method", "bone", "Δ%", "joint", "Δ%",
+              "MPJPE", "bone SD", "µs/frame");
+  for (const MethodResult& r : results) {
+    const std::string name = r.lag_ms > 0 ? absl::StrCat(r.method, " (lag ", r.lag_ms, " ms)") : r.method;
+    std::printf("%-18s %7.2f %8s   %7.2f %8s   %8.2f %8.2f %10.1f\n", name.c_str(),
+                100 * r.bone_rmse_m, Percent(r.bone_rmse_m, r.raw_bone_rmse_m).c_str(),
+                100 * r.joint_rmse_m, Percent(r.joint_rmse_m, r.raw_joint_rmse_m).c_str(),
+                100 * r.mpjpe_m, 100 * r.bone_sd_m, r.us_per_frame);
+  }
+}
+
+void PrintTable3(const std::vector<MethodResult>& results) {
+  if (results.empty() || results.front().angle_names.empty()) return;
+  std::printf("\nTable 3 layout: joint-angle RMSE (degrees)\n%-22s", "angle");
+  for (const MethodResult& r : results) std::printf(" %12.12s", r.method.c_str());
+  std::printf("\n");
+  const size_t shown = std::min<size_t>(6, results.front().angle_names.size());
+  for (size_t a = 0; a < results.front().angle_names.size(); ++a) {
+    std::printf("%-22s", results.front().angle_names[a].c_str());
+    for (const MethodResult& r : results) std::printf(" %12.2f", r.angle_rmse_deg[a]);
+    std::printf("\n");
+  }
+  std::printf("%-22s", absl::StrCat("mean of first ", shown).c_str());
+  for (const MethodResult& r : results) std::printf(" %12.2f", r.angle_mean_rmse_deg);
+  std::printf("\n");
+}
+
+std::string ResultsJson(const FlagSet& flags, const EvalSetup& setup,
+                        const std::vector<MethodResult>& results) {
+  JsonWriter json;
+  json.BeginObject();
+  json.Key("options");
+  json.BeginObject();
+  json.Key("inputs");
+  json.BeginArray();
+  for (const std::string& input : setup.inputs) json.String(input);
+  json.EndArray();
+  json.Key("rate_hz").Number(setup.rate_hz);
+  json.Key("noise").String(noise::NoiseModelName(setup.noise.model));
+  json.Key("sigma_m").Number(setup.noise.awgn.sigma_m);
+  json.Key("seed").Number(static_cast<double>(setup.seed));
+  json.Key("lag_ms").Number(static_cast<double>(results.empty() ? 0 : results.front().lag_ms));
+  json.Key("params").String(flags.Get("params").value_or(""));
+  json.EndObject();
+  json.Key("results");
+  json.BeginArray();
+  for (const MethodResult& r : results) {
+    json.BeginObject();
+    json.Key("method").String(r.method);
+    json.Key("lag_ms").Number(r.lag_ms);
+    json.Key("frames").Number(static_cast<double>(r.frames));
+    json.Key("joint_rmse_cm").Number(100 * r.joint_rmse_m);
+    json.Key("joint_rmse_reduction_percent")
+        .Number(100 * (r.raw_joint_rmse_m - r.joint_rmse_m) / r.raw_joint_rmse_m);
+    json.Key("mpjpe_cm").Number(100 * r.mpjpe_m);
+    json.Key("bone_rmse_cm").Number(100 * r.bone_rmse_m);
+    json.Key("bone_sd_cm").Number(100 * r.bone_sd_m);
+    json.Key("angle_rmse_deg").Number(r.angle_mean_rmse_deg);
+    json.Key("angle_rmse_by_angle_deg");
+    json.BeginObject();
+    for (size_t a = 0; a < r.angle_names.size(); ++a) json.Key(r.angle_names[a]).Number(r.angle_rmse_deg[a]);
+    json.EndObject();
+    json.Key("us_per_frame").Number(r.us_per_frame);
+    json.EndObject();
+  }
+  json.EndArray();
+  json.EndObject();
+  return json.Take();
+}
+
+int Fail(const absl::Status& status) {
+  std::fprintf(stderr, "mocap-refine eval: %s\n", std::string(status.message()).c_str());
+  return status.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
+}
+
+}  // namespace
+
+int RunEval(int argc, char** argv) {
+  FlagSet flags("eval",
+                "Evaluates refinement methods offline: clean input = truth, a noise model makes\n"
+                "the input, each method refines it, and the paper's tables compare.");
+  flags.Add("input", "SPEC", "recording spec (repeatable): FILE.bvh, FILE.csv, FILE.tsv, A.asf+M.amc, synthetic[:S]");
+  flags.Add("rate", "HZ", "decimate to this rate, e.g. 120 -> 30 (0: native)", "0");
+  flags.Add("noise", "MODEL", "awgn | dmocap | none", "awgn");
+  flags.Add("sigma", "M", "AWGN standard deviation per axis, metres", "0.07");
+  flags.Add("seed", "N", "noise seed (case i uses N + i)", "1");
+  flags.Add("methods", "LIST", "comma-separated method names", kDefaultMethods);
+  flags.Add("lag_ms", "N", "fixed-lag smoothing for the methods that support it", "0");
+  flags.Add("params", "FILE", "method parameters written by `mocap-refine tune`");
+  flags.Add("json", "FILE", "write the results as JSON");
+  flags.Add("report", "FILE.html", "write a self-contained HTML report with plots");
+  if (absl::Status parsed = flags.Parse(argc, argv); !parsed.ok()) return Fail(parsed);
+  if (flags.help_requested()) {
+    std::printf("%s", flags.Usage().c_str());
+    return 0;
+  }
+
+  EvalSetup setup;
+  setup.inputs = flags.All("input");
+  if (setup.inputs.empty()) return Fail(absl::InvalidArgumentError("--input is required"));
+  absl::StatusOr<std::optional<double>> rate = flags.GetDouble("rate");
+  absl::StatusOr<std::optional<double>> sigma = flags.GetDouble("sigma");
+  absl::StatusOr<std::optional<int64_t>> seed = flags.GetInt("seed");
+  absl::StatusOr<std::optional<int64_t>> lag = flags.GetInt("lag_ms");
+  for (const absl::Status& s : {rate.status(), sigma.status(), seed.status(), lag.status()}) {
+    if (!s.ok()) return Fail(s);
+  }
+  setup.rate_hz = rate->value_or(0.0);
+  absl::StatusOr<noise::NoiseModel> model = noise::ParseNoiseModel(*flags.Get("noise"));
+  if (!model.ok()) return Fail(model.status());
+  setup.noise.model = *model;
+  setup.noise.awgn.sigma_m = sigma->value_or(0.07);
+  setup.seed = static_cast<uint64_t>(seed->value_or(1));
+  if (absl::Status valid = setup.noise.Validate(); !valid.ok()) return Fail(valid);
+  const int lag_ms = static_cast<int>(lag->value_or(0));
+
+  Params params;
+  if (std::optional<std::string> file = flags.Get("params")) {
+    absl::StatusOr<Params> read = Params::ReadFile(*file);
+    if (!read.ok()) return Fail(read.status());
+    params = *std::move(read);
+  }
+  const std::vector<std::string> methods = absl::StrSplit(*flags.Get("methods"), ',', absl::SkipEmpty());
+
+  absl::StatusOr<std::vector<EvalCase>> cases = PrepareCases(setup);
+  if (!cases.ok()) return Fail(cases.status());
+  int64_t frames = 0;
+  for (const EvalCase& c : *cases) frames += c.clean.frame_count();
+  std::fprintf(stderr, "eval: %zu recording(s), %lld frames, noise %s\n", cases->size(),
+               static_cast<long long>(frames), noise::NoiseModelName(setup.noise.model).c_str());
+
+  std::vector<MethodResult> results;
+  std::vector<std::vector<pipeline::RefinedFrame>> plotted;
+  for (const std::string& method : methods) {
+    std::fprintf(stderr, "eval: %s ...\n", method.c_str());
+    const bool lagged = lag_ms > 0 && !pipeline::IsOfflineMethodName(method) &&
+                        pipeline::ParseMethodName(method).ok() &&
+                        pipeline::SupportsLag(pipeline::ParseMethodName(method)->method);
+    std::vector<pipeline::RefinedFrame> first;
+    absl::StatusOr<MethodResult> result =
+        EvaluateMethod(*cases, method, params, lagged ? lag_ms : 0, &first);
+    if (!result.ok()) return Fail(result.status());
+    results.push_back(*std::move(result));
+    plotted.push_back(std::move(first));
+  }
+
+  PrintTable1(results);
+  PrintTable3(results);
+  if (std::optional<std::string> path = flags.Get("json")) {
+    std::ofstream(*path) << ResultsJson(flags, setup, results) << "\n";
+    std::printf("\nJSON: %s\n", path->c_str());
+  }
+  if (std::optional<std::string> path = flags.Get("report")) {
+    if (absl::Status written = WriteHtmlReport(*path, cases->front(), results, plotted); !written.ok()) {
+      return Fail(written);
+    }
+    std::printf("report: %s\n", path->c_str());
+  }
+  return 0;
+}
+
+}  // namespace mocap::cli

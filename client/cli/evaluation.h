@@ -1,0 +1,72 @@
+// The evaluation protocol of `mocap-refine eval` and `tune` (design.md
+// "Evaluation protocol"): clean recordings are the truth, a noise model makes
+// the input, every method refines the input, and the metrics compare.
+//
+//   absl::StatusOr<std::vector<EvalCase>> cases = PrepareCases(setup);
+//   absl::StatusOr<MethodResult> kf = EvaluateMethod(*cases, "kf", params, /*lag_ms=*/0);
+//   kf->joint_rmse_m;   // per-coordinate RMSE pooled over every case (paper eq. 29)
+#ifndef MOCAP_CLIENT_CLI_EVALUATION_H_
+#define MOCAP_CLIENT_CLI_EVALUATION_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "Eigen/Core"
+#include "absl/status/statusor.h"
+#include "client/cli/params.h"
+#include "core/motion/motion.h"
+#include "core/noise/noise_model.h"
+#include "core/pipeline/refiner.h"
+
+namespace mocap::cli {
+
+struct EvalSetup {
+  std::vector<std::string> inputs;  // recording specs
+  double rate_hz = 0.0;             // 0: native; else decimate to this rate (integer factor)
+  noise::NoiseOptions noise;        // model and its options
+  uint64_t seed = 1;                // case i uses seed + i for its noise
+};
+
+// One recording: its truth and the input the methods see.
+struct EvalCase {
+  std::string spec;
+  motion::Recording clean;
+  motion::Recording noisy;
+  Eigen::VectorXd true_bone_lengths_m;  // the clean recording's frame 0
+  Eigen::MatrixXd true_angles_deg;      // K×A, angles of the clean recording
+};
+
+absl::StatusOr<std::vector<EvalCase>> PrepareCases(const EvalSetup& setup);
+
+struct MethodResult {
+  std::string method;
+  int lag_ms = 0;
+  int64_t frames = 0;
+  double raw_joint_rmse_m = 0.0;   // of the input, for Δ%
+  double raw_bone_rmse_m = 0.0;
+  double joint_rmse_m = 0.0;       // per-coordinate RMSE (eq. 29)
+  double mpjpe_m = 0.0;
+  double bone_rmse_m = 0.0;        // against the true constant lengths
+  double bone_sd_m = 0.0;          // mean over bones of each bone's SD over time
+  std::vector<std::string> angle_names;
+  Eigen::VectorXd angle_rmse_deg;  // per angle
+  double angle_mean_rmse_deg = 0.0;  // over the six lower-limb angles where present
+  double us_per_frame = 0.0;       // wall-clock processing time per frame
+};
+
+// Runs one method (a streaming name of pipeline::MethodNames() or a
+// whole-recording name: offline, rts, butterworth) over every case with the
+// parameters of params and pools the metrics over all frames of all cases.
+// first_case, when given, receives the refined frames of cases[0] (for plots).
+absl::StatusOr<MethodResult> EvaluateMethod(const std::vector<EvalCase>& cases,
+                                            const std::string& method, const Params& params,
+                                            int lag_ms,
+                                            std::vector<pipeline::RefinedFrame>* first_case = nullptr);
+
+// Every method name eval accepts.
+std::vector<std::string> EvalMethodNames();
+
+}  // namespace mocap::cli
+
+#endif  // MOCAP_CLIENT_CLI_EVALUATION_H_

@@ -1,0 +1,144 @@
+#include "client/cli/params.h"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
+
+namespace mocap::cli {
+
+const std::vector<std::string>& Params::Keys() {
+  static const auto* const kKeys = new std::vector<std::string>{
+      "process_noise",   "measurement_sigma_m", "velocity_window_frames", "band_margin_sigmas",
+      "bone_window_frames", "population_size",  "max_generations",        "scale_factor",
+      "crossover_rate",  "min_cutoff_hz",       "beta",                   "derivative_cutoff_hz",
+      "cutoff_hz"};
+  return *kKeys;
+}
+
+absl::Status ApplyParam(const std::string& key, double value, pipeline::Options& options,
+                        filters::ButterworthFilter::Options* butterworth) {
+  if (key == "process_noise") {
+    options.filter.model.process_noise = value;
+  } else if (key == "measurement_sigma_m") {
+    options.filter.measurement_noise = filters::MeasurementNoise::FromSigma(value);
+  } else if (key == "velocity_window_frames") {
+    options.filter.velocity_window_frames = static_cast<int>(std::lround(value));
+  } else if (key == "band_margin_sigmas") {
+    options.filter.band_margin_sigmas = value;
+  } else if (key == "bone_window_frames") {
+    options.bone_estimator.window_frames = static_cast<int>(std::lround(value));
+  } else if (key == "population_size") {
+    options.evolution.population_size = static_cast<int>(std::lround(value));
+  } else if (key == "max_generations") {
+    options.evolution.max_generations = static_cast<int>(std::lround(value));
+  } else if (key == "scale_factor") {
+    options.evolution.scale_factor = value;
+  } else if (key == "crossover_rate") {
+    options.evolution.crossover_rate = value;
+  } else if (key == "min_cutoff_hz") {
+    options.one_euro.min_cutoff_hz = value;
+  } else if (key == "beta") {
+    options.one_euro.beta = value;
+  } else if (key == "derivative_cutoff_hz") {
+    options.one_euro.derivative_cutoff_hz = value;
+  } else if (key == "cutoff_hz") {
+    if (butterworth != nullptr) butterworth->cutoff_hz = value;
+  } else {
+    return absl::InvalidArgumentError(absl::StrCat("unknown parameter '", key, "'"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<Params> Params::Parse(const std::string& text, const std::string& origin) {
+  Params params;
+  int line_number = 0;
+  for (absl::string_view line : absl::StrSplit(text, '\n')) {
+    ++line_number;
+    if (const size_t hash = line.find('#'); hash != absl::string_view::npos) line = line.substr(0, hash);
+    line = absl::StripAsciiWhitespace(line);
+    if (line.empty()) continue;
+    const std::vector<absl::string_view> sides = absl::StrSplit(line, '=');
+    const auto where = [&] { return absl::StrCat(origin, ":", line_number, ": "); };
+    if (sides.size() != 2) {
+      return absl::InvalidArgumentError(absl::StrCat(where(), "expected 'method.key = value'"));
+    }
+    const absl::string_view name = absl::StripAsciiWhitespace(sides[0]);
+    const size_t dot = name.rfind('.');
+    if (dot == absl::string_view::npos || dot == 0) {
+      return absl::InvalidArgumentError(absl::StrCat(where(), "expected 'method.key', got '", name, "'"));
+    }
+    const std::string method(name.substr(0, dot));
+    const std::string key(name.substr(dot + 1));
+    bool known = false;
+    for (const std::string& k : Keys()) known = known || k == key;
+    if (!known) return absl::InvalidArgumentError(absl::StrCat(where(), "unknown parameter '", key, "'"));
+    double value = 0.0;
+    if (!absl::SimpleAtod(absl::StripAsciiWhitespace(sides[1]), &value) || !std::isfinite(value)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(where(), "value of ", name, " is not a number: '", sides[1], "'"));
+    }
+    params.Set(method, key, value);
+  }
+  return params;
+}
+
+absl::StatusOr<Params> Params::ReadFile(const std::string& path) {
+  std::ifstream file(path);
+  if (!file) return absl::NotFoundError(absl::StrCat("cannot open parameter file ", path));
+  std::stringstream text;
+  text << file.rdbuf();
+  return Parse(text.str(), path);
+}
+
+void Params::Set(const std::string& method, const std::string& key, double value) {
+  values_[method][key] = value;
+}
+
+std::map<std::string, double> Params::Of(const std::string& method) const {
+  auto found = values_.find(method);
+  return found == values_.end() ? std::map<std::string, double>{} : found->second;
+}
+
+std::string Params::Format() const {
+  std::string text;
+  for (const auto& [method, entries] : values_) {
+    for (const auto& [key, value] : entries) {
+      absl::StrAppendFormat(&text, "%s.%s = %.6g\n", method, key, value);
+    }
+  }
+  return text;
+}
+
+absl::StatusOr<pipeline::Options> Params::StreamingOptions(const std::string& method) const {
+  absl::StatusOr<pipeline::MethodChoice> choice = pipeline::ParseMethodName(method);
+  if (!choice.ok()) return choice.status();
+  pipeline::Options options = pipeline::DefaultOptions(*choice);
+  for (const auto& [key, value] : Of(method)) {
+    if (absl::Status applied = ApplyParam(key, value, options, nullptr); !applied.ok()) return applied;
+  }
+  return options;
+}
+
+absl::StatusOr<pipeline::OfflineOptions> Params::OfflineOptions(const std::string& method) const {
+  absl::StatusOr<pipeline::OfflineMethod> offline = pipeline::ParseOfflineMethodName(method);
+  if (!offline.ok()) return offline.status();
+  pipeline::OfflineOptions options;
+  options.method = *offline;
+  for (const auto& [key, value] : Of(method)) {
+    if (absl::Status applied = ApplyParam(key, value, options.streaming, &options.butterworth);
+        !applied.ok()) {
+      return applied;
+    }
+  }
+  return options;
+}
+
+}  // namespace mocap::cli

@@ -1,0 +1,130 @@
+// Method names of the command line and reports, and each method's defaults.
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "core/pipeline/refiner.h"
+
+namespace mocap::pipeline {
+namespace {
+
+struct NamedChoice {
+  const char* name;
+  MethodChoice choice;
+};
+
+const std::vector<NamedChoice>& NamedChoices() {
+  using M = Method;
+  using B = BoneLengthSource;
+  static const auto* const kChoices = new std::vector<NamedChoice>{
+      {"raw", {M::kRaw, B::kFromFilter}},
+      {"kf", {M::kKalman, B::kFromFilter}},
+      {"ekf", {M::kExtendedKalman, B::kFromFilter}},
+      {"ukf", {M::kUnscentedKalman, B::kFromFilter}},
+      {"tkf", {M::kTobit, B::kFromFilter}},
+      {"tkf+de_raw", {M::kTobitPlusDe, B::kFromRaw}},
+      {"tkf+de_tkf", {M::kTobitPlusDe, B::kFromFilter}},
+      {"tkf+de_ref", {M::kTobitPlusDe, B::kGiven}},
+      {"tkf_u-de_tkf", {M::kTobitUniformDe, B::kFromFilter}},
+      {"tkf_u-de_ref", {M::kTobitUniformDe, B::kGiven}},
+      {"tkf_g-de_tkf", {M::kTobitGaussianDe, B::kFromFilter}},
+      {"tkf_g-de_ref", {M::kTobitGaussianDe, B::kGiven}},
+      {"default", {M::kDefault, B::kFromFilter}},
+      {"one_euro", {M::kOneEuro, B::kFromFilter}},
+      {"kf+projection", {M::kKalmanProjection, B::kFromFilter}},
+  };
+  return *kChoices;
+}
+
+// Methods whose bone-length stage reads reference lengths; for the others the
+// source is irrelevant and names carry no suffix.
+bool UsesBoneLengths(Method method) {
+  switch (method) {
+    case Method::kTobitPlusDe:
+    case Method::kTobitUniformDe:
+    case Method::kTobitGaussianDe:
+    case Method::kDefault:
+    case Method::kKalmanProjection:
+      return true;
+    default:
+      return false;
+  }
+}
+
+}  // namespace
+
+absl::StatusOr<MethodChoice> ParseMethodName(absl::string_view name) {
+  for (const NamedChoice& named : NamedChoices()) {
+    if (name == named.name) return named.choice;
+  }
+  // Our methods also take an explicit source: "default_ref", "kf+projection_raw".
+  for (const NamedChoice& named : NamedChoices()) {
+    const Method method = named.choice.method;
+    if (method != Method::kDefault && method != Method::kKalmanProjection) continue;
+    for (auto [suffix, source] : {std::pair{"_raw", BoneLengthSource::kFromRaw},
+                                  std::pair{"_tkf", BoneLengthSource::kFromFilter},
+                                  std::pair{"_ref", BoneLengthSource::kGiven}}) {
+      if (name == absl::StrCat(named.name, suffix)) return MethodChoice{method, source};
+    }
+  }
+  return absl::InvalidArgumentError(absl::StrCat("unknown method '", name, "'; known: ",
+                                                 absl::StrJoin(MethodNames(), ", ")));
+}
+
+std::string MethodName(MethodChoice choice) {
+  for (const NamedChoice& named : NamedChoices()) {
+    if (named.choice.method == choice.method &&
+        (named.choice.bone_lengths == choice.bone_lengths || !UsesBoneLengths(choice.method))) {
+      return named.name;
+    }
+  }
+  const char* suffix = choice.bone_lengths == BoneLengthSource::kFromRaw ? "_raw"
+                       : choice.bone_lengths == BoneLengthSource::kGiven ? "_ref"
+                                                                         : "_tkf";
+  for (const NamedChoice& named : NamedChoices()) {
+    if (named.choice.method == choice.method) return absl::StrCat(named.name, suffix);
+  }
+  return "unknown";
+}
+
+std::vector<std::string> MethodNames() {
+  std::vector<std::string> names;
+  for (const NamedChoice& named : NamedChoices()) names.push_back(named.name);
+  return names;
+}
+
+bool SupportsLag(Method method) {
+  switch (method) {
+    case Method::kKalman:
+    case Method::kExtendedKalman:
+    case Method::kUnscentedKalman:
+    case Method::kTobit:
+    case Method::kDefault:
+    case Method::kKalmanProjection:
+      return true;
+    default:
+      return false;
+  }
+}
+
+Options DefaultOptions(MethodChoice choice) {
+  Options options;
+  options.method = choice.method;
+  options.bone_lengths = choice.bone_lengths;
+  // DE at the budget of algorithms.md §3.4 (NP = 50, up to 200 generations),
+  // stopping after 20 generations without improvement (eq. 25 read as §3.4).
+  options.evolution.population_size = 50;
+  options.evolution.max_generations = 200;
+  options.evolution.stall_generations = 20;
+  options.evolution.stall_tolerance = 1e-5;
+  options.evolution.scale_factor = 0.5;
+  options.evolution.crossover_rate = 0.9;
+  if (choice.method == Method::kTobitUniformDe) {
+    options.evolution.bounds_handling = optimise::BoundsHandling::kRedrawUniform;
+  }
+  return options;
+}
+
+}  // namespace mocap::pipeline

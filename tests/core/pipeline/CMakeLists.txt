@@ -1,0 +1,2 @@
+mocap_test(pipeline_test SOURCES refiner_test.cc batch_test.cc
+  DEPS mocap::pipeline mocap::synth mocap::noise mocap::metrics)

@@ -1,0 +1,241 @@
+#include "core/pipeline/refiner.h"
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "core/metrics/bone_length_errors.h"
+#include "core/metrics/position_errors.h"
+#include "core/noise/noise_model.h"
+#include "core/pipeline/batch.h"
+#include "core/skeleton/builtin.h"
+#include "core/synth/walk.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/testing/eigen_matchers.h"
+
+namespace mocap::pipeline {
+namespace {
+
+using ::mocap::testing::IsOk;
+using ::mocap::testing::MatricesNear;
+using ::mocap::testing::StatusIs;
+using ::testing::HasSubstr;
+
+// A 6 s synthetic walk at 30 Hz and its AWGN-corrupted copy (σ = 7 cm).
+struct Take {
+  motion::Recording clean;
+  motion::Recording noisy;
+};
+
+Take MakeTake(const std::string& skeleton, uint64_t seed) {
+  synth::WalkOptions walk;
+  walk.skeleton = skeleton;
+  walk.duration_s = 6.0;
+  walk.rate_hz = 30.0;
+  walk.seed = seed;
+  Take take;
+  take.clean = *synth::Walk(walk);
+  noise::NoiseOptions noise;
+  noise.model = noise::NoiseModel::kAwgn;
+  take.noisy = *noise::Corrupt(take.clean, noise, seed);
+  return take;
+}
+
+Options OptionsFor(const std::string& name, const motion::Recording& recording) {
+  Options options = DefaultOptions(*ParseMethodName(name));
+  options.nominal_rate_hz = recording.nominal_rate_hz;
+  return options;
+}
+
+double Rmse(const std::vector<RefinedFrame>& refined, const motion::Recording& truth) {
+  return metrics::ComparePositions(ToRecording(refined, truth), truth)->per_coordinate_rmse_m;
+}
+
+double BoneRmse(const std::vector<RefinedFrame>& refined, const motion::Recording& truth) {
+  return metrics::CompareBoneLengths(ToRecording(refined, truth), truth)->rmse_m;
+}
+
+TEST(MethodNames, RoundTripEveryName) {
+  for (const std::string& name : MethodNames()) {
+    absl::StatusOr<MethodChoice> choice = ParseMethodName(name);
+    ASSERT_THAT(choice, IsOk()) << name;
+    EXPECT_EQ(MethodName(*choice), name);
+  }
+  EXPECT_THAT(ParseMethodName("tkf+magic"),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("tkf_g-de_ref")));
+}
+
+TEST(Refiner, RawPassesTheInputThroughAndHoldsMissingJoints) {
+  Take take = MakeTake("lower6", 3);
+  absl::StatusOr<Refiner> refiner = Refiner::Create(take.noisy.skeleton, OptionsFor("raw", take.noisy));
+  ASSERT_THAT(refiner, IsOk());
+  std::vector<RefinedFrame> out;
+  ASSERT_THAT(refiner->Push(7, take.noisy.frames[0], out), IsOk());
+  motion::Frame second = take.noisy.frames[1];
+  second.confidence[2] = 0.0;  // LeftAnkle lost
+  ASSERT_THAT(refiner->Push(8, second, out), IsOk());
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out[0].sequence, 7u);
+  EXPECT_TRUE(MatricesNear(out[0].positions_m, take.noisy.frames[0].positions_m, 0.0));
+  EXPECT_EQ(out[1].report.missing_joints, 1);
+  EXPECT_TRUE(MatricesNear(out[1].positions_m.col(2), take.noisy.frames[0].positions_m.col(2), 0.0));
+  EXPECT_TRUE(MatricesNear(out[1].positions_m.col(1), second.positions_m.col(1), 0.0));
+}
+
+TEST(Refiner, RejectsAFrameOfTheWrongSizeAndCarriesOn) {
+  Take take = MakeTake("lower6", 4);
+  absl::StatusOr<Refiner> refiner = Refiner::Create(take.noisy.skeleton, OptionsFor("default", take.noisy));
+  ASSERT_THAT(refiner, IsOk());
+  std::vector<RefinedFrame> out;
+  motion::Frame wrong = motion::Frame::Zero(5, 0);
+  EXPECT_THAT(refiner->Push(1, wrong, out),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("frame 1 has 15 coordinates")));
+  EXPECT_TRUE(out.empty());
+  EXPECT_EQ(refiner->frames_pushed(), 0);
+  ASSERT_THAT(refiner->Push(2, take.noisy.frames[0], out), IsOk());
+  EXPECT_EQ(out.size(), 1u);
+}
+
+TEST(Refiner, NonFiniteAndAbsurdCoordinatesAreMissingNotFatal) {
+  Take take = MakeTake("lower6", 5);
+  absl::StatusOr<Refiner> refiner = Refiner::Create(take.noisy.skeleton, OptionsFor("tkf", take.noisy));
+  ASSERT_THAT(refiner, IsOk());
+  std::vector<RefinedFrame> out;
+  for (int k = 0; k < 10; ++k) ASSERT_THAT(refiner->Push(k, take.noisy.frames[k], out), IsOk());
+  motion::Frame bad = take.noisy.frames[10];
+  bad.positions_m(0, 1) = std::nan("");
+  bad.positions_m(2, 4) = 1e9;
+  ASSERT_THAT(refiner->Push(10, bad, out), IsOk());
+  EXPECT_EQ(out.back().report.missing_joints, 2);
+  EXPECT_TRUE(out.back().positions_m.allFinite());
+}
+
+TEST(Refiner, SameSeedGivesBitIdenticalResults) {
+  Take take = MakeTake("cmu21", 6);
+  Options options = OptionsFor("tkf_g-de_tkf", take.noisy);
+  options.evolution.max_generations = 20;
+  options.seed = 99;
+  absl::StatusOr<std::vector<RefinedFrame>> a = RefineRecording(take.noisy, options);
+  absl::StatusOr<std::vector<RefinedFrame>> b = RefineRecording(take.noisy, options);
+  ASSERT_THAT(a, IsOk());
+  ASSERT_THAT(b, IsOk());
+  ASSERT_EQ(a->size(), b->size());
+  for (size_t k = 0; k < a->size(); ++k) {
+    ASSERT_TRUE(MatricesNear((*a)[k].positions_m, (*b)[k].positions_m, 0.0)) << "frame " << k;
+  }
+  options.seed = 100;
+  absl::StatusOr<std::vector<RefinedFrame>> c = RefineRecording(take.noisy, options);
+  ASSERT_THAT(c, IsOk());
+  EXPECT_FALSE(MatricesNear(a->back().positions_m, c->back().positions_m, 0.0))
+      << "a different seed should draw a different DE population";
+}
+
+TEST(Refiner, ACopyMidStreamContinuesExactlyLikeTheOriginal) {
+  // What a checkpoint relies on: the whole session state is the value.
+  Take take = MakeTake("cmu21", 7);
+  for (const char* name : {"tkf_u-de_tkf", "default", "one_euro"}) {
+    Options options = OptionsFor(name, take.noisy);
+    options.evolution.max_generations = 10;
+    absl::StatusOr<Refiner> original = Refiner::Create(take.noisy.skeleton, options);
+    ASSERT_THAT(original, IsOk());
+    std::vector<RefinedFrame> first, second;
+    for (int k = 0; k < 60; ++k) ASSERT_THAT(original->Push(k, take.noisy.frames[k], first), IsOk());
+    Refiner copy = *original;
+    first.clear();
+    for (int k = 60; k < 90; ++k) {
+      ASSERT_THAT(original->Push(k, take.noisy.frames[k], first), IsOk());
+      ASSERT_THAT(copy.Push(k, take.noisy.frames[k], second), IsOk());
+    }
+    ASSERT_EQ(first.size(), second.size());
+    for (size_t i = 0; i < first.size(); ++i) {
+      ASSERT_TRUE(MatricesNear(first[i].positions_m, second[i].positions_m, 0.0)) << name << " " << i;
+    }
+  }
+}
+
+TEST(Refiner, LagEmitsEveryFrameOnceInOrderAndSmooths) {
+  Take take = MakeTake("cmu21", 8);
+  Options causal = OptionsFor("kf", take.noisy);
+  Options lagged = causal;
+  lagged.lag_ms = 200;  // 6 frames at 30 Hz
+  absl::StatusOr<Refiner> refiner = Refiner::Create(take.noisy.skeleton, lagged);
+  ASSERT_THAT(refiner, IsOk());
+  EXPECT_EQ(refiner->lag_frames(), 6);
+  std::vector<RefinedFrame> out;
+  for (int k = 0; k < take.noisy.frame_count(); ++k) {
+    ASSERT_THAT(refiner->Push(1000 + k, take.noisy.frames[k], out), IsOk());
+    EXPECT_EQ(static_cast<int>(out.size()), std::max(0, k + 1 - 6));
+  }
+  refiner->Flush(out);
+  ASSERT_EQ(static_cast<int>(out.size()), take.noisy.frame_count());
+  for (int k = 0; k < take.noisy.frame_count(); ++k) {
+    EXPECT_EQ(out[k].sequence, static_cast<uint64_t>(1000 + k));
+    EXPECT_EQ(out[k].capture_time_us, take.noisy.frames[k].capture_time_us);
+  }
+  const double causal_rmse = Rmse(*RefineRecording(take.noisy, causal), take.clean);
+  EXPECT_LT(Rmse(out, take.clean), causal_rmse);
+}
+
+TEST(Refiner, GivenBoneLengthsAreRestoredByTheProjection) {
+  Take take = MakeTake("cmu21", 9);
+  Options options = OptionsFor("default_ref", take.noisy);
+  const Eigen::VectorXd truth = motion::BoneLengths(take.clean.skeleton, take.clean.frames[0].positions_m);
+  options.reference_bone_lengths_m.assign(truth.data(), truth.data() + truth.size());
+  absl::StatusOr<std::vector<RefinedFrame>> out = RefineRecording(take.noisy, options);
+  ASSERT_THAT(out, IsOk());
+  for (const RefinedFrame& frame : *out) {
+    ASSERT_TRUE(MatricesNear(frame.bone_lengths_m, truth, 1e-6));
+  }
+}
+
+// TKF_U-DE is left out: the paper's objective has no data term, so its best
+// member lies anywhere in the uniform box around the TKF band (docs/methods.md
+// explains why it can be worse than the raw input); it must still reduce the
+// bone-length error, which is what its objective measures.
+TEST(Refiner, EveryMethodReducesTheErrorOfTheRawInput) {
+  Take take = MakeTake("cmu21", 10);
+  absl::StatusOr<std::vector<RefinedFrame>> raw_frames = RefineRecording(take.noisy, OptionsFor("raw", take.noisy));
+  ASSERT_THAT(raw_frames, IsOk());
+  const double raw = Rmse(*raw_frames, take.clean);
+  // AWGN σ = 7 cm per axis: the raw per-coordinate RMSE is σ (algorithms.md §6).
+  EXPECT_NEAR(raw, 0.07, 0.005);
+  for (const std::string& name : MethodNames()) {
+    if (name == "raw" || name == "one_euro") continue;  // One Euro at its reference defaults lags
+    Options options = OptionsFor(name, take.noisy);
+    options.evolution.max_generations = 30;
+    if (options.bone_lengths == BoneLengthSource::kGiven) {
+      const Eigen::VectorXd truth = motion::BoneLengths(take.clean.skeleton, take.clean.frames[0].positions_m);
+      options.reference_bone_lengths_m.assign(truth.data(), truth.data() + truth.size());
+    }
+    absl::StatusOr<std::vector<RefinedFrame>> out = RefineRecording(take.noisy, options);
+    ASSERT_THAT(out, IsOk()) << name;
+    if (options.method == Method::kTobitUniformDe) {
+      EXPECT_LT(BoneRmse(*out, take.clean), BoneRmse(*raw_frames, take.clean)) << name;
+    } else {
+      EXPECT_LT(Rmse(*out, take.clean), raw) << name;
+    }
+  }
+}
+
+TEST(Options, ValidationNamesTheProblem) {
+  const skeleton::Skeleton cmu21 = *skeleton::BuiltIn("cmu21");
+  Options options = DefaultOptions(*ParseMethodName("tkf_g-de_tkf"));
+  options.lag_ms = 100;
+  EXPECT_THAT(options.Validate(cmu21),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("does not support lag_ms")));
+  options = DefaultOptions(*ParseMethodName("tkf_g-de_ref"));
+  options.reference_bone_lengths_m = {0.4, 0.4};
+  EXPECT_THAT(options.Validate(cmu21),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("has 20 bones")));
+  options.reference_bone_lengths_m.assign(20, 0.3);
+  options.reference_bone_lengths_m[3] = -1;
+  EXPECT_THAT(options.Validate(cmu21),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("LeftFoot-LeftToeBase")));
+  options = DefaultOptions({});
+  options.nominal_rate_hz = 0;
+  EXPECT_THAT(options.Validate(cmu21), StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("nominal_rate_hz")));
+}
+
+}  // namespace
+}  // namespace mocap::pipeline
