@@ -107,7 +107,8 @@ int RunTune(int argc, char** argv) {
   absl::StatusOr<std::vector<EvalCase>> cases = PrepareCases(setup);
   if (!cases.ok()) return Fail(cases.status());
 
-  for (const std::string& method : absl::StrSplit(*flags.Get("methods"), ',', absl::SkipEmpty())) {
+  const std::vector<std::string> methods = absl::StrSplit(*flags.Get("methods"), ',', absl::SkipEmpty());
+  for (const std::string& method : methods) {
     const bool lagged = lag->value_or(0) > 0 && pipeline::ParseMethodName(method).ok() &&
                         pipeline::SupportsLag(pipeline::ParseMethodName(method)->method);
     const int lag_ms = lagged ? static_cast<int>(lag->value_or(0)) : 0;

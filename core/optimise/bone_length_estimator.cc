@@ -1,0 +1,123 @@
+#include "core/optimise/bone_length_estimator.h"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <limits>
+
+#include "absl/strings/str_cat.h"
+
+namespace mocap::optimise {
+namespace {
+
+// (E1) Median of values[0..n), reordering them.
+double MedianInPlace(double* values, int n) {
+  double* middle = values + n / 2;
+  std::nth_element(values, middle, values + n);
+  if (n % 2 == 1) return *middle;
+  // Even n: the lower middle is the largest of the half before it.
+  const double lower = *std::max_element(values, middle);
+  return 0.5 * (lower + *middle);
+}
+
+}  // namespace
+
+absl::Status BoneLengthEstimator::Options::Validate() const {
+  if (window_frames < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("window_frames must be >= 1, got ", window_frames));
+  }
+  if (!(window_s >= 0.0 && std::isfinite(window_s))) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("window_s must be finite and >= 0, got ", window_s));
+  }
+  if (!(tracking_step_m > 0.0 && std::isfinite(tracking_step_m))) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("tracking_step_m must be finite and > 0, got ", tracking_step_m));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<BoneLengthEstimator> BoneLengthEstimator::Create(const skeleton::Skeleton& skeleton,
+                                                                const Options& options,
+                                                                double rate_hz) {
+  if (absl::Status status = options.Validate(); !status.ok()) return status;
+  int window = options.window_frames;
+  if (options.window_s > 0.0) {
+    if (!(rate_hz > 0.0 && std::isfinite(rate_hz))) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("window_s needs a rate_hz > 0, got ", rate_hz));
+    }
+    const double frames = std::ceil(options.window_s * rate_hz - 1e-9);  // 1 s · 30 Hz = 30
+    if (frames > 1e6) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("window of ", options.window_s, " s at ", rate_hz, " Hz is too long"));
+    }
+    window = std::max(1, static_cast<int>(frames));
+  }
+  return BoneLengthEstimator(skeleton, options, window);
+}
+
+BoneLengthEstimator::BoneLengthEstimator(const skeleton::Skeleton& skeleton, const Options& options,
+                                         int window)
+    : options_(options),
+      joint_count_(skeleton.joint_count()),
+      window_m_(Eigen::MatrixXd::Zero(window, skeleton.bone_count())),
+      count_(skeleton.bone_count(), 0),
+      lengths_m_(Eigen::VectorXd::Constant(skeleton.bone_count(),
+                                           std::numeric_limits<double>::quiet_NaN())),
+      scratch_(Eigen::VectorXd::Zero(window)),
+      present_(skeleton.joint_count(), 0) {
+  for (const skeleton::Bone& bone : skeleton.bones()) {
+    parent_.push_back(bone.parent);
+    child_.push_back(bone.child);
+  }
+}
+
+void BoneLengthEstimator::Reset() {
+  std::fill(count_.begin(), count_.end(), 0);
+  lengths_m_.setConstant(std::numeric_limits<double>::quiet_NaN());
+  calibrated_bones_ = 0;
+}
+
+void BoneLengthEstimator::AddBone(int bone, double length_m) {
+  const int window = window_frames();
+  if (count_[bone] < window) {
+    window_m_(count_[bone], bone) = length_m;
+    if (++count_[bone] == window) {
+      scratch_ = window_m_.col(bone);
+      lengths_m_[bone] = MedianInPlace(scratch_.data(), window);  // (E1)
+      ++calibrated_bones_;
+    }
+    return;
+  }
+  if (options_.after_calibration == AfterCalibration::kTrackMedian) {
+    const double difference = length_m - lengths_m_[bone];
+    if (difference > 0.0) lengths_m_[bone] += options_.tracking_step_m;  // (E2)
+    if (difference < 0.0) lengths_m_[bone] -= options_.tracking_step_m;
+  }
+}
+
+void BoneLengthEstimator::Add(const motion::Positions& positions_m) {
+  assert(positions_m.cols() == joint_count_);
+  for (int m = 0; m < bone_count(); ++m) {
+    const Eigen::Vector3d difference = positions_m.col(parent_[m]) - positions_m.col(child_[m]);
+    if (!difference.allFinite()) continue;  // a joint of this bone is missing
+    AddBone(m, difference.norm());
+  }
+}
+
+void BoneLengthEstimator::Add(const motion::Frame& frame) {
+  assert(frame.positions_m.cols() == joint_count_);
+  const bool has_confidence = frame.confidence.size() == joint_count_;
+  for (int j = 0; j < joint_count_; ++j) {
+    present_[j] =
+        frame.positions_m.col(j).allFinite() && (!has_confidence || frame.confidence[j] > 0.0);
+  }
+  for (int m = 0; m < bone_count(); ++m) {
+    if (!present_[parent_[m]] || !present_[child_[m]]) continue;
+    AddBone(m, (frame.positions_m.col(parent_[m]) - frame.positions_m.col(child_[m])).norm());
+  }
+}
+
+}  // namespace mocap::optimise

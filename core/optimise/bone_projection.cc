@@ -1,0 +1,395 @@
+#include "core/optimise/bone_projection.h"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+
+namespace mocap::optimise {
+namespace {
+
+// Joints closer than this have no bone direction e_m: the bone is left out.
+constexpr double kMinBoneLengthM = 1e-12;
+// (P4) Armijo constant and the most step halvings per iteration.
+constexpr double kArmijo = 1e-4;
+constexpr int kMaxHalvings = 30;
+// H + τ JᵀJ tries, τ growing tenfold from the largest precision.
+constexpr int kConvexifyTries = 6;
+
+bool PositiveDefinite(const Eigen::LDLT<Eigen::MatrixXd>& ldlt) {
+  return ldlt.info() == Eigen::Success && (ldlt.vectorD().array() > 0.0).all();
+}
+
+}  // namespace
+
+absl::Status BoneProjection::Options::Validate() const {
+  if (!(tolerance_m > 0.0 && std::isfinite(tolerance_m))) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("tolerance_m must be finite and > 0, got ", tolerance_m));
+  }
+  if (max_iterations < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_iterations must be >= 1, got ", max_iterations));
+  }
+  if (compute_constrained_covariance && weighting != Weighting::kCovariance) {
+    return absl::InvalidArgumentError("compute_constrained_covariance needs weighting kCovariance");
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<BoneProjection> BoneProjection::Create(const skeleton::Skeleton& skeleton,
+                                                      const Options& options) {
+  if (absl::Status status = options.Validate(); !status.ok()) return status;
+  return BoneProjection(skeleton, options);
+}
+
+BoneProjection::BoneProjection(const skeleton::Skeleton& skeleton, const Options& options)
+    : options_(options), joint_count_(skeleton.joint_count()) {
+  const int bones = skeleton.bone_count();
+  const int n = 3 * joint_count_;
+  for (const skeleton::Bone& bone : skeleton.bones()) {
+    parent_.push_back(bone.parent);
+    child_.push_back(bone.child);
+  }
+  incidence_begin_.assign(joint_count_ + 1, 0);
+  for (int j = 0; j < joint_count_; ++j) {
+    incidence_begin_[j] = static_cast<int>(incidence_.size());
+    for (int m = 0; m < bones; ++m) {
+      if (parent_[m] == j) incidence_.push_back({m, +1.0});
+      if (child_[m] == j) incidence_.push_back({m, -1.0});
+    }
+  }
+  incidence_begin_[joint_count_] = static_cast<int>(incidence_.size());
+
+  precision_.assign(joint_count_, Eigen::Matrix3d::Identity());
+  usable_.assign(joint_count_, 0);
+  in_system_.assign(joint_count_, 0);
+  estimate_ = Eigen::Matrix3Xd::Zero(3, joint_count_);
+  x_ = Eigen::Matrix3Xd::Zero(3, joint_count_);
+  trial_ = Eigen::Matrix3Xd::Zero(3, joint_count_);
+  direction_ = Eigen::Matrix3Xd::Zero(3, bones);
+  length_ = Eigen::VectorXd::Ones(bones);
+  violation_ = Eigen::VectorXd::Zero(bones);
+  active_.assign(bones, 0);
+  multiplier_ = Eigen::VectorXd::Zero(bones);
+  new_multiplier_ = Eigen::VectorXd::Zero(bones);
+  hessian_ = Eigen::MatrixXd::Identity(n, n);
+  hessian_ldlt_ = Eigen::LDLT<Eigen::MatrixXd>(n);
+  jacobian_ = Eigen::MatrixXd::Zero(bones, n);
+  solved_jacobian_ = Eigen::MatrixXd::Zero(n, bones);
+  schur_ = Eigen::MatrixXd::Identity(bones, bones);
+  schur_ldlt_ = Eigen::LDLT<Eigen::MatrixXd>(bones);
+  gradient_ = Eigen::VectorXd::Zero(n);
+  solved_gradient_ = Eigen::VectorXd::Zero(n);
+  step_ = Eigen::VectorXd::Zero(n);
+  rhs_ = Eigen::VectorXd::Zero(bones);
+  system_ = Eigen::MatrixXd::Identity(bones, bones);
+  system_ldlt_ = Eigen::LDLT<Eigen::MatrixXd>(bones);
+  correction_multiplier_ = Eigen::VectorXd::Zero(bones);
+  if (options_.compute_constrained_covariance) {
+    gain_rows_ = Eigen::MatrixXd::Zero(bones, n);
+    solved_rows_ = Eigen::MatrixXd::Zero(bones, n);
+    constrained_covariance_ = Eigen::MatrixXd::Zero(n, n);
+  }
+}
+
+const Eigen::Matrix3d& BoneProjection::Covariance(absl::Span<const Eigen::Matrix3d> covariances_m2,
+                                                  int joint) const {
+  return options_.weighting == Weighting::kEqual ? identity_ : covariances_m2[joint];
+}
+
+int BoneProjection::ActiveCount() const {
+  return static_cast<int>(std::count(active_.begin(), active_.end(), 1));
+}
+
+void BoneProjection::PrepareWeights(absl::Span<const Eigen::Matrix3d> covariances_m2) {
+  for (int j = 0; j < joint_count_; ++j) {
+    usable_[j] = estimate_.col(j).allFinite();
+    if (options_.weighting == Weighting::kEqual || !usable_[j]) continue;
+    if (!covariances_m2[j].allFinite()) {
+      usable_[j] = 0;
+      continue;
+    }
+    const Eigen::LLT<Eigen::Matrix3d> llt(covariances_m2[j]);
+    if (llt.info() != Eigen::Success) {
+      usable_[j] = 0;
+      continue;
+    }
+    precision_[j] = llt.solve(Eigen::Matrix3d::Identity());  // W_j = P_j⁻¹, once per frame
+  }
+}
+
+double BoneProjection::Linearise(const Eigen::Ref<const Eigen::VectorXd>& reference_m) {
+  std::fill(in_system_.begin(), in_system_.end(), 0);
+  double worst_m = 0.0;
+  for (int m = 0; m < bone_count(); ++m) {
+    active_[m] = 0;
+    violation_[m] = 0.0;
+    const int a = parent_[m];
+    const int b = child_[m];
+    if (std::isnan(reference_m[m]) || !usable_[a] || !usable_[b]) continue;
+    const Eigen::Vector3d difference = x_.col(a) - x_.col(b);
+    const double length = difference.norm();
+    if (!std::isfinite(length) || length < kMinBoneLengthM) continue;
+    length_[m] = length;                      // (P1) ℓ_m
+    direction_.col(m) = difference / length;  // (P1) e_m
+    violation_[m] = length - reference_m[m];  // c_m(x_k)
+    active_[m] = 1;
+    in_system_[a] = 1;
+    in_system_[b] = 1;
+    worst_m = std::max(worst_m, std::abs(violation_[m]));
+  }
+  return worst_m;
+}
+
+void BoneProjection::AssembleHessian(bool with_curvature, double tau) {
+  hessian_.setZero();
+  for (int j = 0; j < joint_count_; ++j) {
+    // Joints outside the system keep a unit block: their step is 0.
+    hessian_.block<3, 3>(3 * j, 3 * j) = in_system_[j] ? precision_[j] : identity_;
+  }
+  for (int m = 0; m < bone_count(); ++m) {
+    if (!active_[m]) continue;
+    const Eigen::Vector3d e = direction_.col(m);
+    const Eigen::Matrix3d along = e * e.transpose();
+    Eigen::Matrix3d block = tau * along;  // τ J_mᵀ J_m
+    if (with_curvature) {
+      block += (multiplier_[m] / length_[m]) * (Eigen::Matrix3d::Identity() - along);  // (P2)
+    }
+    const int a = 3 * parent_[m];
+    const int b = 3 * child_[m];
+    hessian_.block<3, 3>(a, a) += block;
+    hessian_.block<3, 3>(b, b) += block;
+    hessian_.block<3, 3>(a, b) -= block;
+    hessian_.block<3, 3>(b, a) -= block;
+  }
+}
+
+bool BoneProjection::SolveStep(double tau) {
+  for (int j = 0; j < joint_count_; ++j) {
+    gradient_.segment<3>(3 * j) =
+        in_system_[j] ? Eigen::Vector3d(precision_[j] * (x_.col(j) - estimate_.col(j)))
+                      : Eigen::Vector3d::Zero();  // g = W (x_k − x̂)
+  }
+  jacobian_.setZero();
+  for (int m = 0; m < bone_count(); ++m) {
+    if (!active_[m]) continue;
+    jacobian_.block<1, 3>(m, 3 * parent_[m]) = direction_.col(m).transpose();
+    jacobian_.block<1, 3>(m, 3 * child_[m]) = -direction_.col(m).transpose();
+  }
+  // (P3) by the Schur complement: S λ' = c − J H⁻¹ g, Δ = −H⁻¹ (g + Jᵀ λ').
+  solved_jacobian_ = hessian_ldlt_.solve(jacobian_.transpose());
+  schur_.noalias() = jacobian_ * solved_jacobian_;
+  for (int m = 0; m < bone_count(); ++m) {
+    if (!active_[m]) schur_(m, m) = 1.0;  // left-out bone: λ_m = 0
+  }
+  solved_gradient_ = hessian_ldlt_.solve(gradient_);
+  rhs_ = violation_;
+  rhs_.noalias() -= jacobian_ * solved_gradient_;
+  schur_ldlt_.compute(schur_);
+  new_multiplier_ = schur_ldlt_.solve(rhs_);
+  step_ = -solved_gradient_;
+  step_.noalias() -= solved_jacobian_ * new_multiplier_;
+  // With H + τ JᵀJ the step is the same and λ' = λ⁺ + τ c.
+  new_multiplier_ -= tau * violation_;
+  return schur_ldlt_.info() == Eigen::Success && step_.allFinite() && new_multiplier_.allFinite();
+}
+
+double BoneProjection::Merit(const Eigen::Ref<const Eigen::VectorXd>& reference_m,
+                             double rho) const {
+  double quadratic = 0.0;
+  for (int j = 0; j < joint_count_; ++j) {
+    if (!in_system_[j]) continue;
+    const Eigen::Vector3d r = trial_.col(j) - estimate_.col(j);
+    quadratic += r.dot(precision_[j] * r);
+  }
+  double violation_sum = 0.0;
+  for (int m = 0; m < bone_count(); ++m) {
+    if (!active_[m]) continue;
+    violation_sum +=
+        std::abs((trial_.col(parent_[m]) - trial_.col(child_[m])).norm() - reference_m[m]);
+  }
+  return 0.5 * quadratic + rho * violation_sum;  // (P4) φ
+}
+
+void BoneProjection::AssembleProjectionSystem(absl::Span<const Eigen::Matrix3d> covariances_m2) {
+  // A_mn = Σ_j s_m^j s_n^j e_mᵀ V_j e_n over the joints j that bones m and n
+  // share (J has two 3-blocks per row, so only neighbours couple).
+  system_.setZero();
+  for (int j = 0; j < joint_count_; ++j) {
+    if (!in_system_[j]) continue;
+    const Eigen::Matrix3d& covariance = Covariance(covariances_m2, j);
+    for (int p = incidence_begin_[j]; p < incidence_begin_[j + 1]; ++p) {
+      const Incidence& first = incidence_[p];
+      if (!active_[first.bone]) continue;
+      const Eigen::Vector3d weighted = covariance * direction_.col(first.bone);  // V_j e_m
+      for (int q = incidence_begin_[j]; q < incidence_begin_[j + 1]; ++q) {
+        const Incidence& second = incidence_[q];
+        if (!active_[second.bone]) continue;
+        system_(second.bone, first.bone) +=
+            first.sign * second.sign * direction_.col(second.bone).dot(weighted);
+      }
+    }
+  }
+  for (int m = 0; m < bone_count(); ++m) {
+    if (!active_[m]) system_(m, m) = 1.0;
+  }
+}
+
+void BoneProjection::AddSecondOrderCorrection(
+    absl::Span<const Eigen::Matrix3d> covariances_m2,
+    const Eigen::Ref<const Eigen::VectorXd>& reference_m) {
+  AssembleProjectionSystem(covariances_m2);
+  for (int m = 0; m < bone_count(); ++m) {
+    rhs_[m] = active_[m] ? (trial_.col(parent_[m]) - trial_.col(child_[m])).norm() - reference_m[m]
+                         : 0.0;  // c(x_k + Δ)
+  }
+  system_ldlt_.compute(system_);
+  correction_multiplier_ = system_ldlt_.solve(rhs_);
+  if (system_ldlt_.info() != Eigen::Success || !correction_multiplier_.allFinite()) return;
+  for (int j = 0; j < joint_count_; ++j) {
+    if (!in_system_[j]) continue;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();  // (Jᵀ μ)_j
+    for (int p = incidence_begin_[j]; p < incidence_begin_[j + 1]; ++p) {
+      const Incidence& incidence = incidence_[p];
+      if (active_[incidence.bone]) {
+        sum += incidence.sign * correction_multiplier_[incidence.bone] *
+               direction_.col(incidence.bone);
+      }
+    }
+    trial_.col(j) -= Covariance(covariances_m2, j) * sum;  // Δ_soc = −V Jᵀ A⁻¹ c(x_k + Δ)
+  }
+}
+
+BoneProjection::Summary BoneProjection::Project(
+    const motion::Positions& estimate_m, absl::Span<const Eigen::Matrix3d> covariances_m2,
+    const Eigen::Ref<const Eigen::VectorXd>& reference_m, motion::Positions* projected_m) {
+  assert(estimate_m.cols() == joint_count_);
+  assert(reference_m.size() == bone_count());
+  assert(options_.weighting == Weighting::kEqual ||
+         static_cast<int>(covariances_m2.size()) == joint_count_);
+  estimate_ = estimate_m;  // copied first: projected_m may be estimate_m
+  x_ = estimate_;          // x_0 = x̂
+  PrepareWeights(covariances_m2);
+  multiplier_.setZero();  // λ_0 = 0: the first step is Gauss–Newton
+
+  Summary summary;
+  double violation_m = Linearise(reference_m);
+  summary.initial_violation_m = violation_m;
+  if (ActiveCount() == 0) {
+    summary.termination = TerminationReason::kNoConstraints;
+  } else {
+    double rho = 0.0;          // (P4) penalty, never decreased
+    double last_step_m = 0.0;  // ‖Δ‖∞ of the last accepted step
+    while (true) {
+      if (violation_m < options_.tolerance_m &&
+          (summary.iterations == 0 || last_step_m < options_.tolerance_m)) {
+        summary.termination = TerminationReason::kConverged;
+        break;
+      }
+      if (summary.iterations == options_.max_iterations) {
+        summary.termination = TerminationReason::kMaxIterations;
+        break;
+      }
+      // (P2): H = W on the first step, W + Σ λ ∇²c after; convexified or
+      // Gauss–Newton when not positive definite.
+      bool gauss_newton = summary.iterations == 0;
+      double tau = 0.0;
+      AssembleHessian(!gauss_newton, 0.0);
+      hessian_ldlt_.compute(hessian_);
+      if (!PositiveDefinite(hessian_ldlt_)) {
+        double scale = 0.0;
+        for (int j = 0; j < joint_count_; ++j) {
+          if (in_system_[j]) scale = std::max(scale, precision_[j].diagonal().maxCoeff());
+        }
+        tau = scale;
+        for (int attempt = 0; attempt < kConvexifyTries; ++attempt, tau *= 10.0) {
+          AssembleHessian(true, tau);
+          hessian_ldlt_.compute(hessian_);
+          if (PositiveDefinite(hessian_ldlt_)) break;
+        }
+        if (!PositiveDefinite(hessian_ldlt_)) {
+          gauss_newton = true;
+          tau = 0.0;
+          AssembleHessian(false, 0.0);
+          hessian_ldlt_.compute(hessian_);
+        }
+      }
+      if (gauss_newton) ++summary.gauss_newton_steps;
+      if (!SolveStep(tau)) {
+        summary.termination = TerminationReason::kSingularSystem;
+        x_ = estimate_;
+        std::fill(active_.begin(), active_.end(), 0);
+        violation_m = summary.initial_violation_m;
+        break;
+      }
+
+      // (P4) line search on φ: full step, then its second-order correction,
+      // then halving.
+      rho = std::max(rho, 2.0 * new_multiplier_.cwiseAbs().maxCoeff());
+      const double violation_sum = violation_.cwiseAbs().sum();
+      double quadratic = 0.0;
+      for (int j = 0; j < joint_count_; ++j) {
+        if (in_system_[j])
+          quadratic += (x_.col(j) - estimate_.col(j)).dot(gradient_.segment<3>(3 * j));
+      }
+      const double merit = 0.5 * quadratic + rho * violation_sum;
+      const double slope = std::min(0.0, gradient_.dot(step_) - rho * violation_sum);
+      const Eigen::Map<const Eigen::Matrix3Xd> step(step_.data(), 3, joint_count_);
+      double alpha = 1.0;
+      trial_ = x_ + step;
+      bool accepted = Merit(reference_m, rho) <= merit + kArmijo * slope;
+      if (!accepted) {
+        AddSecondOrderCorrection(covariances_m2, reference_m);
+        accepted = Merit(reference_m, rho) <= merit + kArmijo * slope;
+      }
+      for (int halving = 0; !accepted && halving < kMaxHalvings; ++halving) {
+        alpha *= 0.5;
+        trial_ = x_ + alpha * step;
+        accepted = Merit(reference_m, rho) <= merit + kArmijo * alpha * slope;
+      }
+      // Not accepted after every halving: take the shortest step tried.
+      multiplier_ += alpha * (new_multiplier_ - multiplier_);
+      last_step_m = 0.0;
+      for (int j = 0; j < joint_count_; ++j) {
+        if (in_system_[j]) {
+          last_step_m = std::max(last_step_m, (trial_.col(j) - x_.col(j)).cwiseAbs().maxCoeff());
+        }
+      }
+      x_ = trial_;
+      ++summary.iterations;
+      violation_m = Linearise(reference_m);
+    }
+  }
+  summary.final_violation_m = violation_m;
+  summary.constrained_bones = ActiveCount();
+  if (options_.compute_constrained_covariance) ComputeConstrainedCovariance(covariances_m2);
+  *projected_m = x_;
+  return summary;
+}
+
+void BoneProjection::ComputeConstrainedCovariance(
+    absl::Span<const Eigen::Matrix3d> covariances_m2) {
+  // (P5) at the result: A = J P Jᵀ, G = J P, P̃ = P − Gᵀ A⁻¹ G.
+  constrained_covariance_.setZero();
+  for (int j = 0; j < joint_count_; ++j) {
+    constrained_covariance_.block<3, 3>(3 * j, 3 * j) = covariances_m2[j];
+  }
+  if (ActiveCount() == 0) return;
+  AssembleProjectionSystem(covariances_m2);
+  gain_rows_.setZero();
+  for (int m = 0; m < bone_count(); ++m) {
+    if (!active_[m]) continue;
+    const int a = parent_[m];
+    const int b = child_[m];
+    gain_rows_.block<1, 3>(m, 3 * a) = (covariances_m2[a] * direction_.col(m)).transpose();
+    gain_rows_.block<1, 3>(m, 3 * b) = -(covariances_m2[b] * direction_.col(m)).transpose();
+  }
+  system_ldlt_.compute(system_);
+  solved_rows_ = system_ldlt_.solve(gain_rows_);
+  if (system_ldlt_.info() != Eigen::Success || !solved_rows_.allFinite()) return;  // keep P
+  constrained_covariance_.noalias() -= gain_rows_.transpose() * solved_rows_;
+}
+
+}  // namespace mocap::optimise

@@ -1,0 +1,154 @@
+// DifferentialEvolution is the classic DE/rand/1/bin minimiser of Storn and
+// Price (1997) over a box-free or box-bounded R^D, with a population that the
+// caller may carry from one problem to the next (the paper's TKF-DE carries it
+// from frame to frame).
+//
+// Per generation, for every target x_i (i = 1..NP), with r1, r2, r3 distinct
+// and ≠ i drawn uniformly from the population (algorithms.md §3.2):
+//
+//   (22) v   = x_r1 + F·(x_r2 − x_r3)          mutation, the canonical difference
+//                                               form: the paper's printed sum
+//                                               C_n3 + F·(C_n1 + C_n2) is a typo
+//        u_j = v_j if (U_j < CR or j = j_rand) else x_i,j      binomial crossover
+//        x_i ← u if f(u) ≤ f(x_i)                              greedy selection
+//
+// Generations are "deferred" as in Storn's reference code: every trial of a
+// generation is built from the previous generation, then all replace at once.
+// Draws are made from the engine's raw output (no <random> distributions), so
+// a seed gives the same run with any standard library; U_j uses 32 bits.
+// The population size, F and CR are fixed (no dithering, no adaptation).
+// The minimised objective f is any callable; the paper maximises the fitness
+// FV = 1/(S + 1) (eq. 24), which is strictly decreasing in S ≥ 0, so
+// minimising S selects exactly the same members as maximising FV.
+//
+// Stopping (eq. 25 read as algorithms.md §3.4): stop when the best objective
+// has improved by no more than η over G_stall consecutive generations, or at
+// the generation cap. η is measured on f (for f = S, in metres); an
+// improvement ΔS changes FV by ΔS/((S+1)(S'+1)), the same to first order near
+// S = 0.
+//
+// No heap allocation after Create: the population and the next generation
+// (D × NP, Eigen) and every buffer Run needs are sized once. Run itself
+// allocates nothing when the objective does not (tested with
+// EIGEN_RUNTIME_NO_MALLOC).
+//
+//   absl::StatusOr<DifferentialEvolution> de = DifferentialEvolution::Create(/*dimension=*/3, {});
+//   de->InitialiseUniform(Eigen::Vector3d::Constant(-5), Eigen::Vector3d::Constant(5), rng);
+//   const DifferentialEvolution::Summary& s = de->Run([](const auto& x) { return x.squaredNorm();
+//   }, rng);
+#ifndef MOCAP_CORE_OPTIMISE_DIFFERENTIAL_EVOLUTION_H_
+#define MOCAP_CORE_OPTIMISE_DIFFERENTIAL_EVOLUTION_H_
+
+#include <limits>
+#include <random>
+
+#include "Eigen/Core"
+#include "absl/functional/function_ref.h"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/types/span.h"
+
+namespace mocap::optimise {
+
+// What to do with a trial component that leaves the box set by SetBounds.
+enum class BoundsHandling {
+  kNone,              // no bounds: trial vectors may go anywhere
+  kRedrawUniform,     // re-draw the component uniformly inside [lower, upper] (scipy)
+  kMidpointToParent,  // (bound + parent component)/2, the JADE / L-SHADE rule
+};
+
+class DifferentialEvolution final {
+ public:
+  // The minimised objective: one candidate (a population column, length D) to
+  // a value; NaN counts as +∞ (never selected).
+  using Objective = absl::FunctionRef<double(const Eigen::Ref<const Eigen::VectorXd>&)>;
+
+  struct Options {
+    int population_size = 50;     // NP, members (≥ 4: the target and r1, r2, r3 differ)
+    double scale_factor = 0.5;    // F in (0, 2], mutation step on the difference vector
+    double crossover_rate = 0.9;  // CR in [0, 1], chance a component comes from the mutant
+    int max_generations = 200;    // generation cap (≥ 0; 0 only evaluates the population)
+    double stall_tolerance = 0.0;  // η ≥ 0, in the objective's unit: a stall is an improvement ≤ η
+    int stall_generations = 20;  // G_stall ≥ 0, window of the stall test; 0 disables it
+    // Stop as soon as the best objective is ≤ this value; −∞ disables the test.
+    double objective_target = -std::numeric_limits<double>::infinity();
+    BoundsHandling bounds_handling = BoundsHandling::kNone;  // see SetBounds
+
+    // INVALID_ARGUMENT naming the first field out of its range.
+    absl::Status Validate() const;
+  };
+
+  enum class TerminationReason {
+    kStalled,         // generations ≥ G_stall and best[g − G_stall] − best[g] ≤ η
+    kMaxGenerations,  // generations == max_generations
+    kTargetReached,   // best objective ≤ objective_target
+  };
+
+  struct Summary {
+    Eigen::VectorXd best;  // the best member after the run, length D
+    double best_objective = std::numeric_limits<double>::infinity();          // f(best)
+    double initial_best_objective = std::numeric_limits<double>::infinity();  // before generation 1
+    int best_index = -1;  // its column in population()
+    int generations = 0;  // generations run
+    int evaluations = 0;  // objective calls, NP + NP·generations
+    TerminationReason termination = TerminationReason::kMaxGenerations;
+  };
+
+  // Copyable and movable: copying duplicates the population (a checkpoint).
+  // INVALID_ARGUMENT when dimension < 1 or the options are invalid.
+  static absl::StatusOr<DifferentialEvolution> Create(int dimension, const Options& options);
+
+  int dimension() const { return static_cast<int>(population_.rows()); }
+  int population_size() const { return static_cast<int>(population_.cols()); }
+  const Options& options() const { return options_; }
+
+  // The population, one member per column (D × NP). Write into it to start
+  // Run from members of your own, e.g. the last frame's population.
+  const Eigen::MatrixXd& population() const { return population_; }
+  Eigen::Ref<Eigen::MatrixXd> mutable_population() { return population_; }
+
+  // (27) TKF_G-DE: every member drawn joint by joint, block j (rows 3j..3j+2)
+  // x_j = χ_j + L_j ξ with L_j L_jᵀ = P_j (3×3 Cholesky; a positive
+  // semi-definite P_j falls back to its symmetric square root, a non-finite
+  // one to L_j = 0) and ξ ~ N(0, I3). mean has length D = 3·covariances.size().
+  void InitialiseGaussian(const Eigen::Ref<const Eigen::VectorXd>& mean,
+                          absl::Span<const Eigen::Matrix3d> covariances, std::mt19937_64& rng);
+
+  // (21), (28) TKF_U-DE: every component uniform in [lower_j, upper_j].
+  void InitialiseUniform(const Eigen::Ref<const Eigen::VectorXd>& lower,
+                         const Eigen::Ref<const Eigen::VectorXd>& upper, std::mt19937_64& rng);
+
+  // The box that bounds_handling enforces on trial vectors (length D,
+  // lower ≤ upper, ±∞ allowed: an infinite side is never violated; a re-draw
+  // against a half-infinite box uses the midpoint rule). INVALID_ARGUMENT on a
+  // wrong length, NaN or lower > upper; the old box is kept then.
+  absl::Status SetBounds(const Eigen::Ref<const Eigen::VectorXd>& lower,
+                         const Eigen::Ref<const Eigen::VectorXd>& upper);
+  void ClearBounds();
+
+  // Evaluates the whole population, then runs generations until a stopping
+  // test holds. Every draw comes from rng. The returned summary lives in this
+  // object until the next Run (copy it to keep it; the copy allocates).
+  const Summary& Run(Objective objective, std::mt19937_64& rng);
+  const Summary& summary() const { return summary_; }
+
+ private:
+  DifferentialEvolution(int dimension, const Options& options);
+
+  // Replaces trial component j that left the box (bounds_handling).
+  double Repair(int j, double trial, double parent, std::mt19937_64& rng) const;
+
+  Options options_;
+  Eigen::MatrixXd population_;    // D × NP, current generation
+  Eigen::MatrixXd next_;          // D × NP, the generation being built
+  Eigen::VectorXd cost_;          // NP, f of each current member
+  Eigen::VectorXd next_cost_;     // NP
+  Eigen::VectorXd lower_;         // D, box for bounds_handling
+  Eigen::VectorXd upper_;         // D
+  Eigen::VectorXd best_history_;  // G_stall + 1, ring buffer of the best objective per generation
+  Summary summary_;
+};
+
+}  // namespace mocap::optimise
+
+#endif  // MOCAP_CORE_OPTIMISE_DIFFERENTIAL_EVOLUTION_H_
