@@ -14,6 +14,7 @@ struct Command {
 int RunConvert(int argc, char** argv);  // convert_command.cc
 int RunEval(int argc, char** argv);     // eval_command.cc
 int RunTune(int argc, char** argv);     // tune_command.cc
+int RunStream(int argc, char** argv);   // stream_command.cc
 
 }  // namespace mocap::cli
 

@@ -14,6 +14,8 @@ const std::vector<Command>& Commands() {
       {"convert", "loads a recording spec, optionally adds noise, writes CSV/TRC", RunConvert},
       {"eval", "evaluates methods offline against the truth (the paper's tables)", RunEval},
       {"tune", "searches method parameters on named clips, writes a --params file", RunTune},
+      {"stream", "streams a recording through mocap-refine-server, reports latency and errors",
+       RunStream},
   };
   return *kCommands;
 }

@@ -19,7 +19,8 @@ const std::vector<std::string>& Params::Keys() {
       "process_noise",   "measurement_sigma_m", "velocity_window_frames", "band_margin_sigmas",
       "bone_window_frames", "population_size",  "max_generations",        "scale_factor",
       "crossover_rate",  "min_cutoff_hz",       "beta",                   "derivative_cutoff_hz",
-      "cutoff_hz"};
+      "cutoff_hz",       "projection_feedback", "debias_bone_lengths", "filter_method",
+      "projection_tolerance_m", "projection_fast_iterations", "projection_accept_violation_m"};
   return *kKeys;
 }
 
@@ -49,6 +50,21 @@ absl::Status ApplyParam(const std::string& key, double value, pipeline::Options&
     options.one_euro.beta = value;
   } else if (key == "derivative_cutoff_hz") {
     options.one_euro.derivative_cutoff_hz = value;
+  } else if (key == "projection_feedback") {
+    options.projection_feedback = value != 0.0;
+  } else if (key == "debias_bone_lengths") {
+    options.debias_bone_lengths = value != 0.0;
+  } else if (key == "projection_tolerance_m") {
+    options.projection.tolerance_m = value;
+  } else if (key == "projection_fast_iterations") {
+    options.projection.fast_iterations = static_cast<int>(std::lround(value));
+  } else if (key == "projection_accept_violation_m") {
+    options.projection.accept_violation_m = value;
+  } else if (key == "filter_method") {
+    // 0 KF, 1 EKF, 2 UKF, 3 TKF: the filter of `default` and `offline`.
+    const int method = static_cast<int>(std::lround(value));
+    if (method < 0 || method > 3) return absl::InvalidArgumentError("filter_method is 0..3");
+    options.default_filter = static_cast<filters::FilterMethod>(method);
   } else if (key == "cutoff_hz") {
     if (butterworth != nullptr) butterworth->cutoff_hz = value;
   } else {

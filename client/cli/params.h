@@ -15,6 +15,8 @@
 //   population_size, max_generations, scale_factor, crossover_rate   DE
 //   min_cutoff_hz, beta, derivative_cutoff_hz                        One Euro
 //   cutoff_hz                                                        Butterworth
+//   projection_feedback, debias_bone_lengths (0 or 1), projection_tolerance_m,
+//   filter_method (0 KF, 1 EKF, 2 UKF, 3 TKF)                        default, offline
 #ifndef MOCAP_CLIENT_CLI_PARAMS_H_
 #define MOCAP_CLIENT_CLI_PARAMS_H_
 

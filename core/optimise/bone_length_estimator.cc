@@ -31,6 +31,9 @@ absl::Status BoneLengthEstimator::Options::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("window_s must be finite and >= 0, got ", window_s));
   }
+  if (!(gate_m > 0.0 && std::isfinite(gate_m))) {
+    return absl::InvalidArgumentError(absl::StrCat("gate_m must be finite and > 0, got ", gate_m));
+  }
   if (!(tracking_step_m > 0.0 && std::isfinite(tracking_step_m))) {
     return absl::InvalidArgumentError(
         absl::StrCat("tracking_step_m must be finite and > 0, got ", tracking_step_m));
@@ -66,6 +69,8 @@ BoneLengthEstimator::BoneLengthEstimator(const skeleton::Skeleton& skeleton, con
       count_(skeleton.bone_count(), 0),
       lengths_m_(Eigen::VectorXd::Constant(skeleton.bone_count(),
                                            std::numeric_limits<double>::quiet_NaN())),
+      sum_squared_m2_(Eigen::VectorXd::Zero(skeleton.bone_count())),
+      sum_count_(skeleton.bone_count(), 0),
       scratch_(Eigen::VectorXd::Zero(window)),
       present_(skeleton.joint_count(), 0) {
   for (const skeleton::Bone& bone : skeleton.bones()) {
@@ -76,19 +81,31 @@ BoneLengthEstimator::BoneLengthEstimator(const skeleton::Skeleton& skeleton, con
 
 void BoneLengthEstimator::Reset() {
   std::fill(count_.begin(), count_.end(), 0);
+  sum_squared_m2_.setZero();
+  std::fill(sum_count_.begin(), sum_count_.end(), 0);
   lengths_m_.setConstant(std::numeric_limits<double>::quiet_NaN());
   calibrated_bones_ = 0;
 }
 
-void BoneLengthEstimator::AddBone(int bone, double length_m) {
+void BoneLengthEstimator::AddBone(int bone, double squared_m2) {
+  const double length_m = std::sqrt(std::max(squared_m2, 0.0));
   const int window = window_frames();
   if (count_[bone] < window) {
+    sum_squared_m2_[bone] += squared_m2;
+    ++sum_count_[bone];
     window_m_(count_[bone], bone) = length_m;
     if (++count_[bone] == window) {
       scratch_ = window_m_.col(bone);
       lengths_m_[bone] = MedianInPlace(scratch_.data(), window);  // (E1)
       ++calibrated_bones_;
     }
+    return;
+  }
+  if (options_.after_calibration == AfterCalibration::kRunningMean) {
+    if (std::abs(length_m - lengths_m_[bone]) > options_.gate_m) return;
+    sum_squared_m2_[bone] += squared_m2;
+    ++sum_count_[bone];
+    lengths_m_[bone] = std::sqrt(std::max(sum_squared_m2_[bone] / sum_count_[bone], 0.0));  // (E3)
     return;
   }
   if (options_.after_calibration == AfterCalibration::kTrackMedian) {
@@ -103,7 +120,19 @@ void BoneLengthEstimator::Add(const motion::Positions& positions_m) {
   for (int m = 0; m < bone_count(); ++m) {
     const Eigen::Vector3d difference = positions_m.col(parent_[m]) - positions_m.col(child_[m]);
     if (!difference.allFinite()) continue;  // a joint of this bone is missing
-    AddBone(m, difference.norm());
+    AddBone(m, difference.squaredNorm());
+  }
+}
+
+void BoneLengthEstimator::Add(const motion::Positions& positions_m,
+                              absl::Span<const Eigen::Matrix3d> covariances_m2) {
+  assert(positions_m.cols() == joint_count_);
+  assert(static_cast<int>(covariances_m2.size()) == joint_count_);
+  for (int m = 0; m < bone_count(); ++m) {
+    const Eigen::Vector3d difference = positions_m.col(parent_[m]) - positions_m.col(child_[m]);
+    if (!difference.allFinite()) continue;
+    const double bias_m2 = covariances_m2[parent_[m]].trace() + covariances_m2[child_[m]].trace();
+    AddBone(m, difference.squaredNorm() - bias_m2);
   }
 }
 
@@ -116,7 +145,7 @@ void BoneLengthEstimator::Add(const motion::Frame& frame) {
   }
   for (int m = 0; m < bone_count(); ++m) {
     if (!present_[parent_[m]] || !present_[child_[m]]) continue;
-    AddBone(m, (frame.positions_m.col(parent_[m]) - frame.positions_m.col(child_[m])).norm());
+    AddBone(m, (frame.positions_m.col(parent_[m]) - frame.positions_m.col(child_[m])).squaredNorm());
   }
 }
 

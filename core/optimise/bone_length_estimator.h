@@ -16,7 +16,17 @@
 //   (E2) L̄_m ← L̄_m + δ · sign(L_m(k) − L̄_m)      (δ = tracking_step_m per frame)
 //
 // whose fixed point is the running median, so single outliers move it by at
-// most δ. The window is a fixed-capacity buffer (N × M) sized in Create; Add
+// most δ, or is the running mean of every gated sample since the start
+//
+//   (E3) L̄_m = sqrt( Σ_k s_m(k) / n_m ),  over frames with |sqrt(s_m(k)) − L̄_m| ≤ gate_m
+//
+// which keeps converging for as long as the session lasts.
+//
+// Noise biases lengths upwards: for joint estimates x_a + e_a, x_b + e_b with
+// independent errors of covariances P_a, P_b, E‖x_a + e_a − x_b − e_b‖² =
+// L² + tr(P_a + P_b). Add with covariances therefore uses the debiased squared
+// length s = ‖x_a − x_b‖² − tr(P_a + P_b) (clamped at 0) in place of L²; the
+// plain Add uses s = L². The window is a fixed-capacity buffer (N × M) sized in Create; Add
 // allocates nothing and the whole state is a copyable value (a checkpoint).
 //
 //   absl::StatusOr<BoneLengthEstimator> lengths = BoneLengthEstimator::Create(skeleton, {}, 30.0);
@@ -25,9 +35,11 @@
 #ifndef MOCAP_CORE_OPTIMISE_BONE_LENGTH_ESTIMATOR_H_
 #define MOCAP_CORE_OPTIMISE_BONE_LENGTH_ESTIMATOR_H_
 
+#include <cstdint>
 #include <vector>
 
 #include "Eigen/Core"
+#include "absl/types/span.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/motion/motion.h"
@@ -40,6 +52,7 @@ class BoneLengthEstimator final {
   enum class AfterCalibration {
     kFreeze,       // L̄_m stays the calibration median (E1)
     kTrackMedian,  // L̄_m moves by the median-tracking step (E2) every valid frame
+    kRunningMean,  // L̄_m is the gated running mean (E3) of every sample since the start
   };
 
   struct Options {
@@ -49,6 +62,7 @@ class BoneLengthEstimator final {
     double window_s = 0.0;
     AfterCalibration after_calibration = AfterCalibration::kFreeze;
     double tracking_step_m = 1e-4;  // δ > 0, metres per frame for kTrackMedian (3 mm/s at 30 Hz)
+    double gate_m = 0.1;  // > 0, metres: kRunningMean ignores samples this far from L̄_m
 
     // INVALID_ARGUMENT naming the first bad field.
     absl::Status Validate() const;
@@ -64,6 +78,9 @@ class BoneLengthEstimator final {
   // The same, and a joint with confidence ≤ 0 is missing too (an empty
   // confidence vector means every joint is present).
   void Add(const motion::Frame& frame);
+  // The same with each joint's error covariance (m², one per joint): the
+  // samples are the debiased squared lengths above.
+  void Add(const motion::Positions& positions_m, absl::Span<const Eigen::Matrix3d> covariances_m2);
   // Back to the state right after Create.
   void Reset();
 
@@ -80,7 +97,8 @@ class BoneLengthEstimator final {
  private:
   BoneLengthEstimator(const skeleton::Skeleton& skeleton, const Options& options, int window);
 
-  void AddBone(int bone, double length_m);
+  // One sample of bone m: its (debiased) squared length, m².
+  void AddBone(int bone, double squared_m2);
 
   Options options_;
   int joint_count_ = 0;
@@ -89,6 +107,8 @@ class BoneLengthEstimator final {
   Eigen::MatrixXd window_m_;   // N × M, the calibration lengths
   std::vector<int> count_;     // per bone: lengths in the window
   Eigen::VectorXd lengths_m_;  // L̄_m, NaN until calibrated
+  Eigen::VectorXd sum_squared_m2_;  // (E3) Σ s over the samples taken
+  std::vector<int64_t> sum_count_;  // (E3) n_m
   Eigen::VectorXd scratch_;    // N, the median's working copy
   std::vector<char> present_;  // per joint, for the frame being added
   int calibrated_bones_ = 0;

@@ -28,6 +28,10 @@ absl::Status BoneProjection::Options::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("tolerance_m must be finite and > 0, got ", tolerance_m));
   }
+  if (fast_iterations < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("fast_iterations must be >= 0, got ", fast_iterations));
+  }
   if (max_iterations < 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("max_iterations must be >= 1, got ", max_iterations));
@@ -262,6 +266,70 @@ void BoneProjection::AddSecondOrderCorrection(
   }
 }
 
+bool BoneProjection::FastGaussNewton(absl::Span<const Eigen::Matrix3d> covariances_m2,
+                                     const Eigen::Ref<const Eigen::VectorXd>& reference_m,
+                                     Summary& summary) {
+  double violation_m = summary.initial_violation_m;
+  for (int iteration = 0; iteration < options_.fast_iterations; ++iteration) {
+    // x_{k+1} = x̂ − V Jᵀ A⁻¹ [c(x_k) + J (x̂ − x_k)],  A = J V Jᵀ (algorithms.md §3.6),
+    // or with fast_restoration after the first step x_{k+1} = x_k − V Jᵀ A⁻¹ c(x_k).
+    const bool restoring = options_.fast_restoration && iteration > 0;
+    AssembleProjectionSystem(covariances_m2);
+    for (int m = 0; m < bone_count(); ++m) {
+      if (!active_[m]) {
+        rhs_[m] = 0.0;
+        continue;
+      }
+      if (restoring) {
+        rhs_[m] = violation_[m];  // c(x_k)
+        continue;
+      }
+      const Eigen::Vector3d offset = (estimate_.col(parent_[m]) - x_.col(parent_[m])) -
+                                     (estimate_.col(child_[m]) - x_.col(child_[m]));
+      rhs_[m] = violation_[m] + direction_.col(m).dot(offset);
+    }
+    system_ldlt_.compute(system_);
+    correction_multiplier_ = system_ldlt_.solve(rhs_);
+    if (system_ldlt_.info() != Eigen::Success || !correction_multiplier_.allFinite()) return false;
+    double step_m = 0.0;
+    for (int j = 0; j < joint_count_; ++j) {
+      if (!in_system_[j]) continue;
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();  // (Jᵀ μ)_j
+      for (int p = incidence_begin_[j]; p < incidence_begin_[j + 1]; ++p) {
+        const Incidence& incidence = incidence_[p];
+        if (active_[incidence.bone]) {
+          sum += incidence.sign * correction_multiplier_[incidence.bone] *
+                 direction_.col(incidence.bone);
+        }
+      }
+      const Eigen::Vector3d next =
+          (restoring ? Eigen::Vector3d(x_.col(j)) : Eigen::Vector3d(estimate_.col(j))) -
+          Covariance(covariances_m2, j) * sum;
+      step_m = std::max(step_m, (next - x_.col(j)).cwiseAbs().maxCoeff());
+      x_.col(j) = next;
+    }
+    ++summary.iterations;
+    ++summary.gauss_newton_steps;
+    violation_m = Linearise(reference_m);
+    if (restoring && violation_m < options_.tolerance_m) {
+      summary.termination = TerminationReason::kFeasible;
+      summary.final_violation_m = violation_m;
+      return true;
+    }
+    if (violation_m < options_.tolerance_m && step_m < options_.tolerance_m) {
+      summary.termination = TerminationReason::kConverged;
+      summary.final_violation_m = violation_m;
+      return true;
+    }
+  }
+  if (options_.accept_fast_result && violation_m < options_.accept_violation_m) {
+    summary.termination = TerminationReason::kMaxIterations;
+    summary.final_violation_m = violation_m;
+    return true;
+  }
+  return false;
+}
+
 BoneProjection::Summary BoneProjection::Project(
     const motion::Positions& estimate_m, absl::Span<const Eigen::Matrix3d> covariances_m2,
     const Eigen::Ref<const Eigen::VectorXd>& reference_m, motion::Positions* projected_m) {
@@ -279,7 +347,20 @@ BoneProjection::Summary BoneProjection::Project(
   summary.initial_violation_m = violation_m;
   if (ActiveCount() == 0) {
     summary.termination = TerminationReason::kNoConstraints;
+  } else if (summary.initial_violation_m >= options_.tolerance_m &&
+             FastGaussNewton(covariances_m2, reference_m, summary)) {
+    summary.constrained_bones = ActiveCount();
+    if (options_.compute_constrained_covariance) ComputeConstrainedCovariance(covariances_m2);
+    *projected_m = x_;
+    return summary;
   } else {
+    // The fast path did not converge: the SQP from x̂, counted on its own.
+    if (summary.iterations > 0) {
+      x_ = estimate_;
+      violation_m = Linearise(reference_m);
+      summary.iterations = 0;
+      summary.gauss_newton_steps = 0;
+    }
     double rho = 0.0;          // (P4) penalty, never decreased
     double last_step_m = 0.0;  // ‖Δ‖∞ of the last accepted step
     while (true) {

@@ -27,6 +27,10 @@
 //   * (P4) a backtracking line search on φ(x) = ½ (x − x̂)ᵀ W (x − x̂) + ρ ‖c(x)‖₁,
 //     ρ ≥ 2 ‖λ⁺‖∞, after trying the full step and its second-order correction
 //     Δ_soc = −W⁻¹ Jᵀ (J W⁻¹ Jᵀ)⁻¹ c(x_k + Δ) (against the Maratos effect).
+// Fast path first: up to fast_iterations plain Gauss–Newton steps of §3.6 on
+// the M×M system A = J V Jᵀ (V = W⁻¹, no 3J×3J factorisation); a pose near
+// the constraint set (the streaming case, where the previous frame was
+// projected) converges there in 2–4 steps. Otherwise the SQP starts from x̂.
 // It stops when ‖c‖∞ < tolerance_m and the last step moved no coordinate by
 // tolerance_m or more (or at once, when x̂ already has the lengths), or after
 // max_iterations. Optionally, the covariance of the constrained estimate
@@ -73,6 +77,18 @@ class BoneProjection final {
     // moved no coordinate by as much.
     double tolerance_m = 1e-6;
     int max_iterations = 50;  // ≥ 1, SQP steps (P3) at most; typically 3–10
+    int fast_iterations = 8;  // ≥ 0, Gauss–Newton steps of the fast path; 0 = SQP only
+    // Keep the fast path's last iterate when it has not converged but every
+    // |c_m| < accept_violation_m (an approximate projection; termination
+    // kMaxIterations), instead of running the exact SQP: for streaming, where
+    // the next frame goes on from it.
+    bool accept_fast_result = false;
+    double accept_violation_m = 0.005;  // > 0, metres
+    // Fast path after its first (Gauss–Newton) step: Newton steps on the
+    // constraints alone, x_{k+1} = x_k − V Jᵀ (J V Jᵀ)⁻¹ c(x_k), which converge
+    // quadratically onto the bone lengths at a point within second order (in
+    // the first step's violation) of the optimum; termination kFeasible.
+    bool fast_restoration = false;
     // Also compute P̃ (P5); needs kCovariance (W = I has no covariance to constrain).
     bool compute_constrained_covariance = false;
 
@@ -82,6 +98,7 @@ class BoneProjection final {
 
   enum class TerminationReason {
     kConverged,       // ‖c(x)‖∞ < tolerance_m and the last step's ‖Δ‖∞ < tolerance_m
+    kFeasible,        // fast_restoration: ‖c(x)‖∞ < tolerance_m, near (not at) the optimum
     kMaxIterations,   // max_iterations steps taken without converging
     kNoConstraints,   // no bone constrained (all NaN, missing or degenerate): x = x̂
     kSingularSystem,  // (P3) gave a non-finite step: x = x̂
@@ -144,6 +161,10 @@ class BoneProjection final {
   // (P4) φ at trial_.
   double Merit(const Eigen::Ref<const Eigen::VectorXd>& reference_m, double rho) const;
   // Δ_soc for trial_ (added to it): −V Jᵀ (J V Jᵀ)⁻¹ c(trial_), J at x_.
+  // The fast path; true when it converged (x_ is the result, summary filled).
+  // Also fills summary on an accepted approximate result (accept_fast_result).
+  bool FastGaussNewton(absl::Span<const Eigen::Matrix3d> covariances_m2,
+                       const Eigen::Ref<const Eigen::VectorXd>& reference_m, Summary& summary);
   void AddSecondOrderCorrection(absl::Span<const Eigen::Matrix3d> covariances_m2,
                                 const Eigen::Ref<const Eigen::VectorXd>& reference_m);
   // A = J V Jᵀ (V_j = P_j or I) into system_, unit rows for left-out bones.

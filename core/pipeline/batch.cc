@@ -79,6 +79,7 @@ absl::StatusOr<std::vector<RefinedFrame>> Offline(const motion::Recording& recor
   options.lag_ms = 0;
   if (absl::Status valid = options.Validate(skeleton); !valid.ok()) return valid;
   options.filter.model.nominal_rate_hz = options.nominal_rate_hz;
+  options.filter.method = options.default_filter;
   absl::StatusOr<filters::FilterBank> bank = filters::FilterBank::Create(J, options.filter);
   if (!bank.ok()) return bank.status();
   absl::StatusOr<optimise::BoneProjection> projection =
@@ -117,7 +118,11 @@ absl::StatusOr<std::vector<RefinedFrame>> Offline(const motion::Recording& recor
                           : Eigen::Vector3d(estimate.col(j));
     }
     if (options.bone_lengths == BoneLengthSource::kFromRaw) raw_poses.push_back(masked);
-    estimator->Add(masked);
+    if (options.debias_bone_lengths && options.bone_lengths == BoneLengthSource::kFromFilter) {
+      estimator->Add(masked, covariances);
+    } else {
+      estimator->Add(masked);
+    }
     const Eigen::VectorXd& reference =
         options.bone_lengths == BoneLengthSource::kGiven ? given : estimator->lengths_m();
     if (options.projection_feedback && reference.array().isFinite().any() &&
@@ -171,6 +176,12 @@ absl::StatusOr<std::vector<RefinedFrame>> Offline(const motion::Recording& recor
 }
 
 }  // namespace
+
+Options DefaultOfflineStreamingOptions() {
+  Options options = DefaultOptions({Method::kDefault, BoneLengthSource::kFromFilter});
+  options.projection_feedback = false;
+  return options;
+}
 
 absl::StatusOr<std::vector<RefinedFrame>> RefineRecording(const motion::Recording& recording,
                                                           const Options& options) {

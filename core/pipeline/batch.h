@@ -37,11 +37,16 @@ enum class OfflineMethod {
   kButterworth,  // peer zero-phase Butterworth
 };
 
+// The stage options `offline` runs with: those of `default`, except that the
+// forward pass does not feed the projection back (the RTS pass needs the
+// filter's own estimates; feeding back cost 60% of the gain, docs/methods.md).
+Options DefaultOfflineStreamingOptions();
+
 struct OfflineOptions {
   OfflineMethod method = OfflineMethod::kOffline;
   // Filter, projection, bone-length and angle options (method and lag are
   // ignored): DefaultOptions of `default` unless set.
-  Options streaming = DefaultOptions({Method::kDefault, BoneLengthSource::kFromFilter});
+  Options streaming = DefaultOfflineStreamingOptions();
   filters::ButterworthFilter::Options butterworth;
 };
 

@@ -121,6 +121,25 @@ Options DefaultOptions(MethodChoice choice) {
   options.evolution.stall_tolerance = 1e-5;
   options.evolution.scale_factor = 0.5;
   options.evolution.crossover_rate = 0.9;
+  if (choice.method == Method::kDefault) {
+    // Ours: lengths from debiased squared lengths, a running mean that keeps
+    // improving for the whole session.
+    options.debias_bone_lengths = true;
+    options.bone_estimator.after_calibration =
+        optimise::BoneLengthEstimator::AfterCalibration::kRunningMean;
+    // The projection's fast path: one Gauss–Newton step, then Newton steps
+    // onto the bone lengths (bone_projection.h, kFeasible); as accurate as the
+    // exact projection at filter-level noise (docs/methods.md) at a fraction of
+    // the cost. The exact SQP runs only when that fails.
+    options.projection.fast_restoration = true;
+    options.projection.fast_iterations = 8;
+    options.projection.tolerance_m = 1e-5;
+    // Far from the bone lengths (the frames right after they become known)
+    // the fast path may stop short; its iterate is kept when within 5 cm,
+    // and the feedback brings the next frames closer.
+    options.projection.accept_fast_result = true;
+    options.projection.accept_violation_m = 0.05;
+  }
   if (choice.method == Method::kTobitUniformDe) {
     options.evolution.bounds_handling = optimise::BoundsHandling::kRedrawUniform;
   }

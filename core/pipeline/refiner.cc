@@ -20,8 +20,10 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr int kMaxLagMs = 5000;
 
-filters::FilterMethod FilterMethodOf(Method method) {
-  switch (method) {
+filters::FilterMethod FilterMethodOf(const Options& options) {
+  switch (options.method) {
+    case Method::kDefault:
+      return options.default_filter;
     case Method::kKalman:
     case Method::kKalmanProjection:
       return filters::FilterMethod::kKalman;
@@ -143,6 +145,7 @@ struct Refiner::State {
   motion::Positions estimate_m;  // the stage's working pose
   motion::Positions masked_m;    // input with missing joints as NaN (bone estimator)
   std::vector<Eigen::Matrix3d> covariances_m2;
+  std::vector<Eigen::Matrix3d> measurement_covariances_m2;  // R per joint
   // DE carried across frames: the last best pose and the χ it was found at.
   bool has_previous_best = false;
   Eigen::VectorXd previous_best;
@@ -193,7 +196,7 @@ absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options opt
   auto state = std::make_unique<State>();
   const int J = skeleton.joint_count();
   state->lag_frames = LagFrames(options);
-  options.filter.method = FilterMethodOf(options.method);
+  options.filter.method = FilterMethodOf(options);
   options.filter.model.nominal_rate_hz = options.nominal_rate_hz;
   options.one_euro.nominal_rate_hz = options.nominal_rate_hz;
 
@@ -259,6 +262,8 @@ absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options opt
   state->estimate_m = motion::Positions::Zero(3, J);
   state->masked_m = motion::Positions::Zero(3, J);
   state->covariances_m2.assign(J, Eigen::Matrix3d::Identity());
+  state->measurement_covariances_m2.assign(
+      J, Eigen::Matrix3d(options.filter.measurement_noise.variances_m2.asDiagonal()));
   state->skeleton = std::move(skeleton);
   state->options = std::move(options);
   return Refiner(std::move(state));
@@ -422,7 +427,13 @@ absl::Status Refiner::Push(uint64_t sequence, const motion::Frame& frame,
         if (std::isfinite(s.masked_m(0, j))) s.masked_m.col(j) = s.estimate_m.col(j);
       }
     }
-    s.estimator->Add(s.masked_m);
+    if (!s.options.debias_bone_lengths) {
+      s.estimator->Add(s.masked_m);
+    } else if (s.options.bone_lengths == BoneLengthSource::kFromFilter) {
+      s.estimator->Add(s.masked_m, s.covariances_m2);
+    } else {
+      s.estimator->Add(s.masked_m, s.measurement_covariances_m2);
+    }
   }
 
   if (IsDe(method)) {
@@ -431,7 +442,9 @@ absl::Status Refiner::Push(uint64_t sequence, const motion::Frame& frame,
   } else if (Projects(method)) {
     const Eigen::VectorXd& reference = s.ReferenceLengths();
     if (reference.array().isFinite().any() && s.estimate_m.array().isFinite().all()) {
-      s.projection->Project(s.estimate_m, s.covariances_m2, reference, &s.estimate_m);
+      const optimise::BoneProjection::Summary projected =
+          s.projection->Project(s.estimate_m, s.covariances_m2, reference, &s.estimate_m);
+      report.optimiser_generations = projected.iterations;
       if (method == Method::kDefault && s.options.projection_feedback) {
         (void)s.bank->SetPositions(s.estimate_m, s.bank_state);
       }

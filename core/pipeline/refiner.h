@@ -107,6 +107,12 @@ struct Options {
   // Our methods: after the projection, the projected position is fed back into
   // the filter state (the next prediction starts from it).
   bool projection_feedback = true;
+  // Online bone lengths from debiased squared lengths (‖x_a − x_b‖² minus the
+  // trace of both joints' error covariances; bone_length_estimator.h), which
+  // removes the upward bias noise gives short bones.
+  bool debias_bone_lengths = false;
+  // The filter `default` (and `offline`) runs; the paper's rows fix theirs.
+  filters::FilterMethod default_filter = filters::FilterMethod::kTobit;
 
   // INVALID_ARGUMENT naming the field that does not fit the skeleton or its range.
   absl::Status Validate(const skeleton::Skeleton& skeleton) const;
@@ -117,7 +123,7 @@ struct FrameReport {
   int missing_joints = 0;    // confidence 0, NaN/Inf or absurd: predicted only
   int coasting_joints = 0;   // TKF saw no usable measurement (p_U ≈ 0)
   int censored_axes = 0;     // measurement axes clipped to the TKF band
-  int optimiser_generations = 0;
+  int optimiser_generations = 0;  // DE generations, or projection iterations
   int optimiser_evaluations = 0;
   double bone_error_m = 0.0;  // mean |L_m − L̄_m| after refinement (0 until lengths are known)
 };

@@ -249,6 +249,7 @@ TEST(BoneProjection, ReportsTheIterationCap) {
   const motion::Positions estimate = testing::AddNoise(truth, 0.08, rng);
   Options options;
   options.max_iterations = 1;
+  options.fast_iterations = 0;  // the SQP alone
   options.tolerance_m = 1e-9;
   BoneProjection projection = MakeProjection(cmu21, options);
   motion::Positions projected;

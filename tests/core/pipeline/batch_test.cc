@@ -35,9 +35,10 @@ TEST(RefineOffline, OfflineBeatsTheCausalDefaultAndKeepsBonesConstant) {
   const double causal_rmse = metrics::ComparePositions(ToRecording(*streamed, clean), clean)->per_coordinate_rmse_m;
   const double offline_rmse = metrics::ComparePositions(ToRecording(*smoothed, clean), clean)->per_coordinate_rmse_m;
   EXPECT_LT(offline_rmse, causal_rmse);
-  // One set of lengths for the whole recording: every frame has the first's.
+  // One set of lengths for the whole recording: every frame has the first's,
+  // to the projection's tolerance (1e-5 m) on both sides.
   for (const RefinedFrame& frame : *smoothed) {
-    ASSERT_TRUE(MatricesNear(frame.bone_lengths_m, smoothed->front().bone_lengths_m, 1e-5));
+    ASSERT_TRUE(MatricesNear(frame.bone_lengths_m, smoothed->front().bone_lengths_m, 2e-5));
   }
 }
 

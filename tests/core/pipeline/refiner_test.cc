@@ -178,8 +178,9 @@ TEST(Refiner, LagEmitsEveryFrameOnceInOrderAndSmooths) {
 }
 
 TEST(Refiner, GivenBoneLengthsAreRestoredByTheProjection) {
+  // kf+projection runs the exact projection on every frame.
   Take take = MakeTake("cmu21", 9);
-  Options options = OptionsFor("default_ref", take.noisy);
+  Options options = OptionsFor("kf+projection_ref", take.noisy);
   const Eigen::VectorXd truth = motion::BoneLengths(take.clean.skeleton, take.clean.frames[0].positions_m);
   options.reference_bone_lengths_m.assign(truth.data(), truth.data() + truth.size());
   absl::StatusOr<std::vector<RefinedFrame>> out = RefineRecording(take.noisy, options);

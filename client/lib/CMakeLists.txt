@@ -1,0 +1,10 @@
+# mocap_client: the library a capture station links (see refiner_client.h).
+find_package(gRPC CONFIG REQUIRED)
+
+add_library(mocap_client STATIC refiner_client.cc refiner_client.h)
+add_library(mocap::client ALIAS mocap_client)
+target_include_directories(mocap_client PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(mocap_client PUBLIC
+  mocap::wire mocap::proto mocap::motion mocap::pipeline gRPC::grpc++
+  absl::status absl::statusor absl::strings absl::synchronization)
+mocap_set_warnings(mocap_client)

@@ -1,0 +1,32 @@
+#include "proto/wire/status_conversion.h"
+
+#include <string>
+
+namespace mocap::wire {
+namespace {
+
+// Both enums number the canonical codes 0..16 identically (see
+// absl/status/status.h and grpcpp/impl/codegen/status_code_enum.h).
+constexpr int kLastCanonicalCode = 16;
+
+}  // namespace
+
+grpc::Status ToGrpcStatus(const absl::Status& status) {
+  if (status.ok()) return grpc::Status::OK;
+  const int code = static_cast<int>(status.code());
+  const grpc::StatusCode grpc_code = code > 0 && code <= kLastCanonicalCode
+                                         ? static_cast<grpc::StatusCode>(code)
+                                         : grpc::StatusCode::UNKNOWN;
+  return grpc::Status(grpc_code, std::string(status.message()));
+}
+
+absl::Status FromGrpcStatus(const grpc::Status& status) {
+  if (status.ok()) return absl::OkStatus();
+  const int code = static_cast<int>(status.error_code());
+  const absl::StatusCode absl_code = code > 0 && code <= kLastCanonicalCode
+                                         ? static_cast<absl::StatusCode>(code)
+                                         : absl::StatusCode::kUnknown;
+  return absl::Status(absl_code, status.error_message());
+}
+
+}  // namespace mocap::wire

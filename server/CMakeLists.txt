@@ -1,0 +1,37 @@
+# server/: mocap-refine-server. Everything but main.cc is a library so tests
+# run the real service in-process.
+find_package(gRPC CONFIG REQUIRED)
+find_package(prometheus-cpp CONFIG REQUIRED)
+
+# The transport pieces, free of gRPC calls and of the refiner: worker pool,
+# stream flow control, tokens, logs, metrics, checkpoint bytes.
+add_library(mocap_server_base STATIC
+  checkpoint_state.cc checkpoint_state.h
+  json_logger.cc json_logger.h
+  server_metrics.cc server_metrics.h
+  session_handler.h
+  session_stream.cc session_stream.h
+  token_authenticator.cc token_authenticator.h
+  worker_pool.cc worker_pool.h)
+add_library(mocap::server_base ALIAS mocap_server_base)
+target_include_directories(mocap_server_base PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(mocap_server_base PUBLIC
+  mocap::proto prometheus-cpp::core
+  absl::status absl::statusor absl::strings absl::str_format absl::synchronization absl::time)
+mocap_set_warnings(mocap_server_base)
+
+add_library(mocap_server STATIC
+  refiner_server.cc refiner_server.h
+  refiner_service.cc refiner_service.h
+  session.cc session.h)
+add_library(mocap::server ALIAS mocap_server)
+target_link_libraries(mocap_server PUBLIC
+  mocap::server_base mocap::wire mocap::proto mocap::skeleton
+  gRPC::grpc++ gRPC::grpc++_reflection prometheus-cpp::pull
+  absl::flat_hash_map)
+mocap_set_warnings(mocap_server)
+
+add_executable(mocap-refine-server main.cc)
+target_link_libraries(mocap-refine-server PRIVATE mocap::server absl::flags absl::flags_parse
+  absl::flags_usage)
+mocap_set_warnings(mocap-refine-server)

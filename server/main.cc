@@ -1,0 +1,86 @@
+// mocap-refine-server: parses flags, starts RefinerServer, drains on
+// SIGTERM/SIGINT and exits 0. Logs are JSON lines on stderr.
+#include <pthread.h>
+#include <signal.h>
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "absl/flags/flag.h"
+#include "absl/flags/parse.h"
+#include "absl/flags/usage.h"
+#include "server/json_logger.h"
+#include "server/refiner_server.h"
+
+ABSL_FLAG(std::string, listen, "127.0.0.1:50051", "HOST:PORT to serve on (port 0: any free port)");
+ABSL_FLAG(std::string, health_listen, "",
+          "HOST:PORT of an extra plaintext port for grpc.health.v1 probes; empty = none");
+ABSL_FLAG(int, workers, 0, "refinement worker threads; 0 = one per core");
+ABSL_FLAG(int, max_sessions, 256, "open sessions; beyond it new streams get RESOURCE_EXHAUSTED");
+ABSL_FLAG(int, inbox_frames, 64, "frames buffered per session before the server stops reading");
+ABSL_FLAG(int, outbox_messages, 64, "responses buffered per session before its worker pauses");
+ABSL_FLAG(int, max_message_bytes, 1 << 20, "largest request or response message, bytes");
+ABSL_FLAG(std::string, default_method, "default", "method for METHOD_UNSPECIFIED (a CLI name)");
+ABSL_FLAG(uint32_t, checkpoint_interval_frames, 300,
+          "frames between checkpoints when the client does not choose; 0 = only on drain");
+ABSL_FLAG(double, max_abs_coordinate_m, 100.0,
+          "a coordinate beyond this (metres) makes the joint missing for that frame");
+ABSL_FLAG(std::string, tls_cert, "", "PEM server certificate chain (enables TLS with --tls_key)");
+ABSL_FLAG(std::string, tls_key, "", "PEM server private key");
+ABSL_FLAG(std::string, tls_client_ca, "",
+          "PEM CA bundle; clients must present a certificate it signed (mutual TLS)");
+ABSL_FLAG(std::string, auth_tokens_file, "",
+          "file with one bearer token per line; calls need 'authorization: Bearer <token>'");
+ABSL_FLAG(std::string, metrics_address, "",
+          "HOST:PORT for the Prometheus /metrics endpoint; empty = none");
+ABSL_FLAG(double, drain_timeout_s, 10.0,
+          "seconds from SIGTERM until open calls are cancelled and the server exits");
+
+int main(int argc, char** argv) {
+  absl::SetProgramUsageMessage(
+      "mocap-refine-server [flags]: refines depth-sensor motion capture streamed over gRPC");
+  absl::ParseCommandLine(argc, argv);
+
+  // Block the stop signals before any thread exists, so every thread
+  // inherits the mask and only sigwait below sees them.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGTERM);
+  sigaddset(&stop_signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+
+  mocap::server::JsonLogger logger(stderr);
+  mocap::server::ServerOptions options;
+  options.listen_address = absl::GetFlag(FLAGS_listen);
+  options.health_listen_address = absl::GetFlag(FLAGS_health_listen);
+  options.workers = absl::GetFlag(FLAGS_workers);
+  options.max_sessions = absl::GetFlag(FLAGS_max_sessions);
+  options.inbox_capacity = absl::GetFlag(FLAGS_inbox_frames);
+  options.outbox_capacity = absl::GetFlag(FLAGS_outbox_messages);
+  options.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
+  options.default_method = absl::GetFlag(FLAGS_default_method);
+  options.checkpoint_interval_frames = absl::GetFlag(FLAGS_checkpoint_interval_frames);
+  options.max_abs_coordinate_m = absl::GetFlag(FLAGS_max_abs_coordinate_m);
+  options.tls_cert_file = absl::GetFlag(FLAGS_tls_cert);
+  options.tls_key_file = absl::GetFlag(FLAGS_tls_key);
+  options.tls_client_ca_file = absl::GetFlag(FLAGS_tls_client_ca);
+  options.auth_tokens_file = absl::GetFlag(FLAGS_auth_tokens_file);
+  options.metrics_address = absl::GetFlag(FLAGS_metrics_address);
+  options.drain_timeout_s = absl::GetFlag(FLAGS_drain_timeout_s);
+
+  absl::StatusOr<std::unique_ptr<mocap::server::RefinerServer>> server =
+      mocap::server::RefinerServer::Start(options, &logger);
+  if (!server.ok()) {
+    logger.Error("server_failed", "",
+                 {{"status", absl::StatusCodeToString(server.status().code())},
+                  {"message", std::string(server.status().message())}});
+    return 1;
+  }
+
+  int signal_number = 0;
+  sigwait(&stop_signals, &signal_number);
+  logger.Info("signal_received", "", {{"signal", signal_number == SIGTERM ? "SIGTERM" : "SIGINT"}});
+  (*server)->Drain();
+  return 0;
+}

@@ -1,0 +1,203 @@
+#include "server/refiner_server.h"
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <fstream>
+#include <sstream>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "grpcpp/ext/proto_server_reflection_plugin.h"
+#include "grpcpp/health_check_service_interface.h"
+#include "grpcpp/security/server_credentials.h"
+#include "grpcpp/server_builder.h"
+
+namespace mocap::server {
+namespace {
+
+constexpr char kServiceName[] = "mocap.refine.v1.Refiner";
+// After every session has finished, how long Shutdown waits for the rest.
+constexpr absl::Duration kShutdownGrace = absl::Milliseconds(500);
+
+absl::StatusOr<std::string> ReadFile(const std::string& path, absl::string_view what) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) return absl::NotFoundError(absl::StrCat(what, ": cannot read '", path, "'"));
+  std::ostringstream contents;
+  contents << file.rdbuf();
+  return contents.str();
+}
+
+}  // namespace
+
+absl::Status ServerOptions::Validate() const {
+  auto positive = [](int value, absl::string_view name) {
+    return value > 0
+               ? absl::OkStatus()
+               : absl::InvalidArgumentError(absl::StrCat(name, ": must be positive, got ", value));
+  };
+  if (listen_address.empty()) return absl::InvalidArgumentError("listen: an address is needed");
+  if (workers < 0)
+    return absl::InvalidArgumentError(absl::StrCat("workers: must be >= 0, got ", workers));
+  for (const auto& [value, name] : {std::pair<int, absl::string_view>{max_sessions, "max_sessions"},
+                                    {inbox_capacity, "inbox_capacity"},
+                                    {outbox_capacity, "outbox_capacity"},
+                                    {max_message_bytes, "max_message_bytes"}}) {
+    if (absl::Status status = positive(value, name); !status.ok()) return status;
+  }
+  if (!std::isfinite(max_abs_coordinate_m) || max_abs_coordinate_m <= 0.0) {
+    return absl::InvalidArgumentError("max_abs_coordinate_m: must be a positive distance");
+  }
+  if (!std::isfinite(drain_timeout_s) || drain_timeout_s < 0.0) {
+    return absl::InvalidArgumentError("drain_timeout_s: must be >= 0 seconds");
+  }
+  if (tls_cert_file.empty() != tls_key_file.empty()) {
+    return absl::InvalidArgumentError("tls_cert and tls_key: give both or neither");
+  }
+  if (!tls_client_ca_file.empty() && tls_cert_file.empty()) {
+    return absl::InvalidArgumentError("tls_client_ca: needs tls_cert and tls_key (mutual TLS)");
+  }
+  if (absl::StatusOr<pipeline::MethodChoice> method = pipeline::ParseMethodName(default_method);
+      !method.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("default_method: ", method.status().message()));
+  }
+  return absl::OkStatus();
+}
+
+RefinerServer::RefinerServer(const ServerOptions& options, JsonLogger* logger,
+                             ServiceOptions service_options)
+    : options_(options),
+      logger_(logger),
+      pool_(options.workers),
+      service_(std::make_unique<RefinerService>(std::move(service_options), &pool_, &metrics_,
+                                                logger)) {}
+
+RefinerServer::~RefinerServer() { Drain(); }
+
+absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const ServerOptions& options,
+                                                                    JsonLogger* logger) {
+  if (absl::Status valid = options.Validate(); !valid.ok()) return valid;
+
+  ServiceOptions service_options;
+  service_options.max_sessions = options.max_sessions;
+  service_options.inbox_capacity = options.inbox_capacity;
+  service_options.outbox_capacity = options.outbox_capacity;
+  service_options.defaults.method = *pipeline::ParseMethodName(options.default_method);
+  service_options.defaults.checkpoint_interval_frames = options.checkpoint_interval_frames;
+  service_options.limits.max_abs_coordinate_m = options.max_abs_coordinate_m;
+  if (!options.auth_tokens_file.empty()) {
+    absl::StatusOr<TokenAuthenticator> tokens =
+        TokenAuthenticator::FromFile(options.auth_tokens_file);
+    if (!tokens.ok()) return tokens.status();
+    service_options.tokens = *std::move(tokens);
+  }
+
+  const bool tls = !options.tls_cert_file.empty();
+  std::shared_ptr<grpc::ServerCredentials> credentials = grpc::InsecureServerCredentials();
+  if (tls) {
+    absl::StatusOr<std::string> cert = ReadFile(options.tls_cert_file, "tls_cert");
+    if (!cert.ok()) return cert.status();
+    absl::StatusOr<std::string> key = ReadFile(options.tls_key_file, "tls_key");
+    if (!key.ok()) return key.status();
+    grpc::SslServerCredentialsOptions ssl(GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE);
+    if (!options.tls_client_ca_file.empty()) {
+      absl::StatusOr<std::string> ca = ReadFile(options.tls_client_ca_file, "tls_client_ca");
+      if (!ca.ok()) return ca.status();
+      ssl.pem_root_certs = *ca;
+      ssl.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+    }
+    ssl.pem_key_cert_pairs.push_back({*key, *cert});
+    credentials = grpc::SslServerCredentials(ssl);
+    service_options.require_tls = !options.health_listen_address.empty();
+  } else if (service_options.tokens.has_value()) {
+    logger->Warning("plaintext_tokens", "",
+                    {{"message", "bearer tokens over plaintext: use TLS unless a mesh encrypts"}});
+  }
+
+  std::unique_ptr<RefinerServer> server(
+      new RefinerServer(options, logger, std::move(service_options)));
+
+  if (!options.metrics_address.empty()) {
+    try {
+      server->exposer_ = std::make_unique<prometheus::Exposer>(options.metrics_address, 1);
+    } catch (const std::exception& error) {
+      return absl::UnavailableError(absl::StrCat("metrics_address: cannot listen on '",
+                                                 options.metrics_address, "': ", error.what()));
+    }
+    server->exposer_->RegisterCollectable(server->metrics_.registry());
+    const std::vector<int> ports = server->exposer_->GetListeningPorts();
+    server->metrics_port_ = ports.empty() ? 0 : ports.front();
+  }
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(options.listen_address, credentials, &server->port_);
+  if (!options.health_listen_address.empty()) {
+    builder.AddListeningPort(options.health_listen_address, grpc::InsecureServerCredentials(),
+                             &server->health_port_);
+  }
+  builder.RegisterService(server->service_.get());
+  builder.SetMaxReceiveMessageSize(options.max_message_bytes);
+  builder.SetMaxSendMessageSize(options.max_message_bytes);
+  server->server_ = builder.BuildAndStart();
+  if (server->server_ == nullptr || server->port_ == 0 ||
+      (!options.health_listen_address.empty() && server->health_port_ == 0)) {
+    return absl::UnavailableError(
+        absl::StrCat("cannot listen on '", options.listen_address, "'",
+                     options.health_listen_address.empty()
+                         ? ""
+                         : absl::StrCat(" and '", options.health_listen_address, "'")));
+  }
+  server->server_->GetHealthCheckService()->SetServingStatus(kServiceName, true);
+
+  logger->Info("server_started", "",
+               {{"listen", options.listen_address},
+                {"port", server->port_},
+                {"health_port", server->health_port_},
+                {"metrics_port", server->metrics_port_},
+                {"workers", server->pool_.thread_count()},
+                {"max_sessions", options.max_sessions},
+                {"tls", tls},
+                {"mutual_tls", !options.tls_client_ca_file.empty()},
+                {"tokens", !options.auth_tokens_file.empty()},
+                {"default_method", options.default_method}});
+  return server;
+}
+
+void RefinerServer::StartDrain() {
+  absl::MutexLock lock(&drain_mutex_);
+  if (drain_start_.has_value() || server_ == nullptr) return;
+  drain_start_ = absl::Now();
+  service_->StartDrain();
+  server_->GetHealthCheckService()->Shutdown();  // NOT_SERVING from now on
+}
+
+void RefinerServer::Drain() {
+  StartDrain();
+  absl::MutexLock lock(&drain_mutex_);
+  if (drained_) return;
+  drained_ = true;
+  const absl::Time start = drain_start_.value_or(absl::Now());
+  const absl::Time deadline = start + absl::Seconds(options_.drain_timeout_s);
+  bool clean = true;
+  if (server_ != nullptr) {
+    clean = service_->WaitForSessions(deadline);
+    // Every session has finished: what remains are short unary calls and
+    // streams whose clients have not torn them down yet (they have their
+    // status), so a short grace is enough; otherwise the drain deadline.
+    const absl::Time shutdown_deadline =
+        clean ? std::min(deadline, absl::Now() + kShutdownGrace) : deadline;
+    server_->Shutdown(absl::ToChronoTime(shutdown_deadline));  // cancels what is still open
+  }
+  pool_.Stop();
+  exposer_.reset();
+  if (server_ != nullptr) {
+    logger_->Info("server_stopped", "",
+                  {{"drain_seconds", absl::ToDoubleSeconds(absl::Now() - start)},
+                   {"sessions_finished_in_time", clean}});
+  }
+}
+
+}  // namespace mocap::server

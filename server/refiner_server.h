@@ -1,0 +1,111 @@
+// RefinerServer: mocap-refine-server as a library: the gRPC server with the
+// Refiner service, grpc.health.v1, reflection, TLS / mutual TLS, bearer
+// tokens, Prometheus metrics and the drain sequence. main.cc only parses
+// flags and waits for a signal; tests start it in-process on 127.0.0.1:0.
+//
+// Drain (SIGTERM): stop admitting (new streams get UNAVAILABLE), health
+// NOT_SERVING, every open stream gets a final Checkpoint then UNAVAILABLE;
+// once every session has finished (or the drain deadline has passed)
+// Shutdown, with a short grace when all finished and otherwise until the
+// deadline, after which gRPC cancels what is left; then the workers stop and
+// the metrics endpoint closes.
+//
+//   ServerOptions options;
+//   options.listen_address = "127.0.0.1:0";
+//   absl::StatusOr<std::unique_ptr<RefinerServer>> server = RefinerServer::Start(options, &log);
+//   int port = (*server)->port();
+//   (*server)->Drain();
+#ifndef MOCAP_SERVER_REFINER_SERVER_H_
+#define MOCAP_SERVER_REFINER_SERVER_H_
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "grpcpp/server.h"
+#include "prometheus/exposer.h"
+#include "server/json_logger.h"
+#include "server/refiner_service.h"
+#include "server/server_metrics.h"
+#include "server/worker_pool.h"
+
+namespace mocap::server {
+
+struct ServerOptions {
+  std::string listen_address = "127.0.0.1:50051";  // HOST:PORT; port 0 picks a free one
+  // A second, plaintext port serving only grpc.health.v1 (for probes that
+  // cannot do TLS); empty = none. With TLS on, Refiner calls there are refused.
+  std::string health_listen_address;
+  int workers = 0;                            // refinement threads; 0 = one per core
+  int max_sessions = 256;                     // open sessions; beyond -> RESOURCE_EXHAUSTED
+  int inbox_capacity = 64;                    // frames buffered per session before reading stops
+  int outbox_capacity = 64;                   // responses buffered per session
+  int max_message_bytes = 1 << 20;            // largest request or response message, bytes
+  std::string default_method = "default";     // METHOD_UNSPECIFIED means this (a CLI name)
+  uint32_t checkpoint_interval_frames = 300;  // periodic Checkpoint; 0 = only on drain
+  double max_abs_coordinate_m = 100.0;        // beyond it a joint is absurd (missing), metres
+  std::string tls_cert_file;       // PEM server certificate chain; with tls_key_file enables TLS
+  std::string tls_key_file;        // PEM private key
+  std::string tls_client_ca_file;  // PEM CA bundle: require and verify client certificates (mTLS)
+  std::string auth_tokens_file;    // one bearer token per line; empty = no tokens required
+  std::string metrics_address;     // HOST:PORT of the Prometheus endpoint; empty = none
+  double drain_timeout_s = 10.0;   // from drain start to forced Shutdown, seconds
+
+  // INVALID_ARGUMENT naming the field.
+  absl::Status Validate() const;
+};
+
+class RefinerServer final {
+ public:
+  // Not copyable or movable: gRPC and the reactors point into it.
+  RefinerServer(const RefinerServer&) = delete;
+  RefinerServer& operator=(const RefinerServer&) = delete;
+
+  // Binds and starts serving. INVALID_ARGUMENT for bad options, NOT_FOUND for
+  // unreadable certificate or token files, UNAVAILABLE when an address cannot
+  // be bound. logger must outlive the server.
+  static absl::StatusOr<std::unique_ptr<RefinerServer>> Start(const ServerOptions& options,
+                                                              JsonLogger* logger);
+  // Drain().
+  ~RefinerServer();
+
+  int port() const { return port_; }
+  int health_port() const { return health_port_; }
+  int metrics_port() const { return metrics_port_; }
+  ServerMetrics& metrics() { return metrics_; }
+  int active_sessions() const { return service_->active_sessions(); }
+
+  // The first half of the drain: stop admitting, NOT_SERVING, ask every
+  // open stream for its final checkpoint; returns at once. The drain
+  // deadline counts from the first call. Idempotent and thread-safe.
+  void StartDrain();
+  // The whole drain sequence of the header (StartDrain first if needed);
+  // returns when the server has stopped. Idempotent and thread-safe.
+  void Drain();
+
+ private:
+  RefinerServer(const ServerOptions& options, JsonLogger* logger, ServiceOptions service_options);
+
+  const ServerOptions options_;
+  JsonLogger* const logger_;
+  ServerMetrics metrics_;
+  WorkerPool pool_;
+  std::unique_ptr<RefinerService> service_;
+  std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<prometheus::Exposer> exposer_;
+  int port_ = 0;
+  int health_port_ = 0;
+  int metrics_port_ = 0;
+  absl::Mutex drain_mutex_;
+  std::optional<absl::Time> drain_start_ ABSL_GUARDED_BY(drain_mutex_);
+  bool drained_ ABSL_GUARDED_BY(drain_mutex_) = false;
+};
+
+}  // namespace mocap::server
+
+#endif  // MOCAP_SERVER_REFINER_SERVER_H_

@@ -1,0 +1,249 @@
+#include "server/refiner_service.h"
+
+#include <random>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/skeleton/builtin.h"
+#include "proto/wire/status_conversion.h"
+
+namespace mocap::server {
+namespace {
+
+std::string RandomIdPrefix() {
+  std::random_device device;
+  return absl::StrFormat("%08x", static_cast<uint32_t>(device()));
+}
+
+}  // namespace
+
+// Refuses a stream: finishes at once, deletes itself when gRPC is done.
+class RefinerService::RejectReactor final
+    : public grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse> {
+ public:
+  explicit RejectReactor(const absl::Status& status) { Finish(wire::ToGrpcStatus(status)); }
+  void OnDone() override { delete this; }
+};
+
+// One admitted stream: forwards reactions to its SessionStream.
+class RefinerService::SessionReactor final
+    : public grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse> {
+ public:
+  SessionReactor(RefinerService* service, SessionStream::Options options,
+                 Session::Options session_options, std::string peer)
+      : service_(service), session_id_(options.session_id), transport_(this) {
+    SessionStreamHooks hooks;
+    ServerMetrics* metrics = service->metrics_;
+    JsonLogger* logger = service->logger_;
+    const std::string id = session_id_;
+    hooks.on_opened = [logger, id, peer](const v1::SessionOpened& opened) {
+      logger->Info("session_opened", id,
+                   {{"peer", peer},
+                    {"skeleton", opened.skeleton().name()},
+                    {"method", opened.method_name()},
+                    {"lag_ms", opened.lag_ms()},
+                    {"checkpoint_interval_frames", opened.checkpoint_interval_frames()}});
+    };
+    hooks.on_frame = [metrics](FrameOutcome outcome, absl::Duration processing) {
+      metrics->FrameHandled(outcome, processing);
+    };
+    hooks.on_result_written = [metrics](absl::Duration end_to_end) {
+      metrics->ResultWritten(end_to_end);
+    };
+    hooks.on_inbox_change = [metrics](int delta) { metrics->InboxChanged(delta); };
+    hooks.on_finish = [metrics, logger, id](const absl::Status& status,
+                                            const v1::SessionSummary& summary) {
+      metrics->SessionFinished(status);
+      const std::string code = absl::StatusCodeToString(status.code());
+      const std::string message(status.message());
+      if (status.ok() || absl::IsUnavailable(status) || absl::IsCancelled(status)) {
+        logger->Info("session_finished", id,
+                     {{"status", code},
+                      {"message", message},
+                      {"frames_received", summary.frames_received()},
+                      {"frames_refined", summary.frames_refined()},
+                      {"duplicates_ignored", summary.duplicates_ignored()},
+                      {"missing_joint_frames", summary.missing_joint_frames()}});
+      } else {
+        logger->Warning("session_failed", id,
+                        {{"status", code},
+                         {"message", message},
+                         {"frames_received", summary.frames_received()},
+                         {"frames_refined", summary.frames_refined()}});
+      }
+    };
+    stream_ = std::make_shared<SessionStream>(std::move(options),
+                                              std::make_unique<Session>(std::move(session_options)),
+                                              &transport_, service->pool_, std::move(hooks));
+    service->Attach(session_id_, stream_);
+    stream_->Start();
+  }
+
+  void OnReadDone(bool ok) override { stream_->OnReadDone(ok); }
+  void OnWriteDone(bool ok) override { stream_->OnWriteDone(ok); }
+  void OnCancel() override { stream_->OnCancel(); }
+  void OnDone() override {
+    service_->Unregister(session_id_);
+    delete this;
+  }
+
+ private:
+  class Transport final : public StreamTransport {
+   public:
+    explicit Transport(SessionReactor* reactor) : reactor_(reactor) {}
+    void StartRead(v1::RefineRequest* request) override { reactor_->StartRead(request); }
+    void StartWrite(const v1::RefineResponse* response) override { reactor_->StartWrite(response); }
+    void Finish(const absl::Status& status) override {
+      reactor_->Finish(wire::ToGrpcStatus(status));
+    }
+
+   private:
+    SessionReactor* const reactor_;
+  };
+
+  RefinerService* const service_;
+  const std::string session_id_;
+  Transport transport_;
+  std::shared_ptr<SessionStream> stream_;
+};
+
+RefinerService::RefinerService(ServiceOptions options, WorkerPool* pool, ServerMetrics* metrics,
+                               JsonLogger* logger)
+    : options_(std::move(options)),
+      pool_(pool),
+      metrics_(metrics),
+      logger_(logger),
+      id_prefix_(RandomIdPrefix()) {}
+
+RefinerService::~RefinerService() = default;
+
+absl::Status RefinerService::Authorize(grpc::CallbackServerContext* context,
+                                       Rejection* reason) const {
+  *reason = Rejection::kUnauthenticated;
+  if (options_.tokens.has_value()) {
+    std::optional<absl::string_view> header;
+    const auto& metadata = context->client_metadata();
+    auto found = metadata.find("authorization");
+    if (found != metadata.end())
+      header = absl::string_view(found->second.data(), found->second.size());
+    if (absl::Status checked = options_.tokens->Check(header); !checked.ok()) return checked;
+  }
+  if (options_.require_tls) {
+    const std::vector<grpc::string_ref> security =
+        context->auth_context()->FindPropertyValues("transport_security_type");
+    if (security.empty() || security.front() != "ssl") {
+      return absl::UnauthenticatedError("this server takes calls over TLS only");
+    }
+  }
+  return absl::OkStatus();
+}
+
+grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* RefinerService::Refine(
+    grpc::CallbackServerContext* context) {
+  Rejection reason = Rejection::kUnauthenticated;
+  absl::Status admitted = Authorize(context, &reason);
+  std::string session_id;
+  if (admitted.ok()) {
+    absl::MutexLock lock(&mutex_);
+    if (draining_) {
+      reason = Rejection::kDraining;
+      admitted = absl::UnavailableError("the server is draining; connect to another replica");
+    } else if (static_cast<int>(sessions_.size()) >= options_.max_sessions) {
+      reason = Rejection::kMaxSessions;
+      admitted = absl::ResourceExhaustedError(
+          absl::StrCat("the server has its maximum of ", options_.max_sessions, " open sessions"));
+    } else {
+      session_id = absl::StrCat(id_prefix_, "-", next_session_++);
+      sessions_.emplace(session_id, std::weak_ptr<SessionStream>());  // reserves the slot
+    }
+  }
+  if (!admitted.ok()) {
+    metrics_->Rejected(reason);
+    logger_->Warning("stream_rejected", "",
+                     {{"peer", context->peer()},
+                      {"status", absl::StatusCodeToString(admitted.code())},
+                      {"message", std::string(admitted.message())}});
+    return new RejectReactor(admitted);
+  }
+  metrics_->SessionStarted();
+  Session::Options session_options;
+  session_options.session_id = session_id;
+  session_options.defaults = options_.defaults;
+  session_options.limits = options_.limits;
+  session_options.inbox_capacity = static_cast<uint32_t>(options_.inbox_capacity);
+  SessionStream::Options options;
+  options.session_id = session_id;
+  options.inbox_capacity = options_.inbox_capacity;
+  options.outbox_capacity = options_.outbox_capacity;
+  return new SessionReactor(this, std::move(options), std::move(session_options), context->peer());
+}
+
+grpc::ServerUnaryReactor* RefinerService::DescribeSkeletons(
+    grpc::CallbackServerContext* context, const v1::DescribeSkeletonsRequest* request,
+    v1::DescribeSkeletonsResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  Rejection reason = Rejection::kUnauthenticated;
+  if (absl::Status authorized = Authorize(context, &reason); !authorized.ok()) {
+    metrics_->Rejected(reason);
+    reactor->Finish(wire::ToGrpcStatus(authorized));
+    return reactor;
+  }
+  std::vector<std::string> names = skeleton::BuiltInNames();
+  if (!request->name().empty()) names = {request->name()};
+  for (const std::string& name : names) {
+    absl::StatusOr<skeleton::Skeleton> skeleton = skeleton::BuiltIn(name);
+    if (!skeleton.ok()) {
+      reactor->Finish(wire::ToGrpcStatus(skeleton.status()));
+      return reactor;
+    }
+    *response->add_skeletons() = wire::DescribeSkeleton(*skeleton);
+  }
+  for (const std::string& method : pipeline::MethodNames()) response->add_method_names(method);
+  response->set_default_method(wire::MethodToProto(options_.defaults.method.method));
+  reactor->Finish(grpc::Status::OK);
+  return reactor;
+}
+
+void RefinerService::Attach(const std::string& session_id, std::shared_ptr<SessionStream> stream) {
+  absl::MutexLock lock(&mutex_);
+  auto found = sessions_.find(session_id);
+  if (found != sessions_.end()) found->second = stream;
+  if (draining_) {
+    // Drain began between admission and now: this stream drains too. The
+    // stream's own mutex is never held while ours is taken, so this is safe.
+    stream->RequestDrain();
+  }
+}
+
+void RefinerService::Unregister(const std::string& session_id) {
+  absl::MutexLock lock(&mutex_);
+  sessions_.erase(session_id);
+}
+
+void RefinerService::StartDrain() {
+  std::vector<std::shared_ptr<SessionStream>> streams;
+  {
+    absl::MutexLock lock(&mutex_);
+    draining_ = true;
+    for (const auto& [id, weak] : sessions_) {
+      if (std::shared_ptr<SessionStream> stream = weak.lock()) streams.push_back(std::move(stream));
+    }
+  }
+  logger_->Info("drain_started", "", {{"open_sessions", static_cast<int64_t>(streams.size())}});
+  for (const std::shared_ptr<SessionStream>& stream : streams) stream->RequestDrain();
+}
+
+bool RefinerService::WaitForSessions(absl::Time deadline) {
+  absl::MutexLock lock(&mutex_);
+  auto empty = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_) { return sessions_.empty(); };
+  return mutex_.AwaitWithDeadline(absl::Condition(&empty), deadline);
+}
+
+int RefinerService::active_sessions() const {
+  absl::MutexLock lock(&mutex_);
+  return static_cast<int>(sessions_.size());
+}
+
+}  // namespace mocap::server

@@ -1,0 +1,100 @@
+// RefinerService: the gRPC callback service mocap.refine.v1.Refiner.
+//
+// Refine gets one reactor per stream. Admission, in this order:
+//   tokens configured and the call has none or a wrong one -> UNAUTHENTICATED
+//   TLS configured and the call came in on the plaintext health port -> UNAUTHENTICATED
+//   draining                                  -> UNAVAILABLE
+//   --max_sessions sessions already open      -> RESOURCE_EXHAUSTED
+// An admitted stream becomes a SessionStream on the worker pool; the reactor
+// only forwards reactions to it (no refinement in a reaction).
+// DescribeSkeletons answers from the built-in tables (same admission checks
+// except the session limit).
+//
+//   RefinerService service(options, &pool, &metrics, &logger);
+//   builder.RegisterService(&service);
+//   ...
+//   service.StartDrain();                       // final checkpoints, then UNAVAILABLE
+//   service.WaitForSessions(absl::Now() + absl::Seconds(10));
+#ifndef MOCAP_SERVER_REFINER_SERVICE_H_
+#define MOCAP_SERVER_REFINER_SERVICE_H_
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/container/flat_hash_map.h"
+#include "absl/status/status.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "mocap/refine/v1/refiner.grpc.pb.h"
+#include "proto/wire/frame_conversion.h"
+#include "proto/wire/session_config.h"
+#include "server/json_logger.h"
+#include "server/server_metrics.h"
+#include "server/session.h"
+#include "server/session_stream.h"
+#include "server/token_authenticator.h"
+#include "server/worker_pool.h"
+
+namespace mocap::server {
+
+struct ServiceOptions {
+  int max_sessions = 256;                    // open sessions; one more -> RESOURCE_EXHAUSTED
+  int inbox_capacity = 64;                   // frames per session read and not yet refined
+  int outbox_capacity = 64;                  // responses per session produced and not yet written
+  wire::OpenDefaults defaults;               // method for METHOD_UNSPECIFIED, checkpoint interval
+  wire::FrameLimits limits;                  // absurd-coordinate bound
+  std::optional<TokenAuthenticator> tokens;  // nullopt: no bearer tokens required
+  bool require_tls = false;                  // refuse calls that did not come over TLS
+};
+
+class RefinerService final : public ::mocap::refine::v1::Refiner::CallbackService {
+ public:
+  // Not copyable or movable: reactors point at it.
+  RefinerService(const RefinerService&) = delete;
+  RefinerService& operator=(const RefinerService&) = delete;
+
+  // pool, metrics and logger must outlive the service.
+  RefinerService(ServiceOptions options, WorkerPool* pool, ServerMetrics* metrics,
+                 JsonLogger* logger);
+  ~RefinerService() override;
+
+  grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* Refine(
+      grpc::CallbackServerContext* context) override;
+  grpc::ServerUnaryReactor* DescribeSkeletons(grpc::CallbackServerContext* context,
+                                              const v1::DescribeSkeletonsRequest* request,
+                                              v1::DescribeSkeletonsResponse* response) override;
+
+  // Refuses new streams from now on and asks every open one to drain.
+  void StartDrain();
+  // True once every admitted stream is done (false if the deadline passed first).
+  bool WaitForSessions(absl::Time deadline);
+  int active_sessions() const;
+
+ private:
+  class SessionReactor;
+  class RejectReactor;
+
+  // OK, or the status to refuse the call with (and the metric reason).
+  absl::Status Authorize(grpc::CallbackServerContext* context, Rejection* reason) const;
+  // The reactor's stream for a reserved session id (drains at once if a drain began).
+  void Attach(const std::string& session_id, std::shared_ptr<SessionStream> stream);
+  void Unregister(const std::string& session_id);
+
+  const ServiceOptions options_;
+  WorkerPool* const pool_;
+  ServerMetrics* const metrics_;
+  JsonLogger* const logger_;
+  const std::string id_prefix_;  // random per process, so ids differ across replicas
+
+  mutable absl::Mutex mutex_;
+  bool draining_ ABSL_GUARDED_BY(mutex_) = false;
+  uint64_t next_session_ ABSL_GUARDED_BY(mutex_) = 1;
+  absl::flat_hash_map<std::string, std::weak_ptr<SessionStream>> sessions_ ABSL_GUARDED_BY(mutex_);
+};
+
+}  // namespace mocap::server
+
+#endif  // MOCAP_SERVER_REFINER_SERVICE_H_

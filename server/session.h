@@ -1,0 +1,106 @@
+// Session: the logic of one capture session, message in, messages out, with
+// no sockets and no threads (SessionStream runs it on a worker).
+//
+//   SessionOpen           -> SessionOpened          (once; a second -> FAILED_PRECONDITION)
+//   Frame before open     -> FAILED_PRECONDITION
+//   Frame, sequence <= last seen -> ignored, counted (resending is idempotent)
+//   Frame, wrong shape    -> INVALID_ARGUMENT naming the sequence
+//   Frame                 -> 0 or 1 RefinedFrame (+ a Checkpoint every N frames)
+//   End (client closed)   -> the lag window's RefinedFrames, SessionSummary
+//   Drain (server stops)  -> a final Checkpoint
+// A non-OK status from Handle ends the stream; what was appended before it
+// is still sent, so nothing valid is lost.
+//
+//   Session session({.session_id = "s-1"});
+//   std::vector<v1::RefineResponse> out;
+//   absl::Status status = session.Handle(request, /*queue_us=*/0, out);
+//   session.End(out);   // after the last request
+#ifndef MOCAP_SERVER_SESSION_H_
+#define MOCAP_SERVER_SESSION_H_
+
+#include <cstdint>
+#include <deque>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "core/pipeline/refiner.h"
+#include "mocap/refine/v1/refiner.pb.h"
+#include "proto/wire/frame_conversion.h"
+#include "proto/wire/session_config.h"
+#include "server/session_handler.h"
+
+namespace mocap::server {
+
+class Session final : public SessionHandler {
+ public:
+  struct Options {
+    std::string session_id;       // appears in SessionOpened and the logs
+    wire::OpenDefaults defaults;  // for fields the client leaves unset
+    wire::FrameLimits limits;     // what counts as an absurd coordinate
+    uint32_t inbox_capacity = 0;  // reported in SessionOpened
+  };
+
+  // Not copyable (the id is unique); movable.
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+  Session(Session&&) = default;
+  Session& operator=(Session&&) = default;
+  ~Session() override = default;
+
+  explicit Session(Options options);
+
+  // Handles one client message. queue_us is how long it waited in the inbox
+  // (reported in RefinedFrame.timing). `outcome`, when given, says what
+  // became of a Frame.
+  absl::Status Handle(const v1::RefineRequest& request, int64_t queue_us,
+                      std::vector<v1::RefineResponse>& out,
+                      FrameOutcome* outcome = nullptr) override;
+
+  // The client half-closed: appends the frames the lag window still holds
+  // and the SessionSummary. Nothing after it.
+  void End(std::vector<v1::RefineResponse>& out) override;
+
+  // Appends a Checkpoint of the current state (nothing before open).
+  void AppendCheckpoint(std::vector<v1::RefineResponse>& out) override;
+
+  bool is_open() const { return refiner_.has_value(); }
+  const std::string& session_id() const { return options_.session_id; }
+  // The resolved method name once open ("" before).
+  const std::string& method_name() const { return method_name_; }
+  const std::string& skeleton_name() const { return skeleton_name_; }
+  const v1::SessionSummary& summary() const override { return summary_; }
+
+ private:
+  absl::Status Open(const v1::SessionOpen& open, std::vector<v1::RefineResponse>& out);
+  absl::Status Refine(const v1::Frame& frame, int64_t queue_us,
+                      std::vector<v1::RefineResponse>& out, FrameOutcome& outcome);
+  // Moves refined frames into responses, attaching each input's problems and timing.
+  void EmitResults(std::vector<pipeline::RefinedFrame>& refined, int64_t processing_us,
+                   std::vector<v1::RefineResponse>& out);
+
+  // An input frame whose result has not been emitted yet (lag window).
+  struct Pending {
+    uint64_t sequence = 0;
+    int64_t queue_us = 0;
+    v1::InputProblems problems;
+  };
+
+  Options options_;
+  std::optional<pipeline::Refiner> refiner_;
+  int joint_count_ = 0;
+  std::string method_name_;
+  std::string skeleton_name_;
+  uint32_t checkpoint_interval_frames_ = 0;
+  std::optional<uint64_t> last_sequence_;
+  std::optional<int64_t> last_capture_time_us_;
+  uint32_t frames_since_checkpoint_ = 0;
+  std::deque<Pending> pending_;
+  std::vector<pipeline::RefinedFrame> refined_;  // reused output buffer
+  v1::SessionSummary summary_;
+};
+
+}  // namespace mocap::server
+
+#endif  // MOCAP_SERVER_SESSION_H_

@@ -1,0 +1,231 @@
+#include "server/session_stream.h"
+
+#include <utility>
+#include <vector>
+
+#include "absl/time/clock.h"
+
+namespace mocap::server {
+
+SessionStream::SessionStream(Options options, std::unique_ptr<SessionHandler> handler,
+                             StreamTransport* transport, WorkerPool* pool, SessionStreamHooks hooks)
+    : inbox_capacity_(options.inbox_capacity > 0 ? options.inbox_capacity : 1),
+      outbox_capacity_(options.outbox_capacity > 0 ? options.outbox_capacity : 1),
+      max_messages_per_run_(options.max_messages_per_run > 0 ? options.max_messages_per_run : 1),
+      session_id_(std::move(options.session_id)),
+      transport_(transport),
+      pool_(pool),
+      hooks_(std::move(hooks)),
+      handler_(std::move(handler)) {}
+
+void SessionStream::Start() {
+  absl::MutexLock lock(&mutex_);
+  MaybeReadLocked();
+}
+
+bool SessionStream::finished() const {
+  absl::MutexLock lock(&mutex_);
+  return finished_;
+}
+
+void SessionStream::OnReadDone(bool ok) {
+  absl::MutexLock lock(&mutex_);
+  reading_ = false;
+  if (!ok) {
+    // Half-close by the client, or the stream broke (OnCancel says which).
+    read_closed_ = true;
+    if (!broken_ && !end_status_.has_value()) ScheduleLocked();
+    MaybeFinishLocked();
+    return;
+  }
+  if (broken_ || end_status_.has_value()) {
+    read_buffer_.Clear();  // the stream is ending; the client resends after a resume
+    MaybeFinishLocked();
+    return;
+  }
+  inbox_.push_back({std::move(read_buffer_), absl::Now()});
+  read_buffer_.Clear();
+  if (hooks_.on_inbox_change) hooks_.on_inbox_change(+1);
+  MaybeReadLocked();
+  ScheduleLocked();
+}
+
+void SessionStream::OnWriteDone(bool ok) {
+  absl::MutexLock lock(&mutex_);
+  writing_ = false;
+  if (!ok) {
+    // The client is gone; nothing more can be delivered.
+    broken_ = true;
+    SetEndLocked(absl::CancelledError("the stream broke while writing a response"));
+    MaybeFinishLocked();
+    return;
+  }
+  if (!outbox_.empty()) {
+    const Outbound& done = outbox_.front();
+    if (done.response.has_result() && hooks_.on_result_written) {
+      hooks_.on_result_written(absl::Now() - done.read_time);
+    }
+    outbox_.pop_front();
+  }
+  if (paused_for_outbox_ && static_cast<int>(outbox_.size()) < outbox_capacity_) {
+    paused_for_outbox_ = false;
+    ScheduleLocked();
+  }
+  MaybeWriteLocked();
+  MaybeFinishLocked();
+}
+
+void SessionStream::OnCancel() {
+  absl::MutexLock lock(&mutex_);
+  broken_ = true;
+  SetEndLocked(absl::CancelledError("the stream was cancelled"));
+  MaybeFinishLocked();
+}
+
+void SessionStream::RequestDrain() {
+  absl::MutexLock lock(&mutex_);
+  if (draining_ || broken_ || end_status_.has_value()) return;
+  draining_ = true;
+  ScheduleLocked();
+}
+
+void SessionStream::Run() {
+  for (int step = 0;; ++step) {
+    Work work = Work::kNone;
+    Inbound inbound;
+    {
+      absl::MutexLock lock(&mutex_);
+      if (broken_ || end_status_.has_value()) {
+        scheduled_ = false;
+        return;
+      }
+      if (step >= max_messages_per_run_) {
+        // Yield the worker to other sessions; scheduled_ stays true.
+        auto self = shared_from_this();
+        if (!pool_->Submit([self] { self->Run(); })) {
+          scheduled_ = false;
+          SetEndLocked(absl::UnavailableError("the server is shutting down"));
+          MaybeFinishLocked();
+        }
+        return;
+      }
+      if (static_cast<int>(outbox_.size()) >= outbox_capacity_) {
+        scheduled_ = false;
+        paused_for_outbox_ = true;  // OnWriteDone reschedules
+        return;
+      }
+      if (!inbox_.empty()) {
+        inbound = std::move(inbox_.front());
+        inbox_.pop_front();
+        if (hooks_.on_inbox_change) hooks_.on_inbox_change(-1);
+        work = Work::kMessage;
+        MaybeReadLocked();
+      } else if (draining_) {
+        work = Work::kDrain;
+      } else if (read_closed_) {
+        work = Work::kEnd;
+      } else {
+        scheduled_ = false;
+        return;
+      }
+    }
+
+    // The heavy part, outside the lock: only this Run touches handler_->
+    std::vector<v1::RefineResponse> out;
+    absl::Status status;
+    switch (work) {
+      case Work::kMessage: {
+        const absl::Time start = absl::Now();
+        FrameOutcome outcome = FrameOutcome::kRejected;
+        status = handler_->Handle(
+            inbound.request, absl::ToInt64Microseconds(start - inbound.read_time), out, &outcome);
+        if (inbound.request.has_frame() && hooks_.on_frame) {
+          hooks_.on_frame(outcome, absl::Now() - start);
+        }
+        if (inbound.request.has_open() && status.ok() && hooks_.on_opened && !out.empty() &&
+            out.front().has_opened()) {
+          hooks_.on_opened(out.front().opened());
+        }
+        break;
+      }
+      case Work::kDrain:
+        handler_->AppendCheckpoint(out);
+        status = absl::UnavailableError(
+            "the server is draining: reconnect and resume from the last checkpoint");
+        break;
+      case Work::kEnd:
+        handler_->End(out);
+        break;
+      case Work::kNone:
+        break;
+    }
+
+    absl::MutexLock lock(&mutex_);
+    summary_ = handler_->summary();
+    if (broken_) {
+      scheduled_ = false;
+      return;
+    }
+    for (v1::RefineResponse& response : out) {
+      outbox_.push_back({std::move(response), inbound.read_time});
+    }
+    if (work == Work::kEnd) {
+      SetEndLocked(absl::OkStatus());
+    } else if (!status.ok()) {
+      SetEndLocked(status);
+    }
+    MaybeWriteLocked();
+    MaybeFinishLocked();
+  }
+}
+
+void SessionStream::ScheduleLocked() {
+  if (scheduled_ || finished_) return;
+  scheduled_ = true;
+  auto self = shared_from_this();
+  if (!pool_->Submit([self] { self->Run(); })) {
+    scheduled_ = false;
+    SetEndLocked(absl::UnavailableError("the server is shutting down"));
+    MaybeFinishLocked();
+  }
+}
+
+void SessionStream::MaybeReadLocked() {
+  if (reading_ || read_closed_ || draining_ || broken_ || finished_ || end_status_.has_value()) {
+    return;
+  }
+  if (static_cast<int>(inbox_.size()) >= inbox_capacity_) return;  // flow control pushes back
+  reading_ = true;
+  transport_->StartRead(&read_buffer_);
+}
+
+void SessionStream::MaybeWriteLocked() {
+  if (writing_ || finished_ || broken_ || outbox_.empty()) return;
+  writing_ = true;
+  transport_->StartWrite(&outbox_.front().response);
+}
+
+void SessionStream::MaybeFinishLocked() {
+  if (finished_ || !end_status_.has_value() || writing_) return;
+  if (!broken_ && !outbox_.empty()) return;  // deliver what was produced first
+  finished_ = true;
+  if (hooks_.on_finish) hooks_.on_finish(*end_status_, summary_);
+  transport_->Finish(*end_status_);
+}
+
+void SessionStream::SetEndLocked(const absl::Status& status) {
+  if (end_status_.has_value()) return;
+  end_status_ = status;
+  // Frames read after the end are not handled; a resumed session resends them.
+  if (!inbox_.empty() && hooks_.on_inbox_change) {
+    hooks_.on_inbox_change(-static_cast<int>(inbox_.size()));
+  }
+  inbox_.clear();
+  if (broken_) {
+    // Nothing more can be delivered; the message in flight stays until its
+    // OnWriteDone (gRPC holds a pointer to it).
+    while (outbox_.size() > (writing_ ? 1u : 0u)) outbox_.pop_back();
+  }
+}
+
+}  // namespace mocap::server

@@ -1,0 +1,161 @@
+// SessionStream: one stream's flow between the gRPC reactor and the worker
+// pool, with a bounded inbox and a bounded outbox. No gRPC in here: the
+// reactor implements StreamTransport, so the flow is tested with a fake.
+//
+//   reactor OnReadDone ──► inbox (≤ inbox_capacity) ──► worker: Session ──► outbox
+//        ▲  StartRead only while the inbox has room        (≤ outbox_capacity)
+//        └──────────── flow control pushes back ──────────────┘      │
+//   reactor OnWriteDone ◄── one StartWrite at a time from the head ──┘
+//
+// Rules it keeps (gRPC callback API): at most one read and one write in
+// flight; Finish exactly once, never with a write in flight, and nothing
+// after it; reactions only move messages and flags (the Session runs in
+// Run() on the pool, one Run at a time per stream, so a session's messages
+// are handled in order). A full inbox stops reading; a full outbox pauses the
+// worker until writes drain it. Nothing is dropped, except on cancellation.
+//
+// Every call into the transport is made with the stream's mutex held; the
+// callback API never runs a reaction inline from a Start call, and the
+// transport must not call back into the stream synchronously.
+//
+//   auto stream = std::make_shared<SessionStream>(options, std::make_unique<Session>(...),
+//                                                 transport, pool, hooks);
+//   stream->Start();                 // issues the first read
+//   // reactor: stream->OnReadDone(ok); stream->OnWriteDone(ok); stream->OnCancel();
+#ifndef MOCAP_SERVER_SESSION_STREAM_H_
+#define MOCAP_SERVER_SESSION_STREAM_H_
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "mocap/refine/v1/refiner.pb.h"
+#include "server/session_handler.h"
+#include "server/worker_pool.h"
+
+namespace mocap::server {
+
+// What the stream needs from the gRPC reactor. Each call starts an
+// asynchronous operation whose completion comes back as OnReadDone /
+// OnWriteDone; Finish ends the RPC.
+class StreamTransport {
+ public:
+  virtual ~StreamTransport() = default;
+  virtual void StartRead(v1::RefineRequest* request) = 0;
+  // The message stays valid and unchanged until OnWriteDone.
+  virtual void StartWrite(const v1::RefineResponse* response) = 0;
+  virtual void Finish(const absl::Status& status) = 0;
+};
+
+// Observers for metrics and logs; any may be empty. They must be cheap and
+// must not call into the stream: they may run with its mutex held.
+struct SessionStreamHooks {
+  // The session opened (called on the worker).
+  std::function<void(const v1::SessionOpened& opened)> on_opened;
+  // A Frame was handled; processing = the worker's time on it.
+  std::function<void(FrameOutcome outcome, absl::Duration processing)> on_frame;
+  // A RefinedFrame finished writing, end_to_end after the Frame whose push
+  // produced it was read (the same frame unless a lag delays results).
+  std::function<void(absl::Duration end_to_end)> on_result_written;
+  // Frames in the inbox changed by delta (+1 read, -1 taken or discarded).
+  std::function<void(int delta)> on_inbox_change;
+  // Finish is being called with this status; summary = the session's counters.
+  std::function<void(const absl::Status& status, const v1::SessionSummary& summary)> on_finish;
+};
+
+class SessionStream final : public std::enable_shared_from_this<SessionStream> {
+ public:
+  struct Options {
+    std::string session_id;         // for logs
+    int inbox_capacity = 64;        // frames read and not yet handled
+    int outbox_capacity = 64;       // responses produced and not yet written
+    int max_messages_per_run = 16;  // then the worker yields to other sessions
+  };
+
+  // Not copyable or movable: the transport and the pool point at it.
+  SessionStream(const SessionStream&) = delete;
+  SessionStream& operator=(const SessionStream&) = delete;
+
+  // transport and pool must outlive every call into the stream; the stream
+  // stops calling the transport once it has called Finish. handler runs on
+  // the pool, one message at a time, in read order.
+  SessionStream(Options options, std::unique_ptr<SessionHandler> handler,
+                StreamTransport* transport, WorkerPool* pool, SessionStreamHooks hooks);
+
+  // Issues the first read. Call once, after construction.
+  void Start();
+
+  // Reactions.
+  void OnReadDone(bool ok);
+  void OnWriteDone(bool ok);
+  void OnCancel();
+
+  // Server drain: stop reading, handle what is in the inbox, send a final
+  // Checkpoint, then finish with UNAVAILABLE. Ignored once finishing.
+  void RequestDrain();
+
+  // True once Finish has been called on the transport.
+  bool finished() const;
+  const std::string& session_id() const { return session_id_; }
+
+ private:
+  // One unit of worker work.
+  enum class Work { kNone, kMessage, kDrain, kEnd };
+  struct Inbound {
+    v1::RefineRequest request;
+    absl::Time read_time;
+  };
+  struct Outbound {
+    v1::RefineResponse response;
+    absl::Time read_time;  // of the Frame it answers; InfinitePast for others
+  };
+
+  // The worker's step loop; one Run at a time per stream.
+  void Run();
+  void ScheduleLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  void MaybeReadLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  void MaybeWriteLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  void MaybeFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  // Decides the final status once; later calls keep the first.
+  void SetEndLocked(const absl::Status& status) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+
+  const int inbox_capacity_;
+  const int outbox_capacity_;
+  const int max_messages_per_run_;
+  const std::string session_id_;
+  StreamTransport* const transport_;
+  WorkerPool* const pool_;
+  const SessionStreamHooks hooks_;
+
+  // Touched only by Run(), which never runs twice at once (scheduled_).
+  const std::unique_ptr<SessionHandler> handler_;
+
+  // Filled by the transport while a read is in flight (reading_), moved into
+  // the inbox by OnReadDone; never touched by two threads at once.
+  v1::RefineRequest read_buffer_;
+
+  mutable absl::Mutex mutex_;
+  std::deque<Inbound> inbox_ ABSL_GUARDED_BY(mutex_);
+  std::deque<Outbound> outbox_ ABSL_GUARDED_BY(mutex_);  // front is in flight when writing_
+  bool reading_ ABSL_GUARDED_BY(mutex_) = false;         // a read is in flight
+  bool read_closed_ ABSL_GUARDED_BY(mutex_) = false;     // no more reads (half-close or error)
+  bool writing_ ABSL_GUARDED_BY(mutex_) = false;         // a write is in flight
+  bool scheduled_ ABSL_GUARDED_BY(mutex_) = false;       // Run queued or running
+  bool draining_ ABSL_GUARDED_BY(mutex_) = false;
+  bool broken_ ABSL_GUARDED_BY(mutex_) = false;             // cancelled or a write failed
+  bool finished_ ABSL_GUARDED_BY(mutex_) = false;           // Finish called
+  bool paused_for_outbox_ ABSL_GUARDED_BY(mutex_) = false;  // Run stopped on a full outbox
+  std::optional<absl::Status> end_status_ ABSL_GUARDED_BY(mutex_);
+  v1::SessionSummary summary_ ABSL_GUARDED_BY(mutex_);  // copied from handler_ after each step
+};
+
+}  // namespace mocap::server
+
+#endif  // MOCAP_SERVER_SESSION_STREAM_H_

@@ -1,0 +1,12 @@
+mocap_test(client_test
+  SOURCES refiner_client_test.cc
+  DEPS mocap::client mocap_server_test_support
+  LABELS service)
+
+mocap_test(stream_command_test
+  SOURCES stream_command_test.cc
+  DEPS mocap_server_test_support
+  LABELS service)
+target_compile_definitions(stream_command_test PRIVATE
+  MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
+add_dependencies(stream_command_test mocap-refine)

@@ -1,0 +1,35 @@
+# The transport pieces (no refiner, no sockets).
+mocap_test(server_base_test
+  SOURCES
+    checkpoint_state_test.cc
+    json_logger_test.cc
+    server_metrics_test.cc
+    session_stream_test.cc
+    token_authenticator_test.cc
+    worker_pool_test.cc
+  DEPS mocap::server_base
+  LABELS service)
+
+# The real service in-process: probes, certificates, reference results.
+add_library(mocap_server_test_support STATIC
+  grpc_probe.cc grpc_probe.h
+  test_certificates.cc test_certificates.h
+  test_server.cc test_server.h)
+target_link_libraries(mocap_server_test_support PUBLIC
+  mocap::server mocap::client mocap::synth mocap::testing GTest::gmock)
+mocap_set_warnings(mocap_server_test_support)
+
+mocap_test(server_test
+  SOURCES
+    refiner_server_test.cc
+    session_test.cc
+  DEPS mocap_server_test_support
+  LABELS service)
+
+mocap_test(server_process_test
+  SOURCES server_process_test.cc
+  DEPS mocap_server_test_support
+  LABELS service)
+target_compile_definitions(server_process_test PRIVATE
+  MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>")
+add_dependencies(server_process_test mocap-refine-server)

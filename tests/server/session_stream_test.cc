@@ -1,0 +1,347 @@
+#include "server/session_stream.h"
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/synchronization/notification.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "server/worker_pool.h"
+
+namespace mocap::server {
+namespace {
+
+// Records what the stream asks of gRPC and checks the callback API's rules:
+// one read and one write in flight, nothing after Finish, Finish once.
+class FakeTransport final : public StreamTransport {
+ public:
+  struct State {
+    bool read_pending = false;
+    bool write_pending = false;
+    bool finished = false;
+    int reads_started = 0;
+    int writes_started = 0;
+  };
+
+  void StartRead(v1::RefineRequest* request) override {
+    absl::MutexLock lock(&mutex_);
+    if (pending_read_ != nullptr || finished_) ++violations_;
+    pending_read_ = request;
+    ++reads_started_;
+  }
+  void StartWrite(const v1::RefineResponse* response) override {
+    absl::MutexLock lock(&mutex_);
+    if (pending_write_ != nullptr || finished_) ++violations_;
+    pending_write_ = response;
+    written_.push_back(*response);
+  }
+  void Finish(const absl::Status& status) override {
+    absl::MutexLock lock(&mutex_);
+    if (finished_ || pending_write_ != nullptr) ++violations_;
+    finished_ = true;
+    status_ = status;
+  }
+
+  // The test's side of gRPC: completes the pending read with a message.
+  void DeliverRead(SessionStream& stream, const v1::RefineRequest& request) {
+    {
+      absl::MutexLock lock(&mutex_);
+      ASSERT_NE(pending_read_, nullptr) << "no read in flight";
+      *pending_read_ = request;
+      pending_read_ = nullptr;
+    }
+    stream.OnReadDone(true);
+  }
+  // The client half-closes.
+  void EndReads(SessionStream& stream) {
+    {
+      absl::MutexLock lock(&mutex_);
+      pending_read_ = nullptr;
+    }
+    stream.OnReadDone(false);
+  }
+  void CompleteWrite(SessionStream& stream, bool ok) {
+    {
+      absl::MutexLock lock(&mutex_);
+      ASSERT_NE(pending_write_, nullptr) << "no write in flight";
+      pending_write_ = nullptr;
+    }
+    stream.OnWriteDone(ok);
+  }
+
+  State state() {
+    absl::MutexLock lock(&mutex_);
+    return {pending_read_ != nullptr, pending_write_ != nullptr, finished_, reads_started_,
+            static_cast<int>(written_.size())};
+  }
+  std::vector<v1::RefineResponse> written() {
+    absl::MutexLock lock(&mutex_);
+    return written_;
+  }
+  absl::Status status() {
+    absl::MutexLock lock(&mutex_);
+    return status_;
+  }
+  int violations() {
+    absl::MutexLock lock(&mutex_);
+    return violations_;
+  }
+
+ private:
+  absl::Mutex mutex_;
+  v1::RefineRequest* pending_read_ ABSL_GUARDED_BY(mutex_) = nullptr;
+  const v1::RefineResponse* pending_write_ ABSL_GUARDED_BY(mutex_) = nullptr;
+  std::vector<v1::RefineResponse> written_ ABSL_GUARDED_BY(mutex_);
+  bool finished_ ABSL_GUARDED_BY(mutex_) = false;
+  absl::Status status_ ABSL_GUARDED_BY(mutex_);
+  int violations_ ABSL_GUARDED_BY(mutex_) = 0;
+  int reads_started_ ABSL_GUARDED_BY(mutex_) = 0;
+};
+
+// Answers each frame with a result of the same sequence; can hold the worker
+// at a chosen sequence and fail at another.
+class EchoHandler final : public SessionHandler {
+ public:
+  struct Control {
+    absl::Mutex mutex;
+    std::vector<uint64_t> handled ABSL_GUARDED_BY(mutex);
+    absl::Notification entered_gate;  // the worker reached gate_sequence
+    absl::Notification open_gate;     // lets it go on
+    uint64_t gate_sequence = 0;       // 0: no gate
+    uint64_t fail_sequence = 0;       // 0: never fails
+    int handled_count() {
+      absl::MutexLock lock(&mutex);
+      return static_cast<int>(handled.size());
+    }
+  };
+
+  explicit EchoHandler(Control* control) : control_(control) {}
+
+  absl::Status Handle(const v1::RefineRequest& request, int64_t /*queue_us*/,
+                      std::vector<v1::RefineResponse>& out, FrameOutcome* outcome) override {
+    const uint64_t sequence = request.frame().sequence();
+    if (control_->gate_sequence != 0 && sequence == control_->gate_sequence) {
+      control_->entered_gate.Notify();
+      control_->open_gate.WaitForNotification();
+    }
+    {
+      absl::MutexLock lock(&control_->mutex);
+      control_->handled.push_back(sequence);
+    }
+    if (outcome != nullptr) *outcome = FrameOutcome::kRefined;
+    if (sequence == control_->fail_sequence) {
+      return absl::InvalidArgumentError(absl::StrCat("frame ", sequence, ": bad"));
+    }
+    out.emplace_back().mutable_result()->set_sequence(sequence);
+    last_ = sequence;
+    summary_.set_frames_refined(summary_.frames_refined() + 1);
+    return absl::OkStatus();
+  }
+  void End(std::vector<v1::RefineResponse>& out) override {
+    *out.emplace_back().mutable_summary() = summary_;
+  }
+  void AppendCheckpoint(std::vector<v1::RefineResponse>& out) override {
+    out.emplace_back().mutable_checkpoint()->set_last_sequence(last_);
+  }
+  const v1::SessionSummary& summary() const override { return summary_; }
+
+ private:
+  Control* const control_;
+  uint64_t last_ = 0;
+  v1::SessionSummary summary_;
+};
+
+v1::RefineRequest FrameRequest(uint64_t sequence) {
+  v1::RefineRequest request;
+  request.mutable_frame()->set_sequence(sequence);
+  return request;
+}
+
+struct Fixture {
+  explicit Fixture(int inbox_capacity = 8, int outbox_capacity = 8) : pool(2) {
+    SessionStream::Options options;
+    options.session_id = "test";
+    options.inbox_capacity = inbox_capacity;
+    options.outbox_capacity = outbox_capacity;
+    options.max_messages_per_run = 3;
+    SessionStreamHooks hooks;
+    hooks.on_inbox_change = [this](int delta) { inbox_total += delta; };
+    hooks.on_finish = [this](const absl::Status&, const v1::SessionSummary&) { ++finish_hooks; };
+    stream = std::make_shared<SessionStream>(options, std::make_unique<EchoHandler>(&control),
+                                             &transport, &pool, hooks);
+    stream->Start();
+  }
+  ~Fixture() {
+    if (!control.open_gate.HasBeenNotified()) control.open_gate.Notify();
+    pool.Stop();
+  }
+
+  // Waits (up to 10 s: the condition is about state, not speed) until pred
+  // holds, completing each write that appears when complete_writes.
+  bool WaitUntil(const std::function<bool(const FakeTransport::State&)>& pred,
+                 bool complete_writes = true) {
+    const absl::Time deadline = absl::Now() + absl::Seconds(10);
+    while (absl::Now() < deadline) {
+      const FakeTransport::State state = transport.state();
+      if (pred(state)) return true;
+      if (complete_writes && state.write_pending) {
+        transport.CompleteWrite(*stream, true);
+      } else {
+        absl::SleepFor(absl::Milliseconds(1));
+      }
+    }
+    return false;
+  }
+  void Deliver(uint64_t sequence) {
+    ASSERT_TRUE(WaitUntil([](const FakeTransport::State& s) { return s.read_pending; }));
+    transport.DeliverRead(*stream, FrameRequest(sequence));
+  }
+  void CloseAndFinish() {
+    transport.EndReads(*stream);
+    ASSERT_TRUE(WaitUntil([](const FakeTransport::State& s) { return s.finished; }));
+  }
+
+  FakeTransport transport;
+  EchoHandler::Control control;
+  WorkerPool pool;
+  std::atomic<int> inbox_total{0};
+  std::atomic<int> finish_hooks{0};
+  std::shared_ptr<SessionStream> stream;
+};
+
+std::vector<uint64_t> ResultSequences(const std::vector<v1::RefineResponse>& responses) {
+  std::vector<uint64_t> sequences;
+  for (const v1::RefineResponse& response : responses) {
+    if (response.has_result()) sequences.push_back(response.result().sequence());
+  }
+  return sequences;
+}
+
+std::vector<uint64_t> Range(uint64_t first, uint64_t last) {
+  std::vector<uint64_t> out;
+  for (uint64_t s = first; s <= last; ++s) out.push_back(s);
+  return out;
+}
+
+TEST(SessionStream, HandlesMessagesInOrderAndFinishesOkAfterTheLastWrite) {
+  Fixture f;
+  for (uint64_t sequence = 1; sequence <= 40; ++sequence) f.Deliver(sequence);
+  f.CloseAndFinish();
+  const std::vector<v1::RefineResponse> written = f.transport.written();
+  EXPECT_EQ(ResultSequences(written), Range(1, 40));
+  ASSERT_FALSE(written.empty());
+  ASSERT_TRUE(written.back().has_summary());
+  EXPECT_EQ(written.back().summary().frames_refined(), 40u);
+  EXPECT_TRUE(f.transport.status().ok());
+  EXPECT_EQ(f.transport.violations(), 0);
+  EXPECT_EQ(f.inbox_total.load(), 0);
+  EXPECT_EQ(f.finish_hooks.load(), 1);
+  EXPECT_TRUE(f.stream->finished());
+}
+
+TEST(SessionStream, AFullInboxStopsReadingUntilTheWorkerCatchesUp) {
+  Fixture f(/*inbox_capacity=*/4);
+  f.control.gate_sequence = 1;
+  f.Deliver(1);
+  f.control.entered_gate.WaitForNotification();  // the worker holds frame 1
+  // Frames 2..5 fill the inbox of 4; after the fourth no read is issued
+  // (checked synchronously: reads are issued inside OnReadDone).
+  for (uint64_t sequence = 2; sequence <= 5; ++sequence) f.Deliver(sequence);
+  EXPECT_FALSE(f.transport.state().read_pending);
+  EXPECT_EQ(f.transport.state().reads_started, 5);  // the first + one after each of 1..4
+  EXPECT_EQ(f.inbox_total.load(), 4);
+  // The worker goes on: it takes frames from the inbox, so reading resumes
+  // and nothing was dropped.
+  f.control.open_gate.Notify();
+  for (uint64_t sequence = 6; sequence <= 9; ++sequence) f.Deliver(sequence);
+  f.CloseAndFinish();
+  EXPECT_EQ(ResultSequences(f.transport.written()), Range(1, 9));
+  EXPECT_EQ(f.transport.violations(), 0);
+}
+
+TEST(SessionStream, AFullOutboxPausesTheWorkerAndThenTheReads) {
+  Fixture f(/*inbox_capacity=*/3, /*outbox_capacity=*/2);
+  // No write completes: the worker stops after 2 responses (outbox full), the
+  // inbox fills with 3 more frames, and then reading stops.
+  uint64_t delivered = 0;
+  while (true) {
+    ASSERT_TRUE(f.WaitUntil(
+        [&f](const FakeTransport::State& s) {
+          return s.read_pending || f.control.handled_count() == 2;
+        },
+        /*complete_writes=*/false));
+    if (!f.transport.state().read_pending) break;
+    ASSERT_LT(delivered, 20u) << "reading never stopped";
+    f.transport.DeliverRead(*f.stream, FrameRequest(++delivered));
+  }
+  EXPECT_EQ(delivered, 5u);
+  EXPECT_EQ(f.control.handled_count(), 2);
+  EXPECT_EQ(f.transport.state().writes_started, 1);  // one write in flight, one queued
+  // Writes drain the outbox; everything read is refined, in order.
+  for (uint64_t sequence = 6; sequence <= 12; ++sequence) f.Deliver(sequence);
+  f.CloseAndFinish();
+  EXPECT_EQ(ResultSequences(f.transport.written()), Range(1, 12));
+  EXPECT_EQ(f.transport.violations(), 0);
+}
+
+TEST(SessionStream, AnErrorIsSentAfterTheResultsBeforeIt) {
+  Fixture f;
+  f.control.fail_sequence = 3;
+  for (uint64_t sequence = 1; sequence <= 6; ++sequence) {
+    if (!f.WaitUntil([](const FakeTransport::State& s) { return s.read_pending || s.finished; }) ||
+        f.transport.state().finished) {
+      break;
+    }
+    f.transport.DeliverRead(*f.stream, FrameRequest(sequence));
+  }
+  ASSERT_TRUE(f.WaitUntil([](const FakeTransport::State& s) { return s.finished; }));
+  EXPECT_EQ(f.transport.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ResultSequences(f.transport.written()), Range(1, 2));
+  absl::MutexLock lock(&f.control.mutex);
+  EXPECT_EQ(f.control.handled, Range(1, 3));  // frames after the bad one are not handled
+  EXPECT_EQ(f.transport.violations(), 0);
+}
+
+TEST(SessionStream, CancelWithAWriteInFlightFinishesWhenTheWriteReturns) {
+  Fixture f;
+  f.Deliver(1);
+  ASSERT_TRUE(f.WaitUntil([](const FakeTransport::State& s) { return s.write_pending; },
+                          /*complete_writes=*/false));
+  f.stream->OnCancel();
+  EXPECT_FALSE(f.transport.state().finished);  // Finish must wait for the write
+  f.transport.CompleteWrite(*f.stream, /*ok=*/false);
+  EXPECT_TRUE(f.transport.state().finished);
+  EXPECT_EQ(f.transport.status().code(), absl::StatusCode::kCancelled);
+  f.transport.EndReads(*f.stream);  // gRPC fails the outstanding read afterwards
+  EXPECT_EQ(f.transport.violations(), 0);
+  EXPECT_EQ(f.finish_hooks.load(), 1);
+}
+
+TEST(SessionStream, DrainSendsAFinalCheckpointThenUnavailable) {
+  Fixture f;
+  f.Deliver(1);
+  f.Deliver(2);
+  ASSERT_TRUE(f.WaitUntil([&f](const FakeTransport::State& s) {
+    return s.writes_started == 2 && !s.write_pending && f.control.handled_count() == 2;
+  }));
+  f.stream->RequestDrain();
+  ASSERT_TRUE(f.WaitUntil([](const FakeTransport::State& s) { return s.finished; }));
+  const std::vector<v1::RefineResponse> written = f.transport.written();
+  ASSERT_EQ(written.size(), 3u);
+  ASSERT_TRUE(written.back().has_checkpoint());
+  EXPECT_EQ(written.back().checkpoint().last_sequence(), 2u);
+  EXPECT_EQ(f.transport.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(f.transport.violations(), 0);
+}
+
+}  // namespace
+}  // namespace mocap::server

@@ -1,0 +1,153 @@
+#include "tests/server/test_server.h"
+
+#include <cstring>
+#include <random>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "core/pipeline/refiner.h"
+#include "core/synth/walk.h"
+#include "grpcpp/create_channel.h"
+#include "grpcpp/security/credentials.h"
+#include "proto/wire/frame_conversion.h"
+
+namespace mocap::testing {
+
+TestServer::TestServer()
+    : logger_([this](const std::string& line) {
+        absl::MutexLock lock(&mutex_);
+        lines_.push_back(line);
+      }) {}
+
+TestServer::~TestServer() {
+  if (server_ != nullptr) server_->Drain();
+}
+
+absl::StatusOr<std::unique_ptr<TestServer>> TestServer::Start(server::ServerOptions options) {
+  options.listen_address = "127.0.0.1:0";
+  std::unique_ptr<TestServer> test_server(new TestServer());
+  absl::StatusOr<std::unique_ptr<server::RefinerServer>> server =
+      server::RefinerServer::Start(options, &test_server->logger_);
+  if (!server.ok()) return server.status();
+  test_server->server_ = *std::move(server);
+  return test_server;
+}
+
+std::string TestServer::address() const { return absl::StrCat("127.0.0.1:", server_->port()); }
+
+std::shared_ptr<grpc::Channel> TestServer::Channel() const {
+  return grpc::CreateChannel(address(), grpc::InsecureChannelCredentials());
+}
+
+std::vector<std::string> TestServer::log_lines() {
+  absl::MutexLock lock(&mutex_);
+  return lines_;
+}
+
+std::vector<v1::Frame> WalkFrames(const std::string& skeleton, double duration_s, double rate_hz,
+                                  uint64_t seed) {
+  synth::WalkOptions walk;
+  walk.skeleton = skeleton;
+  walk.duration_s = duration_s;
+  walk.rate_hz = rate_hz;
+  walk.seed = seed;
+  absl::StatusOr<motion::Recording> recording = synth::Walk(walk);
+  EXPECT_TRUE(recording.ok()) << recording.status();
+  std::vector<v1::Frame> frames;
+  if (!recording.ok()) return frames;
+  std::mt19937_64 engine(seed);
+  std::normal_distribution<double> noise_m(0.0, 0.02);
+  uint64_t sequence = 1;
+  for (motion::Frame frame : recording->frames) {
+    for (Eigen::Index j = 0; j < frame.positions_m.cols(); ++j) {
+      for (int axis = 0; axis < 3; ++axis) frame.positions_m(axis, j) += noise_m(engine);
+    }
+    frames.push_back(wire::FrameToProto(sequence++, frame));
+  }
+  return frames;
+}
+
+std::vector<v1::RefinedFrame> ReferenceResults(const v1::SessionOpen& open,
+                                               const std::vector<v1::Frame>& frames,
+                                               const wire::OpenDefaults& defaults) {
+  std::vector<v1::RefinedFrame> results;
+  absl::StatusOr<wire::SessionConfig> config = wire::SessionConfigFromProto(open, defaults);
+  EXPECT_TRUE(config.ok()) << config.status();
+  if (!config.ok()) return results;
+  absl::StatusOr<pipeline::Refiner> refiner =
+      pipeline::Refiner::Create(config->skeleton, config->options);
+  EXPECT_TRUE(refiner.ok()) << refiner.status();
+  if (!refiner.ok()) return results;
+  std::vector<pipeline::RefinedFrame> refined;
+  for (const v1::Frame& frame : frames) {
+    absl::StatusOr<wire::DecodedFrame> decoded =
+        wire::FrameFromProto(frame, config->skeleton.joint_count(), wire::FrameLimits{});
+    EXPECT_TRUE(decoded.ok()) << decoded.status();
+    if (!decoded.ok()) return results;
+    EXPECT_TRUE(refiner->Push(frame.sequence(), decoded->frame, refined).ok());
+  }
+  refiner->Flush(refined);
+  for (const pipeline::RefinedFrame& frame : refined) {
+    wire::RefinedFrameToProto(frame, &results.emplace_back());
+  }
+  return results;
+}
+
+namespace {
+
+::testing::AssertionResult SameFloats(const char* what,
+                                      const google::protobuf::RepeatedField<float>& actual,
+                                      const google::protobuf::RepeatedField<float>& expected) {
+  if (actual.size() != expected.size()) {
+    return ::testing::AssertionFailure()
+           << what << ": " << actual.size() << " values, expected " << expected.size();
+  }
+  for (int i = 0; i < actual.size(); ++i) {
+    uint32_t a = 0;
+    uint32_t b = 0;
+    std::memcpy(&a, &actual[i], sizeof(a));
+    std::memcpy(&b, &expected[i], sizeof(b));
+    if (a != b) {
+      return ::testing::AssertionFailure()
+             << what << "[" << i << "] = " << actual[i] << ", expected " << expected[i];
+    }
+  }
+  return ::testing::AssertionSuccess();
+}
+
+}  // namespace
+
+::testing::AssertionResult SameRefinedValues(const v1::RefinedFrame& actual,
+                                             const v1::RefinedFrame& expected) {
+  if (actual.sequence() != expected.sequence() ||
+      actual.capture_time_us() != expected.capture_time_us()) {
+    return ::testing::AssertionFailure()
+           << "frame " << actual.sequence() << " at " << actual.capture_time_us()
+           << " us, expected frame " << expected.sequence() << " at " << expected.capture_time_us()
+           << " us";
+  }
+  for (auto [what, a, b] :
+       {std::tuple{"positions_m", &actual.positions_m(), &expected.positions_m()},
+        std::tuple{"position_sigma_m", &actual.position_sigma_m(), &expected.position_sigma_m()},
+        std::tuple{"bone_lengths_m", &actual.bone_lengths_m(), &expected.bone_lengths_m()},
+        std::tuple{"angles_deg", &actual.angles_deg(), &expected.angles_deg()}}) {
+    ::testing::AssertionResult same = SameFloats(what, *a, *b);
+    if (!same) return same << " (frame " << actual.sequence() << ")";
+  }
+  if (actual.report().SerializeAsString() != expected.report().SerializeAsString()) {
+    return ::testing::AssertionFailure()
+           << "frame " << actual.sequence() << ": report " << actual.report().ShortDebugString()
+           << ", expected " << expected.report().ShortDebugString();
+  }
+  return ::testing::AssertionSuccess();
+}
+
+std::vector<v1::RefinedFrame> Results(const std::vector<v1::RefineResponse>& responses) {
+  std::vector<v1::RefinedFrame> results;
+  for (const v1::RefineResponse& response : responses) {
+    if (response.has_result()) results.push_back(response.result());
+  }
+  return results;
+}
+
+}  // namespace mocap::testing

@@ -1,0 +1,74 @@
+// Test support for the service: the real RefinerServer on 127.0.0.1:0 with
+// its logs captured, seeded input frames from the synthetic walk, and the
+// in-process reference a gRPC result must equal bit for bit.
+//
+//   absl::StatusOr<std::unique_ptr<TestServer>> server = TestServer::Start({});
+//   auto stub = mocap::refine::v1::Refiner::NewStub((*server)->Channel());
+//   std::vector<v1::Frame> frames = WalkFrames("lower6", 2.0, 30.0, /*seed=*/3);
+//   std::vector<v1::RefinedFrame> expected = ReferenceResults(open, frames, {});
+#ifndef MOCAP_TESTS_SERVER_TEST_SERVER_H_
+#define MOCAP_TESTS_SERVER_TEST_SERVER_H_
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "grpcpp/channel.h"
+#include "gtest/gtest.h"
+#include "mocap/refine/v1/refiner.grpc.pb.h"
+#include "proto/wire/session_config.h"
+#include "server/json_logger.h"
+#include "server/refiner_server.h"
+
+namespace mocap::testing {
+
+namespace v1 = ::mocap::refine::v1;
+
+class TestServer final {
+ public:
+  TestServer(const TestServer&) = delete;
+  TestServer& operator=(const TestServer&) = delete;
+  ~TestServer();
+
+  // options.listen_address is replaced by 127.0.0.1:0.
+  static absl::StatusOr<std::unique_ptr<TestServer>> Start(server::ServerOptions options);
+
+  server::RefinerServer& server() { return *server_; }
+  std::string address() const;
+  // A plaintext channel to the server.
+  std::shared_ptr<grpc::Channel> Channel() const;
+  std::vector<std::string> log_lines();
+
+ private:
+  TestServer();
+  absl::Mutex mutex_;
+  std::vector<std::string> lines_ ABSL_GUARDED_BY(mutex_);
+  server::JsonLogger logger_;
+  std::unique_ptr<server::RefinerServer> server_;
+};
+
+// Frames of a seeded synthetic walk as a station sends them, sequences 1..K,
+// with mild seeded noise so the filters have work to do.
+std::vector<v1::Frame> WalkFrames(const std::string& skeleton, double duration_s, double rate_hz,
+                                  uint64_t seed);
+
+// What the in-process pipeline::Refiner returns for these frames (flushed at
+// the end), through the same wire conversions the server uses.
+std::vector<v1::RefinedFrame> ReferenceResults(const v1::SessionOpen& open,
+                                               const std::vector<v1::Frame>& frames,
+                                               const wire::OpenDefaults& defaults);
+
+// Same sequence, capture time, report and bit-identical float values
+// (positions, sigmas, bone lengths, angles; NaN = NaN of the same bits).
+// Timing and input problems are not compared.
+::testing::AssertionResult SameRefinedValues(const v1::RefinedFrame& actual,
+                                             const v1::RefinedFrame& expected);
+
+// The results of a Refine stream's responses, in order.
+std::vector<v1::RefinedFrame> Results(const std::vector<v1::RefineResponse>& responses);
+
+}  // namespace mocap::testing
+
+#endif  // MOCAP_TESTS_SERVER_TEST_SERVER_H_
