@@ -20,7 +20,7 @@ const std::vector<std::string>& Params::Keys() {
       "bone_window_frames", "population_size",  "max_generations",        "scale_factor",
       "crossover_rate",  "min_cutoff_hz",       "beta",                   "derivative_cutoff_hz",
       "cutoff_hz",       "projection_feedback", "debias_bone_lengths", "filter_method",
-      "projection_tolerance_m", "projection_fast_iterations", "projection_accept_violation_m"};
+      "projection_tolerance_m", "projection_fast_iterations", "projection_accept_violation_m", "bone_debias_fraction"};
   return *kKeys;
 }
 
@@ -52,6 +52,8 @@ absl::Status ApplyParam(const std::string& key, double value, pipeline::Options&
     options.one_euro.derivative_cutoff_hz = value;
   } else if (key == "projection_feedback") {
     options.projection_feedback = value != 0.0;
+  } else if (key == "bone_debias_fraction") {
+    options.bone_debias_fraction = value;
   } else if (key == "debias_bone_lengths") {
     options.debias_bone_lengths = value != 0.0;
   } else if (key == "projection_tolerance_m") {
@@ -146,8 +148,7 @@ absl::StatusOr<pipeline::Options> Params::StreamingOptions(const std::string& me
 absl::StatusOr<pipeline::OfflineOptions> Params::OfflineOptions(const std::string& method) const {
   absl::StatusOr<pipeline::OfflineMethod> offline = pipeline::ParseOfflineMethodName(method);
   if (!offline.ok()) return offline.status();
-  pipeline::OfflineOptions options;
-  options.method = *offline;
+  pipeline::OfflineOptions options = pipeline::DefaultOfflineOptions(*offline);
   for (const auto& [key, value] : Of(method)) {
     if (absl::Status applied = ApplyParam(key, value, options.streaming, &options.butterworth);
         !applied.ok()) {

@@ -87,6 +87,34 @@ void BoneLengthEstimator::Reset() {
   calibrated_bones_ = 0;
 }
 
+BoneLengthEstimator::State BoneLengthEstimator::ExportState() const {
+  return State{window_m_, count_, lengths_m_, sum_squared_m2_, sum_count_};
+}
+
+absl::Status BoneLengthEstimator::ImportState(const State& state) {
+  const int bones = bone_count();
+  const int window = window_frames();
+  if (state.window_m.rows() != window || state.window_m.cols() != bones ||
+      static_cast<int>(state.count.size()) != bones || state.lengths_m.size() != bones ||
+      state.sum_squared_m2.size() != bones || static_cast<int>(state.sum_count.size()) != bones) {
+    return absl::InvalidArgumentError("BoneLengthEstimator state: shapes do not fit");
+  }
+  int calibrated = 0;
+  for (int m = 0; m < bones; ++m) {
+    if (state.count[m] < 0 || state.count[m] > window || state.sum_count[m] < 0) {
+      return absl::InvalidArgumentError("BoneLengthEstimator state: count out of range");
+    }
+    if (state.count[m] == window) ++calibrated;
+  }
+  window_m_ = state.window_m;
+  count_ = state.count;
+  lengths_m_ = state.lengths_m;
+  sum_squared_m2_ = state.sum_squared_m2;
+  sum_count_ = state.sum_count;
+  calibrated_bones_ = calibrated;
+  return absl::OkStatus();
+}
+
 void BoneLengthEstimator::AddBone(int bone, double squared_m2) {
   const double length_m = std::sqrt(std::max(squared_m2, 0.0));
   const int window = window_frames();
@@ -125,13 +153,15 @@ void BoneLengthEstimator::Add(const motion::Positions& positions_m) {
 }
 
 void BoneLengthEstimator::Add(const motion::Positions& positions_m,
-                              absl::Span<const Eigen::Matrix3d> covariances_m2) {
+                              absl::Span<const Eigen::Matrix3d> covariances_m2,
+                              double bias_scale) {
   assert(positions_m.cols() == joint_count_);
   assert(static_cast<int>(covariances_m2.size()) == joint_count_);
   for (int m = 0; m < bone_count(); ++m) {
     const Eigen::Vector3d difference = positions_m.col(parent_[m]) - positions_m.col(child_[m]);
     if (!difference.allFinite()) continue;
-    const double bias_m2 = covariances_m2[parent_[m]].trace() + covariances_m2[child_[m]].trace();
+    const double bias_m2 =
+        bias_scale * (covariances_m2[parent_[m]].trace() + covariances_m2[child_[m]].trace());
     AddBone(m, difference.squaredNorm() - bias_m2);
   }
 }

@@ -80,7 +80,10 @@ class BoneLengthEstimator final {
   void Add(const motion::Frame& frame);
   // The same with each joint's error covariance (m², one per joint): the
   // samples are the debiased squared lengths above.
-  void Add(const motion::Positions& positions_m, absl::Span<const Eigen::Matrix3d> covariances_m2);
+  // bias_scale multiplies the subtracted trace (1: the full debiasing; less
+  // when the covariances overstate the errors).
+  void Add(const motion::Positions& positions_m, absl::Span<const Eigen::Matrix3d> covariances_m2,
+           double bias_scale = 1.0);
   // Back to the state right after Create.
   void Reset();
 
@@ -93,6 +96,21 @@ class BoneLengthEstimator final {
   int sample_count(int bone) const { return count_[bone]; }
   // L̄_m per bone in skeleton bone order, metres; NaN while not ready.
   const Eigen::VectorXd& lengths_m() const { return lengths_m_; }
+
+  // Everything Add() has accumulated, for session checkpoints
+  // (core/pipeline/refiner_checkpoint.cc). Import is the inverse of Export on
+  // an estimator made with the same skeleton and options.
+  struct State {
+    Eigen::MatrixXd window_m;        // N × M calibration lengths, metres
+    std::vector<int> count;          // per bone: lengths in the window, in [0, N]
+    Eigen::VectorXd lengths_m;       // L̄_m, NaN until calibrated
+    Eigen::VectorXd sum_squared_m2;  // (E3) Σ s per bone, m²
+    std::vector<int64_t> sum_count;  // (E3) n_m per bone, ≥ 0
+  };
+  State ExportState() const;
+  // INVALID_ARGUMENT (and nothing changes) when a shape differs from this
+  // estimator's or a count is out of range.
+  absl::Status ImportState(const State& state);
 
  private:
   BoneLengthEstimator(const skeleton::Skeleton& skeleton, const Options& options, int window);

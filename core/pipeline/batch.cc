@@ -180,6 +180,15 @@ absl::StatusOr<std::vector<RefinedFrame>> Offline(const motion::Recording& recor
 Options DefaultOfflineStreamingOptions() {
   Options options = DefaultOptions({Method::kDefault, BoneLengthSource::kFromFilter});
   options.projection_feedback = false;
+  options.filter.model.process_noise = 100.0;  // tuned as DefaultOptions says
+  return options;
+}
+
+OfflineOptions DefaultOfflineOptions(OfflineMethod method) {
+  OfflineOptions options;
+  options.method = method;
+  if (method == OfflineMethod::kRts) options.streaming.filter.model.process_noise = 84.0;
+  if (method == OfflineMethod::kButterworth) options.butterworth.cutoff_hz = 2.1;
   return options;
 }
 

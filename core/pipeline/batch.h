@@ -50,6 +50,9 @@ struct OfflineOptions {
   filters::ButterworthFilter::Options butterworth;
 };
 
+// The tuned defaults of each whole-recording method (docs/methods.md).
+OfflineOptions DefaultOfflineOptions(OfflineMethod method);
+
 // The whole-recording methods by name: "offline", "rts", "butterworth"
 // (INVALID_ARGUMENT otherwise).
 absl::StatusOr<OfflineMethod> ParseOfflineMethodName(const std::string& name);

@@ -109,10 +109,48 @@ bool SupportsLag(Method method) {
   }
 }
 
+// Tuned values: `mocap-refine tune` on the CMU tuning clips 02_02, 07_01,
+// 07_02 and 16_24 at 30 Hz with AWGN σ = 7 cm (docs/methods.md has the
+// command); the evaluation reports on other clips. q in m²/s⁴ (piecewise
+// white acceleration), κ in measurement σ.
+constexpr double kTunedKalmanProcessNoise = 71.0;      // kf, and the filter of the paper's rows
+constexpr double kTunedExtendedBandMargin = 2.4;       // ekf, ukf
+constexpr double kTunedTobitBandMargin = 2.8;          // tkf and the TKF of the DE rows
+constexpr double kTunedProjectionPeerProcessNoise = 84.0;  // kf+projection
+constexpr double kTunedDefaultProcessNoise = 119.0;    // default (KF + fed-back projection)
+constexpr double kTunedOneEuroMinCutoffHz = 0.5;
+constexpr double kTunedOneEuroBeta = 2.7;
+
 Options DefaultOptions(MethodChoice choice) {
   Options options;
   options.method = choice.method;
   options.bone_lengths = choice.bone_lengths;
+  options.filter.model.process_noise = kTunedKalmanProcessNoise;
+  switch (choice.method) {
+    case Method::kExtendedKalman:
+    case Method::kUnscentedKalman:
+      options.filter.band_margin_sigmas = kTunedExtendedBandMargin;
+      break;
+    case Method::kTobit:
+    case Method::kTobitPlusDe:
+    case Method::kTobitUniformDe:
+    case Method::kTobitGaussianDe:
+      options.filter.band_margin_sigmas = kTunedTobitBandMargin;
+      break;
+    case Method::kKalmanProjection:
+      options.filter.model.process_noise = kTunedProjectionPeerProcessNoise;
+      break;
+    case Method::kDefault:
+      options.filter.model.process_noise = kTunedDefaultProcessNoise;
+      options.default_filter = filters::FilterMethod::kKalman;
+      break;
+    case Method::kOneEuro:
+      options.one_euro.min_cutoff_hz = kTunedOneEuroMinCutoffHz;
+      options.one_euro.beta = kTunedOneEuroBeta;
+      break;
+    default:
+      break;
+  }
   // DE at the budget of algorithms.md §3.4 (NP = 50, up to 200 generations),
   // stopping after 20 generations without improvement (eq. 25 read as §3.4).
   options.evolution.population_size = 50;
@@ -125,6 +163,9 @@ Options DefaultOptions(MethodChoice choice) {
     // Ours: lengths from debiased squared lengths, a running mean that keeps
     // improving for the whole session.
     options.debias_bone_lengths = true;
+    // Chosen on the tuning clips as the best mean reduction over AWGN and
+    // dmocap (0.5: 41.1/44.3%, 0.6: 42.1/43.7%, 0.7: 42.9/42.4%, 1.0: 42.1/35.2%).
+    options.bone_debias_fraction = 0.6;
     options.bone_estimator.after_calibration =
         optimise::BoneLengthEstimator::AfterCalibration::kRunningMean;
     // The projection's fast path: one Gauss–Newton step, then Newton steps

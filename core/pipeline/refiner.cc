@@ -372,21 +372,30 @@ absl::Status Refiner::Push(uint64_t sequence, const motion::Frame& frame,
     if (s.options.bone_lengths == BoneLengthSource::kFromFilter) {
       for (int j = 0; j < J; ++j) {
         if (std::isfinite(s.masked_m(0, j))) s.masked_m.col(j) = s.estimate_m.col(j);
+        // Debiasing needs a covariance that describes the error: a joint
+        // whose P still exceeds R (right after a dropout) is left out.
+        if (s.options.debias_bone_lengths &&
+            s.covariances_m2[j].trace() > s.measurement_covariances_m2[j].trace()) {
+          s.masked_m.col(j).setConstant(kNaN);
+        }
       }
     }
     if (!s.options.debias_bone_lengths) {
       s.estimator->Add(s.masked_m);
     } else if (s.options.bone_lengths == BoneLengthSource::kFromFilter) {
-      s.estimator->Add(s.masked_m, s.covariances_m2);
+      s.estimator->Add(s.masked_m, s.covariances_m2, s.options.bone_debias_fraction);
     } else {
-      s.estimator->Add(s.masked_m, s.measurement_covariances_m2);
+      s.estimator->Add(s.masked_m, s.measurement_covariances_m2, s.options.bone_debias_fraction);
     }
   }
 
   if (IsDe(method)) {
     s.RunEvolution(frame, report);
     s.CollectCovariances();
-  } else if (Projects(method)) {
+  } else if (Projects(method) && s.lag_frames == 0) {
+    // With a lag the projection runs on the smoothed pose below instead: the
+    // smoother needs the filter's own estimates (feeding a projection back
+    // into them biased the fixed-lag RTS, measured in docs/methods.md).
     const Eigen::VectorXd& reference = s.ReferenceLengths();
     if (reference.array().isFinite().any() && s.estimate_m.array().isFinite().all()) {
       const optimise::BoneProjection::Summary projected =

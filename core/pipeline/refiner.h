@@ -111,6 +111,11 @@ struct Options {
   // trace of both joints' error covariances; bone_length_estimator.h), which
   // removes the upward bias noise gives short bones.
   bool debias_bone_lengths = false;
+  // The fraction of the covariance trace subtracted: the filter's P assumes
+  // the measurement σ, which overstates the error of sensors whose noise is
+  // mostly slow bias (the dmocap model), and the projection fed back makes the
+  // estimates better than P says; `default` uses 0.6 (docs/methods.md).
+  double bone_debias_fraction = 1.0;
   // The filter `default` (and `offline`) runs; the paper's rows fix theirs.
   filters::FilterMethod default_filter = filters::FilterMethod::kTobit;
 
@@ -164,6 +169,15 @@ class Refiner final {
   int64_t frames_pushed() const;
   // Frames the lag window holds back (lag in frames; 0 without lag).
   int lag_frames() const;
+
+  // The whole session state as compact bytes (versioned, checksummed, bound
+  // to the skeleton and options): what a checkpoint carries.
+  std::string SerializeState() const;
+  // A Refiner continuing exactly where the serialised one stopped.
+  // INVALID_ARGUMENT for corrupted, foreign (other skeleton or options) or
+  // too-new state, or options that Create would refuse.
+  static absl::StatusOr<Refiner> Restore(skeleton::Skeleton skeleton, Options options,
+                                         absl::string_view state);
 
  private:
   struct State;
