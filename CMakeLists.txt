@@ -47,3 +47,6 @@ if(MOCAP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# Google Benchmark programs (docs/benchmarks.md); not tests.
+add_subdirectory(bench)

@@ -1,6 +1,7 @@
 #include "server/checkpoint_state.h"
 
 #include <array>
+#include <cstdint>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -88,6 +89,14 @@ std::string EncodeCheckpointState(const CheckpointState& state) {
   PutField(state.skeleton, payload);
   PutField(state.method_name, payload);
   PutField(state.refiner_state, payload);
+  PutU32((state.has_last_sequence ? 1u : 0u) | (state.has_last_capture_time ? 2u : 0u), payload);
+  PutU64(static_cast<uint64_t>(state.last_capture_time_us), payload);
+  PutField(state.summary, payload);
+  PutU32(static_cast<uint32_t>(state.pending.size()), payload);
+  for (const PendingInput& input : state.pending) {
+    PutU64(input.sequence, payload);
+    PutField(input.problems, payload);
+  }
   std::string out(kMagic);
   PutU32(state.version, out);
   PutU32(static_cast<uint32_t>(payload.size()), out);
@@ -111,18 +120,35 @@ absl::StatusOr<CheckpointState> DecodeCheckpointState(absl::string_view bytes) {
     return corrupt("truncated or trailing bytes");
   }
   if (state.version != kCheckpointFormatVersion) {
-    return absl::FailedPreconditionError(absl::StrCat("checkpoint: format version ", state.version,
-                                                      ", this server reads ",
-                                                      kCheckpointFormatVersion));
+    return absl::InvalidArgumentError(absl::StrCat("checkpoint: format version ", state.version,
+                                                   ", this server reads only ",
+                                                   kCheckpointFormatVersion));
   }
   if (Crc32(payload) != crc) return corrupt("checksum mismatch");
   Reader fields(payload);
   uint64_t frames_pushed = 0;
+  uint32_t flags = 0;
+  uint64_t last_time = 0;
+  uint32_t pending = 0;
   if (!fields.U64(state.last_sequence) || !fields.U64(frames_pushed) ||
       !fields.Field(state.skeleton) || !fields.Field(state.method_name) ||
-      !fields.Field(state.refiner_state) || !fields.empty()) {
+      !fields.Field(state.refiner_state) || !fields.U32(flags) || flags > 3u ||
+      !fields.U64(last_time) || !fields.Field(state.summary) || !fields.U32(pending) ||
+      frames_pushed > static_cast<uint64_t>(INT64_MAX)) {
     return corrupt("malformed payload");
   }
+  // Each pending input takes at least 12 bytes: a count above that is a lie.
+  if (pending > payload.size() / 12) return corrupt("malformed payload");
+  state.pending.resize(pending);
+  for (PendingInput& input : state.pending) {
+    if (!fields.U64(input.sequence) || !fields.Field(input.problems)) {
+      return corrupt("malformed payload");
+    }
+  }
+  if (!fields.empty()) return corrupt("malformed payload");
+  state.has_last_sequence = (flags & 1u) != 0;
+  state.has_last_capture_time = (flags & 2u) != 0;
+  state.last_capture_time_us = static_cast<int64_t>(last_time);
   state.frames_pushed = static_cast<int64_t>(frames_pushed);
   return state;
 }

@@ -2,18 +2,24 @@
 //
 // A checkpoint must let any replica resume a session with results identical
 // to an uninterrupted run (design.md, "Zero-loss failover"), so it names what
-// the session was opened with and holds the Refiner's own state. The bytes
+// the session was opened with and holds the Refiner's own state
+// (pipeline::Refiner::SerializeState, itself versioned, checksummed and bound
+// to the skeleton and options) and the session's own counters. The bytes
 // are a small versioned, checksummed envelope:
 //
 //   "MRCK" | u32 version | u32 payload bytes | payload | u32 CRC-32(payload)
-//   payload = fields, each u32 length + bytes, in the order of the struct
+//   payload = u64 last_sequence | u64 frames_pushed | skeleton | method_name
+//             | refiner_state | u32 flags | u64 last_capture_time_us
+//             | summary | u32 pending count | (u64 sequence | problems)*
+//   (strings and bytes as u32 length + bytes; flags bit 0 = has_last_sequence,
+//   bit 1 = has_last_capture_time)
 //
 // (integers little-endian; CRC-32 is the IEEE 802.3 polynomial 0xEDB88320,
-// reflected, as zlib's crc32). Version 1's refiner_state is empty until
-// pipeline::Refiner offers a serialisation (see docs/service.md); a server
-// then refuses to resume from it with UNIMPLEMENTED rather than guess.
+// reflected, as zlib's crc32). Version 1 (no refiner state) is no longer
+// read; any version but this one is refused with INVALID_ARGUMENT.
 //
-//   std::string bytes = EncodeCheckpointState({1, 420, 420, "cmu21", "tkf", ""});
+//   CheckpointState state;  state.last_sequence = 420;  state.skeleton = "cmu21";
+//   std::string bytes = EncodeCheckpointState(state);
 //   absl::StatusOr<CheckpointState> back = DecodeCheckpointState(bytes);
 //   back->last_sequence;  // 420
 #ifndef MOCAP_SERVER_CHECKPOINT_STATE_H_
@@ -21,28 +27,41 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 
 namespace mocap::server {
 
-inline constexpr uint32_t kCheckpointFormatVersion = 1;
+inline constexpr uint32_t kCheckpointFormatVersion = 2;
+
+// An input whose refined frame the lag window still holds: its problems are
+// attached to that result when it comes out.
+struct PendingInput {
+  uint64_t sequence = 0;
+  std::string problems;  // serialised v1::InputProblems
+};
 
 struct CheckpointState {
   uint32_t version = kCheckpointFormatVersion;
-  uint64_t last_sequence = 0;  // the last frame pushed into the refiner
-  int64_t frames_pushed = 0;   // frames the refiner has seen
-  std::string skeleton;        // built-in skeleton name of the session
-  std::string method_name;     // pipeline::MethodName of the session
-  std::string refiner_state;   // pipeline::Refiner's serialised state; empty in version 1
+  uint64_t last_sequence = 0;          // the last frame pushed into the refiner
+  int64_t frames_pushed = 0;           // frames the refiner has seen
+  std::string skeleton;                // built-in skeleton name of the session
+  std::string method_name;             // pipeline::MethodName of the session
+  std::string refiner_state;           // pipeline::Refiner::SerializeState()
+  bool has_last_sequence = false;      // a frame was pushed (last_sequence is meaningful)
+  bool has_last_capture_time = false;  // likewise for last_capture_time_us
+  int64_t last_capture_time_us = 0;    // of the last frame pushed (time_not_increasing)
+  std::string summary;                 // serialised v1::SessionSummary so far
+  std::vector<PendingInput> pending;   // inputs not yet answered (lag window), oldest first
 };
 
 std::string EncodeCheckpointState(const CheckpointState& state);
 
 // INVALID_ARGUMENT when the bytes are not a checkpoint (wrong magic,
-// truncated, checksum mismatch); FAILED_PRECONDITION for a version this
-// server does not read.
+// truncated, checksum mismatch, malformed payload) or of a version this
+// server does not read (older or newer).
 absl::StatusOr<CheckpointState> DecodeCheckpointState(absl::string_view bytes);
 
 // CRC-32 (IEEE) of bytes; Crc32("123456789") == 0xCBF43926.

@@ -1,5 +1,7 @@
 #include "server/session.h"
 
+#include <optional>
+#include <string>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -37,27 +39,55 @@ absl::Status Session::Open(const v1::SessionOpen& open, std::vector<v1::RefineRe
   absl::StatusOr<wire::SessionConfig> config =
       wire::SessionConfigFromProto(open, options_.defaults);
   if (!config.ok()) return config.status();
+  const std::string method_name =
+      pipeline::MethodName({config->options.method, config->options.bone_lengths});
+  std::optional<CheckpointState> resumed;
+  absl::StatusOr<pipeline::Refiner> refiner = absl::UnknownError("unset");
   if (!config->resume_checkpoint.empty()) {
+    // Never trusted: envelope, identity, the refiner's own checks, and every
+    // session field must hold before anything of it is used.
+    auto refuse = [](absl::string_view why) {
+      return absl::InvalidArgumentError(absl::StrCat("SessionOpen.resume_checkpoint: ", why));
+    };
     absl::StatusOr<CheckpointState> state = DecodeCheckpointState(config->resume_checkpoint);
-    if (!state.ok()) {
-      return absl::Status(state.status().code(), absl::StrCat("SessionOpen.resume_checkpoint: ",
-                                                              state.status().message()));
+    if (!state.ok()) return refuse(state.status().message());
+    if (state->skeleton != config->skeleton.name() || state->method_name != method_name) {
+      return refuse(absl::StrCat("made for skeleton '", state->skeleton, "' and method '",
+                                 state->method_name, "', not '", config->skeleton.name(), "' and '",
+                                 method_name, "'"));
     }
-    // Version 1 checkpoints carry no refiner state: resuming would not give
-    // the results of an uninterrupted run, so say so instead.
-    return absl::UnimplementedError(
-        "SessionOpen.resume_checkpoint: this server cannot restore a session's refiner state "
-        "yet; open a fresh session");
+    refiner = pipeline::Refiner::Restore(config->skeleton, config->options, state->refiner_state);
+    if (!refiner.ok()) return refuse(refiner.status().message());
+    if (refiner->frames_pushed() != state->frames_pushed ||
+        state->has_last_sequence != (state->frames_pushed > 0)) {
+      return refuse("frame counts do not agree");
+    }
+    if (!summary_.ParseFromString(state->summary)) return refuse("malformed summary");
+    for (const PendingInput& input : state->pending) {
+      Pending restored{input.sequence, 0, {}};
+      if (!restored.problems.ParseFromString(input.problems) ||
+          (state->has_last_sequence && input.sequence > state->last_sequence)) {
+        summary_.Clear();
+        pending_.clear();
+        return refuse("malformed pending inputs");
+      }
+      pending_.push_back(std::move(restored));
+    }
+    resumed = *std::move(state);
+  } else {
+    refiner = pipeline::Refiner::Create(config->skeleton, config->options);
+    if (!refiner.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat("SessionOpen: ", refiner.status().message()));
+    }
   }
-  absl::StatusOr<pipeline::Refiner> refiner =
-      pipeline::Refiner::Create(config->skeleton, config->options);
-  if (!refiner.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat("SessionOpen: ", refiner.status().message()));
+  if (resumed.has_value()) {
+    if (resumed->has_last_sequence) last_sequence_ = resumed->last_sequence;
+    if (resumed->has_last_capture_time) last_capture_time_us_ = resumed->last_capture_time_us;
   }
   refiner_.emplace(*std::move(refiner));
   joint_count_ = config->skeleton.joint_count();
   skeleton_name_ = config->skeleton.name();
-  method_name_ = pipeline::MethodName({config->options.method, config->options.bone_lengths});
+  method_name_ = method_name;
   checkpoint_interval_frames_ = config->checkpoint_interval_frames;
   *out.emplace_back().mutable_opened() =
       wire::DescribeSession(*config, options_.session_id, options_.inbox_capacity);
@@ -146,10 +176,19 @@ void Session::AppendCheckpoint(std::vector<v1::RefineResponse>& out) {
   state.frames_pushed = refiner_->frames_pushed();
   state.skeleton = skeleton_name_;
   state.method_name = method_name_;
+  state.refiner_state = refiner_->SerializeState();
+  state.has_last_sequence = last_sequence_.has_value();
+  state.has_last_capture_time = last_capture_time_us_.has_value();
+  state.last_capture_time_us = last_capture_time_us_.value_or(0);
+  // Counted before the snapshot, so a resumed session's summary includes it.
+  summary_.set_checkpoints_sent(summary_.checkpoints_sent() + 1);
+  state.summary = summary_.SerializeAsString();
+  for (const Pending& input : pending_) {
+    state.pending.push_back({input.sequence, input.problems.SerializeAsString()});
+  }
   v1::Checkpoint* checkpoint = out.emplace_back().mutable_checkpoint();
   checkpoint->set_last_sequence(state.last_sequence);
   checkpoint->set_state(EncodeCheckpointState(state));
-  summary_.set_checkpoints_sent(summary_.checkpoints_sent() + 1);
 }
 
 }  // namespace mocap::server

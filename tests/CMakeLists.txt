@@ -9,7 +9,7 @@ if(MOCAP_BUILD_SERVICE)
   set(service_test_dirs proto server client)
 endif()
 file(GLOB test_dirs LIST_DIRECTORIES true RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}"
-  core/* install ${service_test_dirs})
+  core/* install deploy ${service_test_dirs})
 list(SORT test_dirs)
 foreach(dir ${test_dirs})
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")

@@ -15,7 +15,7 @@ target_link_libraries(mocap_cli_offline PUBLIC mocap::core mocap::cli_flags)
 mocap_set_warnings(mocap_cli_offline)
 
 add_executable(mocap-refine main.cc convert_command.cc eval_command.cc tune_command.cc
-  stream_command.cc)
+  stream_command.cc streaming_flags.cc streaming_flags.h loadtest_command.cc)
 target_link_libraries(mocap-refine PRIVATE mocap::cli_offline mocap::cli_flags mocap::core
   mocap::client)
 mocap_set_warnings(mocap-refine)

@@ -22,7 +22,8 @@ namespace {
 absl::Status Write(const std::string& path, const motion::Recording& recording) {
   if (absl::EndsWithIgnoreCase(path, ".trc")) return io::WriteTrc(path, recording);
   if (absl::EndsWithIgnoreCase(path, ".csv")) return io::WriteCsv(path, recording);
-  return absl::InvalidArgumentError(absl::StrCat("output ", path, ": expected a .csv or .trc file"));
+  return absl::InvalidArgumentError(
+      absl::StrCat("output ", path, ": expected a .csv or .trc file"));
 }
 
 int Fail(const absl::Status& status) {
@@ -33,8 +34,10 @@ int Fail(const absl::Status& status) {
 }  // namespace
 
 int RunConvert(int argc, char** argv) {
-  FlagSet flags("convert", "Loads a recording, optionally decimates it and adds noise, and writes it.");
-  flags.Add("input", "SPEC", "recording spec: FILE.bvh, FILE.csv, FILE.tsv, A.asf+M.amc, synthetic[:S]");
+  FlagSet flags("convert",
+                "Loads a recording, optionally decimates it and adds noise, and writes it.");
+  flags.Add("input", "SPEC",
+            "recording spec: FILE.bvh, FILE.csv, FILE.tsv, A.asf+M.amc, synthetic[:S]");
   flags.Add("rate", "HZ", "decimate to this rate (0: native)", "0");
   flags.Add("noise", "MODEL", "awgn | dmocap | none", "none");
   flags.Add("sigma", "M", "AWGN standard deviation per axis, metres", "0.07");
@@ -68,11 +71,12 @@ int RunConvert(int argc, char** argv) {
   absl::StatusOr<std::vector<EvalCase>> cases = PrepareCases(setup);
   if (!cases.ok()) return Fail(cases.status());
   const EvalCase& c = cases->front();
-  if (absl::Status written = Write(*flags.Get("output"), c.noisy); !written.ok()) return Fail(written);
+  if (absl::Status written = Write(*flags.Get("output"), c.noisy); !written.ok())
+    return Fail(written);
   std::printf("convert: %s -> %s: %d frames of %s (%d joints) at %.4g Hz, noise %s\n",
               c.spec.c_str(), flags.Get("output")->c_str(), c.noisy.frame_count(),
-              c.noisy.skeleton.name().c_str(), c.noisy.skeleton.joint_count(), c.noisy.nominal_rate_hz,
-              noise::NoiseModelName(setup.noise.model).c_str());
+              c.noisy.skeleton.name().c_str(), c.noisy.skeleton.joint_count(),
+              c.noisy.nominal_rate_hz, noise::NoiseModelName(setup.noise.model).c_str());
   if (std::optional<std::string> truth = flags.Get("truth_output")) {
     if (absl::Status written = Write(*truth, c.clean); !written.ok()) return Fail(written);
     std::printf("convert: clean truth -> %s\n", truth->c_str());

@@ -36,7 +36,8 @@ void PrintTable1(const std::vector<MethodResult>& results) {
   std::printf("%-18s %7s %8s   %7s %8s   %8s %8s %10s\n", "method", "bone", "Δ%", "joint", "Δ%",
               "MPJPE", "bone SD", "µs/frame");
   for (const MethodResult& r : results) {
-    const std::string name = r.lag_ms > 0 ? absl::StrCat(r.method, " (lag ", r.lag_ms, " ms)") : r.method;
+    const std::string name =
+        r.lag_ms > 0 ? absl::StrCat(r.method, " (lag ", r.lag_ms, " ms)") : r.method;
     std::printf("%-18s %7.2f %8s   %7.2f %8s   %8.2f %8.2f %10.1f\n", name.c_str(),
                 100 * r.bone_rmse_m, Percent(r.bone_rmse_m, r.raw_bone_rmse_m).c_str(),
                 100 * r.joint_rmse_m, Percent(r.joint_rmse_m, r.raw_joint_rmse_m).c_str(),
@@ -93,7 +94,8 @@ std::string ResultsJson(const FlagSet& flags, const EvalSetup& setup,
     json.Key("angle_rmse_deg").Number(r.angle_mean_rmse_deg);
     json.Key("angle_rmse_by_angle_deg");
     json.BeginObject();
-    for (size_t a = 0; a < r.angle_names.size(); ++a) json.Key(r.angle_names[a]).Number(r.angle_rmse_deg[a]);
+    for (size_t a = 0; a < r.angle_names.size(); ++a)
+      json.Key(r.angle_names[a]).Number(r.angle_rmse_deg[a]);
     json.EndObject();
     json.Key("us_per_frame").Number(r.us_per_frame);
     json.EndObject();
@@ -114,7 +116,9 @@ int RunEval(int argc, char** argv) {
   FlagSet flags("eval",
                 "Evaluates refinement methods offline: clean input = truth, a noise model makes\n"
                 "the input, each method refines it, and the paper's tables compare.");
-  flags.Add("input", "SPEC", "recording spec (repeatable): FILE.bvh, FILE.csv, FILE.tsv, A.asf+M.amc, synthetic[:S]");
+  flags.Add(
+      "input", "SPEC",
+      "recording spec (repeatable): FILE.bvh, FILE.csv, FILE.tsv, A.asf+M.amc, synthetic[:S]");
   flags.Add("rate", "HZ", "decimate to this rate, e.g. 120 -> 30 (0: native)", "0");
   flags.Add("noise", "MODEL", "awgn | dmocap | none", "awgn");
   flags.Add("sigma", "M", "AWGN standard deviation per axis, metres", "0.07");
@@ -155,7 +159,8 @@ int RunEval(int argc, char** argv) {
     if (!read.ok()) return Fail(read.status());
     params = *std::move(read);
   }
-  const std::vector<std::string> methods = absl::StrSplit(*flags.Get("methods"), ',', absl::SkipEmpty());
+  const std::vector<std::string> methods =
+      absl::StrSplit(*flags.Get("methods"), ',', absl::SkipEmpty());
 
   absl::StatusOr<std::vector<EvalCase>> cases = PrepareCases(setup);
   if (!cases.ok()) return Fail(cases.status());
@@ -186,7 +191,8 @@ int RunEval(int argc, char** argv) {
     std::printf("\nJSON: %s\n", path->c_str());
   }
   if (std::optional<std::string> path = flags.Get("report")) {
-    if (absl::Status written = WriteHtmlReport(*path, cases->front(), results, plotted); !written.ok()) {
+    if (absl::Status written = WriteHtmlReport(*path, cases->front(), results, plotted);
+        !written.ok()) {
       return Fail(written);
     }
     std::printf("report: %s\n", path->c_str());

@@ -110,9 +110,9 @@ absl::StatusOr<std::vector<EvalCase>> PrepareCases(const EvalSetup& setup) {
       const double factor = c.clean.nominal_rate_hz / setup.rate_hz;
       const int whole = static_cast<int>(std::lround(factor));
       if (whole < 1 || std::abs(factor - whole) > 1e-6) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "--rate ", setup.rate_hz, " does not divide the ", c.clean.nominal_rate_hz,
-            " Hz of ", c.spec, " by a whole number"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("--rate ", setup.rate_hz, " does not divide the ", c.clean.nominal_rate_hz,
+                         " Hz of ", c.spec, " by a whole number"));
       }
       c.clean = motion::Decimate(c.clean, whole);
     }
@@ -123,7 +123,8 @@ absl::StatusOr<std::vector<EvalCase>> PrepareCases(const EvalSetup& setup) {
     if (!noisy.ok()) return noisy.status();
     c.noisy = *std::move(noisy);
     c.true_bone_lengths_m = motion::BoneLengths(c.clean.skeleton, c.clean.frames[0].positions_m);
-    absl::StatusOr<angles::JointAngles> joint_angles = angles::JointAngles::Create(c.clean.skeleton, {});
+    absl::StatusOr<angles::JointAngles> joint_angles =
+        angles::JointAngles::Create(c.clean.skeleton, {});
     if (!joint_angles.ok()) return joint_angles.status();
     c.true_angles_deg = AnglesOf(c.clean, *joint_angles);
     cases.push_back(std::move(c));
@@ -141,13 +142,15 @@ absl::StatusOr<MethodResult> EvaluateMethod(const std::vector<EvalCase>& cases,
   result.lag_ms = lag_ms;
   const bool offline = pipeline::IsOfflineMethodName(method);
   if (offline && lag_ms > 0) {
-    return absl::InvalidArgumentError(absl::StrCat(method, " is a whole-recording method; --lag_ms does not apply"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(method, " is a whole-recording method; --lag_ms does not apply"));
   }
   Pool joint, mpjpe, bone, bone_sd, raw_joint, raw_bone;
   std::vector<Pool> angle_pools;
   double seconds = 0.0;
   for (const EvalCase& c : cases) {
-    absl::StatusOr<angles::JointAngles> joint_angles = angles::JointAngles::Create(c.clean.skeleton, {});
+    absl::StatusOr<angles::JointAngles> joint_angles =
+        angles::JointAngles::Create(c.clean.skeleton, {});
     if (!joint_angles.ok()) return joint_angles.status();
     std::vector<pipeline::RefinedFrame> refined;
     const auto start = std::chrono::steady_clock::now();
@@ -155,9 +158,11 @@ absl::StatusOr<MethodResult> EvaluateMethod(const std::vector<EvalCase>& cases,
       absl::StatusOr<pipeline::OfflineOptions> options = params.OfflineOptions(method);
       if (!options.ok()) return options.status();
       options->streaming.nominal_rate_hz = c.noisy.nominal_rate_hz;
-      options->streaming.reference_bone_lengths_m.assign(c.true_bone_lengths_m.data(),
-                                                         c.true_bone_lengths_m.data() + c.true_bone_lengths_m.size());
-      absl::StatusOr<std::vector<pipeline::RefinedFrame>> out = pipeline::RefineOffline(c.noisy, *options);
+      options->streaming.reference_bone_lengths_m.assign(
+          c.true_bone_lengths_m.data(),
+          c.true_bone_lengths_m.data() + c.true_bone_lengths_m.size());
+      absl::StatusOr<std::vector<pipeline::RefinedFrame>> out =
+          pipeline::RefineOffline(c.noisy, *options);
       if (!out.ok()) return out.status();
       refined = *std::move(out);
     } else {
@@ -166,10 +171,12 @@ absl::StatusOr<MethodResult> EvaluateMethod(const std::vector<EvalCase>& cases,
       options->nominal_rate_hz = c.noisy.nominal_rate_hz;
       options->lag_ms = lag_ms;
       if (options->bone_lengths == pipeline::BoneLengthSource::kGiven) {
-        options->reference_bone_lengths_m.assign(c.true_bone_lengths_m.data(),
-                                                 c.true_bone_lengths_m.data() + c.true_bone_lengths_m.size());
+        options->reference_bone_lengths_m.assign(
+            c.true_bone_lengths_m.data(),
+            c.true_bone_lengths_m.data() + c.true_bone_lengths_m.size());
       }
-      absl::StatusOr<std::vector<pipeline::RefinedFrame>> out = pipeline::RefineRecording(c.noisy, *options);
+      absl::StatusOr<std::vector<pipeline::RefinedFrame>> out =
+          pipeline::RefineRecording(c.noisy, *options);
       if (!out.ok()) return out.status();
       refined = *std::move(out);
     }
@@ -192,10 +199,13 @@ absl::StatusOr<MethodResult> EvaluateMethod(const std::vector<EvalCase>& cases,
     raw_bone.AddRms(raw->bone_rmse_m, frames);
     if (angle_pools.empty()) {
       angle_pools.resize(errors->angles.angle_count);
-      for (const skeleton::AngleDefinition& d : joint_angles->definitions()) result.angle_names.push_back(d.name);
+      for (const skeleton::AngleDefinition& d : joint_angles->definitions())
+        result.angle_names.push_back(d.name);
     }
-    for (int a = 0; a < errors->angles.angle_count && a < static_cast<int>(angle_pools.size()); ++a) {
-      if (std::isfinite(errors->angles.rmse_deg[a])) angle_pools[a].AddRms(errors->angles.rmse_deg[a], errors->angles.counted[a]);
+    for (int a = 0; a < errors->angles.angle_count && a < static_cast<int>(angle_pools.size());
+         ++a) {
+      if (std::isfinite(errors->angles.rmse_deg[a]))
+        angle_pools[a].AddRms(errors->angles.rmse_deg[a], errors->angles.counted[a]);
     }
     result.frames += c.clean.frame_count();
     if (first_case != nullptr && &c == &cases.front()) *first_case = std::move(refined);
@@ -210,7 +220,8 @@ absl::StatusOr<MethodResult> EvaluateMethod(const std::vector<EvalCase>& cases,
   Pool lower_limb;
   for (size_t a = 0; a < angle_pools.size(); ++a) {
     result.angle_rmse_deg[a] = angle_pools[a].Rms();
-    if (a < 6 && std::isfinite(result.angle_rmse_deg[a])) lower_limb.AddMean(result.angle_rmse_deg[a], 1.0);
+    if (a < 6 && std::isfinite(result.angle_rmse_deg[a]))
+      lower_limb.AddMean(result.angle_rmse_deg[a], 1.0);
   }
   result.angle_mean_rmse_deg = lower_limb.Mean();
   result.us_per_frame = result.frames > 0 ? seconds * 1e6 / result.frames : 0.0;

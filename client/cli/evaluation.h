@@ -43,26 +43,25 @@ struct MethodResult {
   std::string method;
   int lag_ms = 0;
   int64_t frames = 0;
-  double raw_joint_rmse_m = 0.0;   // of the input, for Δ%
+  double raw_joint_rmse_m = 0.0;  // of the input, for Δ%
   double raw_bone_rmse_m = 0.0;
-  double joint_rmse_m = 0.0;       // per-coordinate RMSE (eq. 29)
+  double joint_rmse_m = 0.0;  // per-coordinate RMSE (eq. 29)
   double mpjpe_m = 0.0;
-  double bone_rmse_m = 0.0;        // against the true constant lengths
-  double bone_sd_m = 0.0;          // mean over bones of each bone's SD over time
+  double bone_rmse_m = 0.0;  // against the true constant lengths
+  double bone_sd_m = 0.0;    // mean over bones of each bone's SD over time
   std::vector<std::string> angle_names;
-  Eigen::VectorXd angle_rmse_deg;  // per angle
+  Eigen::VectorXd angle_rmse_deg;    // per angle
   double angle_mean_rmse_deg = 0.0;  // over the six lower-limb angles where present
-  double us_per_frame = 0.0;       // wall-clock processing time per frame
+  double us_per_frame = 0.0;         // wall-clock processing time per frame
 };
 
 // Runs one method (a streaming name of pipeline::MethodNames() or a
 // whole-recording name: offline, rts, butterworth) over every case with the
 // parameters of params and pools the metrics over all frames of all cases.
 // first_case, when given, receives the refined frames of cases[0] (for plots).
-absl::StatusOr<MethodResult> EvaluateMethod(const std::vector<EvalCase>& cases,
-                                            const std::string& method, const Params& params,
-                                            int lag_ms,
-                                            std::vector<pipeline::RefinedFrame>* first_case = nullptr);
+absl::StatusOr<MethodResult> EvaluateMethod(
+    const std::vector<EvalCase>& cases, const std::string& method, const Params& params, int lag_ms,
+    std::vector<pipeline::RefinedFrame>* first_case = nullptr);
 
 // Every method name eval accepts.
 std::vector<std::string> EvalMethodNames();

@@ -48,8 +48,7 @@ absl::Status FlagSet::Parse(int argc, char** argv) {
     }
     if (definition->second.value_name.empty()) {
       if (value) {
-        return absl::InvalidArgumentError(
-            absl::StrCat(command_, ": --", name, " takes no value"));
+        return absl::InvalidArgumentError(absl::StrCat(command_, ": --", name, " takes no value"));
       }
       values_[name].push_back("");
       continue;
@@ -67,14 +66,16 @@ absl::Status FlagSet::Parse(int argc, char** argv) {
 }
 
 std::string FlagSet::Usage() const {
-  std::string usage = absl::StrCat("usage: mocap-refine ", command_, " [flags]\n", summary_, "\n\n");
+  std::string usage =
+      absl::StrCat("usage: mocap-refine ", command_, " [flags]\n", summary_, "\n\n");
   for (const std::string& name : order_) {
     const Definition& definition = definitions_.at(name);
     std::string left = absl::StrCat("  --", name);
     if (!definition.value_name.empty()) absl::StrAppend(&left, " ", definition.value_name);
     if (left.size() < 30) left.resize(30, ' ');
     absl::StrAppend(&usage, left, " ", definition.help);
-    if (definition.default_value) absl::StrAppend(&usage, " (default ", *definition.default_value, ")");
+    if (definition.default_value)
+      absl::StrAppend(&usage, " (default ", *definition.default_value, ")");
     absl::StrAppend(&usage, "\n");
   }
   return usage;

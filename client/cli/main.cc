@@ -16,6 +16,8 @@ const std::vector<Command>& Commands() {
       {"tune", "searches method parameters on named clips, writes a --params file", RunTune},
       {"stream", "streams a recording through mocap-refine-server, reports latency and errors",
        RunStream},
+      {"loadtest", "many simulated stations against a local server: latency, loss, capacity",
+       RunLoadtest},
   };
   return *kCommands;
 }

@@ -15,12 +15,26 @@
 namespace mocap::cli {
 
 const std::vector<std::string>& Params::Keys() {
-  static const auto* const kKeys = new std::vector<std::string>{
-      "process_noise",   "measurement_sigma_m", "velocity_window_frames", "band_margin_sigmas",
-      "bone_window_frames", "population_size",  "max_generations",        "scale_factor",
-      "crossover_rate",  "min_cutoff_hz",       "beta",                   "derivative_cutoff_hz",
-      "cutoff_hz",       "projection_feedback", "debias_bone_lengths", "filter_method",
-      "projection_tolerance_m", "projection_fast_iterations", "projection_accept_violation_m", "bone_debias_fraction"};
+  static const auto* const kKeys = new std::vector<std::string>{"process_noise",
+                                                                "measurement_sigma_m",
+                                                                "velocity_window_frames",
+                                                                "band_margin_sigmas",
+                                                                "bone_window_frames",
+                                                                "population_size",
+                                                                "max_generations",
+                                                                "scale_factor",
+                                                                "crossover_rate",
+                                                                "min_cutoff_hz",
+                                                                "beta",
+                                                                "derivative_cutoff_hz",
+                                                                "cutoff_hz",
+                                                                "projection_feedback",
+                                                                "debias_bone_lengths",
+                                                                "filter_method",
+                                                                "projection_tolerance_m",
+                                                                "projection_fast_iterations",
+                                                                "projection_accept_violation_m",
+                                                                "bone_debias_fraction"};
   return *kKeys;
 }
 
@@ -80,7 +94,8 @@ absl::StatusOr<Params> Params::Parse(const std::string& text, const std::string&
   int line_number = 0;
   for (absl::string_view line : absl::StrSplit(text, '\n')) {
     ++line_number;
-    if (const size_t hash = line.find('#'); hash != absl::string_view::npos) line = line.substr(0, hash);
+    if (const size_t hash = line.find('#'); hash != absl::string_view::npos)
+      line = line.substr(0, hash);
     line = absl::StripAsciiWhitespace(line);
     if (line.empty()) continue;
     const std::vector<absl::string_view> sides = absl::StrSplit(line, '=');
@@ -91,13 +106,15 @@ absl::StatusOr<Params> Params::Parse(const std::string& text, const std::string&
     const absl::string_view name = absl::StripAsciiWhitespace(sides[0]);
     const size_t dot = name.rfind('.');
     if (dot == absl::string_view::npos || dot == 0) {
-      return absl::InvalidArgumentError(absl::StrCat(where(), "expected 'method.key', got '", name, "'"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(where(), "expected 'method.key', got '", name, "'"));
     }
     const std::string method(name.substr(0, dot));
     const std::string key(name.substr(dot + 1));
     bool known = false;
     for (const std::string& k : Keys()) known = known || k == key;
-    if (!known) return absl::InvalidArgumentError(absl::StrCat(where(), "unknown parameter '", key, "'"));
+    if (!known)
+      return absl::InvalidArgumentError(absl::StrCat(where(), "unknown parameter '", key, "'"));
     double value = 0.0;
     if (!absl::SimpleAtod(absl::StripAsciiWhitespace(sides[1]), &value) || !std::isfinite(value)) {
       return absl::InvalidArgumentError(
@@ -140,7 +157,8 @@ absl::StatusOr<pipeline::Options> Params::StreamingOptions(const std::string& me
   if (!choice.ok()) return choice.status();
   pipeline::Options options = pipeline::DefaultOptions(*choice);
   for (const auto& [key, value] : Of(method)) {
-    if (absl::Status applied = ApplyParam(key, value, options, nullptr); !applied.ok()) return applied;
+    if (absl::Status applied = ApplyParam(key, value, options, nullptr); !applied.ok())
+      return applied;
   }
   return options;
 }

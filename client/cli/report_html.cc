@@ -20,10 +20,14 @@ constexpr const char* kColours[] = {"#222222", "#d62728", "#1f77b4", "#2ca02c", 
 std::string Escape(const std::string& text) {
   std::string out;
   for (const char c : text) {
-    if (c == '<') out += "&lt;";
-    else if (c == '>') out += "&gt;";
-    else if (c == '&') out += "&amp;";
-    else out += c;
+    if (c == '<')
+      out += "&lt;";
+    else if (c == '>')
+      out += "&gt;";
+    else if (c == '&')
+      out += "&amp;";
+    else
+      out += c;
   }
   return out;
 }
@@ -75,27 +79,35 @@ std::string SvgLinePlot(const std::string& title, const std::string& x_label,
   const double pad = 0.05 * (y_hi - y_lo);
   y_lo -= pad;
   y_hi += pad;
-  const auto px = [&](double x) { return kLeft + (x - x_lo) / (x_hi - x_lo) * (kWidth - kLeft - kRight); };
-  const auto py = [&](double y) { return kHeight - kBottom - (y - y_lo) / (y_hi - y_lo) * (kHeight - kTop - kBottom); };
+  const auto px = [&](double x) {
+    return kLeft + (x - x_lo) / (x_hi - x_lo) * (kWidth - kLeft - kRight);
+  };
+  const auto py = [&](double y) {
+    return kHeight - kBottom - (y - y_lo) / (y_hi - y_lo) * (kHeight - kTop - kBottom);
+  };
   std::string svg = absl::StrFormat(
       "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.0f\" height=\"%.0f\" "
-      "font-family=\"sans-serif\" font-size=\"11\">\n<text x=\"%.0f\" y=\"18\" font-size=\"13\">%s</text>\n",
+      "font-family=\"sans-serif\" font-size=\"11\">\n<text x=\"%.0f\" y=\"18\" "
+      "font-size=\"13\">%s</text>\n",
       kWidth, kHeight, kLeft, Escape(title));
   absl::StrAppendFormat(&svg,
-                        "<rect x=\"%.0f\" y=\"%.0f\" width=\"%.0f\" height=\"%.0f\" fill=\"none\" stroke=\"#999\"/>\n",
+                        "<rect x=\"%.0f\" y=\"%.0f\" width=\"%.0f\" height=\"%.0f\" fill=\"none\" "
+                        "stroke=\"#999\"/>\n",
                         kLeft, kTop, kWidth - kLeft - kRight, kHeight - kTop - kBottom);
   for (int tick = 0; tick <= 4; ++tick) {
     const double x = x_lo + tick * (x_hi - x_lo) / 4, y = y_lo + tick * (y_hi - y_lo) / 4;
-    absl::StrAppendFormat(&svg, "<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">%.3g</text>\n", px(x),
-                          kHeight - kBottom + 14, x);
-    absl::StrAppendFormat(&svg, "<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"end\">%.3g</text>\n", kLeft - 4,
-                          py(y) + 4, y);
+    absl::StrAppendFormat(&svg, "<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">%.3g</text>\n",
+                          px(x), kHeight - kBottom + 14, x);
+    absl::StrAppendFormat(&svg, "<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"end\">%.3g</text>\n",
+                          kLeft - 4, py(y) + 4, y);
   }
   absl::StrAppendFormat(&svg, "<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">%s</text>\n",
                         (kLeft + kWidth - kRight) / 2, kHeight - 6, Escape(x_label));
   absl::StrAppendFormat(&svg,
-                        "<text x=\"12\" y=\"%.1f\" transform=\"rotate(-90 12 %.1f)\" text-anchor=\"middle\">%s</text>\n",
-                        (kTop + kHeight - kBottom) / 2, (kTop + kHeight - kBottom) / 2, Escape(y_label));
+                        "<text x=\"12\" y=\"%.1f\" transform=\"rotate(-90 12 %.1f)\" "
+                        "text-anchor=\"middle\">%s</text>\n",
+                        (kTop + kHeight - kBottom) / 2, (kTop + kHeight - kBottom) / 2,
+                        Escape(y_label));
   for (size_t s = 0; s < series.size(); ++s) {
     const char* colour = kColours[s % (sizeof(kColours) / sizeof(kColours[0]))];
     std::string path;
@@ -105,12 +117,17 @@ std::string SvgLinePlot(const std::string& title, const std::string& x_label,
         pen_down = false;
         continue;
       }
-      absl::StrAppendFormat(&path, "%s%.1f %.1f ", pen_down ? "L" : "M", px(series[s].x[i]), py(series[s].y[i]));
+      absl::StrAppendFormat(&path, "%s%.1f %.1f ", pen_down ? "L" : "M", px(series[s].x[i]),
+                            py(series[s].y[i]));
       pen_down = true;
     }
-    absl::StrAppendFormat(&svg, "<path d=\"%s\" fill=\"none\" stroke=\"%s\" stroke-width=\"1.2\"/>\n", path, colour);
-    absl::StrAppendFormat(&svg, "<line x1=\"%.0f\" x2=\"%.0f\" y1=\"%.0f\" y2=\"%.0f\" stroke=\"%s\" stroke-width=\"2\"/>",
-                          kWidth - kRight + 10, kWidth - kRight + 28, kTop + 8 + 14.0 * s, kTop + 8 + 14.0 * s, colour);
+    absl::StrAppendFormat(
+        &svg, "<path d=\"%s\" fill=\"none\" stroke=\"%s\" stroke-width=\"1.2\"/>\n", path, colour);
+    absl::StrAppendFormat(
+        &svg,
+        "<line x1=\"%.0f\" x2=\"%.0f\" y1=\"%.0f\" y2=\"%.0f\" stroke=\"%s\" stroke-width=\"2\"/>",
+        kWidth - kRight + 10, kWidth - kRight + 28, kTop + 8 + 14.0 * s, kTop + 8 + 14.0 * s,
+        colour);
     absl::StrAppendFormat(&svg, "<text x=\"%.0f\" y=\"%.0f\">%s</text>\n", kWidth - kRight + 32,
                           kTop + 12 + 14.0 * s, Escape(series[s].label));
   }
@@ -123,23 +140,27 @@ absl::Status WriteHtmlReport(const std::string& path, const EvalCase& first_case
   const motion::Recording& truth = first_case.clean;
   const std::vector<double> t = Times(truth);
   std::string html =
-      "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>mocap-refine evaluation</title>\n"
+      "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>mocap-refine "
+      "evaluation</title>\n"
       "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}"
       "td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}th{background:#eee}</style>"
       "</head><body>\n<h1>mocap-refine evaluation</h1>\n";
-  absl::StrAppend(&html, "<p>Plots: ", Escape(first_case.spec), ", ", truth.frame_count(), " frames.</p>\n");
-  absl::StrAppend(&html,
-                  "<h2>Bone lengths and joint positions (cm)</h2>\n<table><tr><th>method</th><th>bone RMSE</th>"
-                  "<th>joint RMSE</th><th>Δ% vs raw</th><th>MPJPE</th><th>bone SD</th><th>angle RMSE (°)</th>"
-                  "<th>µs/frame</th></tr>\n");
+  absl::StrAppend(&html, "<p>Plots: ", Escape(first_case.spec), ", ", truth.frame_count(),
+                  " frames.</p>\n");
+  absl::StrAppend(
+      &html,
+      "<h2>Bone lengths and joint positions (cm)</h2>\n<table><tr><th>method</th><th>bone RMSE</th>"
+      "<th>joint RMSE</th><th>Δ% vs raw</th><th>MPJPE</th><th>bone SD</th><th>angle RMSE (°)</th>"
+      "<th>µs/frame</th></tr>\n");
   for (const MethodResult& r : results) {
-    absl::StrAppendFormat(&html,
-                          "<tr><td style=\"text-align:left\">%s%s</td><td>%.2f</td><td>%.2f</td><td>%.1f</td>"
-                          "<td>%.2f</td><td>%.2f</td><td>%.2f</td><td>%.1f</td></tr>\n",
-                          Escape(r.method), r.lag_ms > 0 ? absl::StrCat(" (lag ", r.lag_ms, " ms)") : "",
-                          100 * r.bone_rmse_m, 100 * r.joint_rmse_m,
-                          100 * (r.raw_joint_rmse_m - r.joint_rmse_m) / r.raw_joint_rmse_m, 100 * r.mpjpe_m,
-                          100 * r.bone_sd_m, r.angle_mean_rmse_deg, r.us_per_frame);
+    absl::StrAppendFormat(
+        &html,
+        "<tr><td style=\"text-align:left\">%s%s</td><td>%.2f</td><td>%.2f</td><td>%.1f</td>"
+        "<td>%.2f</td><td>%.2f</td><td>%.2f</td><td>%.1f</td></tr>\n",
+        Escape(r.method), r.lag_ms > 0 ? absl::StrCat(" (lag ", r.lag_ms, " ms)") : "",
+        100 * r.bone_rmse_m, 100 * r.joint_rmse_m,
+        100 * (r.raw_joint_rmse_m - r.joint_rmse_m) / r.raw_joint_rmse_m, 100 * r.mpjpe_m,
+        100 * r.bone_sd_m, r.angle_mean_rmse_deg, r.us_per_frame);
   }
   html += "</table>\n";
   if (!results.empty() && !results.front().angle_names.empty()) {
@@ -147,8 +168,10 @@ absl::Status WriteHtmlReport(const std::string& path, const EvalCase& first_case
     for (const MethodResult& r : results) absl::StrAppend(&html, "<th>", Escape(r.method), "</th>");
     html += "</tr>\n";
     for (size_t a = 0; a < results.front().angle_names.size(); ++a) {
-      absl::StrAppend(&html, "<tr><td style=\"text-align:left\">", results.front().angle_names[a], "</td>");
-      for (const MethodResult& r : results) absl::StrAppendFormat(&html, "<td>%.2f</td>", r.angle_rmse_deg[a]);
+      absl::StrAppend(&html, "<tr><td style=\"text-align:left\">", results.front().angle_names[a],
+                      "</td>");
+      for (const MethodResult& r : results)
+        absl::StrAppendFormat(&html, "<td>%.2f</td>", r.angle_rmse_deg[a]);
       html += "</tr>\n";
     }
     html += "</table>\n";
@@ -170,24 +193,27 @@ absl::Status WriteHtmlReport(const std::string& path, const EvalCase& first_case
     trajectory.push_back(std::move(s));
   }
   absl::StrAppend(&html, "<h2>Trajectory</h2>\n",
-                  SvgLinePlot(absl::StrCat(truth.skeleton.joint_names()[joint], " height"), "time (s)",
-                              "y (m)", trajectory));
+                  SvgLinePlot(absl::StrCat(truth.skeleton.joint_names()[joint], " height"),
+                              "time (s)", "y (m)", trajectory));
 
   // Every angle over time.
-  absl::StatusOr<angles::JointAngles> joint_angles = angles::JointAngles::Create(truth.skeleton, {});
+  absl::StatusOr<angles::JointAngles> joint_angles =
+      angles::JointAngles::Create(truth.skeleton, {});
   if (joint_angles.ok()) {
     html += "<h2>Joint angles</h2>\n";
     for (int a = 0; a < joint_angles->angle_count(); ++a) {
       std::vector<Series> plot;
       Series truth_angle{"truth", t, {}};
-      for (int k = 0; k < truth.frame_count(); ++k) truth_angle.y.push_back(first_case.true_angles_deg(k, a));
+      for (int k = 0; k < truth.frame_count(); ++k)
+        truth_angle.y.push_back(first_case.true_angles_deg(k, a));
       plot.push_back(truth_angle);
       for (size_t m = 0; m < results.size(); ++m) {
         Series s{results[m].method, t, {}};
         for (const pipeline::RefinedFrame& f : frames[m]) s.y.push_back(f.angles_deg[a]);
         plot.push_back(std::move(s));
       }
-      absl::StrAppend(&html, SvgLinePlot(joint_angles->definitions()[a].name, "time (s)", "degrees", plot));
+      absl::StrAppend(
+          &html, SvgLinePlot(joint_angles->definitions()[a].name, "time (s)", "degrees", plot));
     }
   }
 
@@ -195,13 +221,15 @@ absl::Status WriteHtmlReport(const std::string& path, const EvalCase& first_case
   html += "<h2>Bone lengths</h2>\n";
   for (int m = 0; m < std::min(3, truth.skeleton.bone_count()); ++m) {
     std::vector<Series> plot;
-    plot.push_back(Series{"truth", t, std::vector<double>(t.size(), first_case.true_bone_lengths_m[m])});
+    plot.push_back(
+        Series{"truth", t, std::vector<double>(t.size(), first_case.true_bone_lengths_m[m])});
     for (size_t r = 0; r < results.size(); ++r) {
       Series s{results[r].method, t, {}};
       for (const pipeline::RefinedFrame& f : frames[r]) s.y.push_back(f.bone_lengths_m[m]);
       plot.push_back(std::move(s));
     }
-    absl::StrAppend(&html, SvgLinePlot(truth.skeleton.bones()[m].name, "time (s)", "length (m)", plot));
+    absl::StrAppend(&html,
+                    SvgLinePlot(truth.skeleton.bones()[m].name, "time (s)", "length (m)", plot));
   }
   html += "</body></html>\n";
   std::ofstream file(path);

@@ -31,7 +31,9 @@
 #include "client/cli/evaluation.h"
 #include "client/cli/flags.h"
 #include "client/cli/json_writer.h"
+#include "client/cli/streaming_flags.h"
 #include "client/lib/refiner_client.h"
+#include "client/lib/resuming_session.h"
 #include "core/angles/joint_angles.h"
 #include "core/io/csv.h"
 #include "core/io/mot_writer.h"
@@ -52,17 +54,6 @@ namespace v1 = ::mocap::refine::v1;
 int Fail(const absl::Status& status) {
   std::fprintf(stderr, "mocap-refine stream: %s\n", std::string(status.message()).c_str());
   return status.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
-}
-
-absl::StatusOr<std::string> ReadToken(const std::string& path) {
-  std::ifstream file(path);
-  if (!file) return absl::NotFoundError(absl::StrCat("--token_file: cannot read '", path, "'"));
-  std::string line;
-  while (std::getline(file, line)) {
-    const absl::string_view token = absl::StripAsciiWhitespace(line);
-    if (!token.empty() && token.front() != '#') return std::string(token);
-  }
-  return absl::InvalidArgumentError(absl::StrCat("--token_file: '", path, "' holds no token"));
 }
 
 // What the reader thread collects, by frame index (sequence - 1).
@@ -141,13 +132,6 @@ absl::Status WriteAngles(const std::string& path, const v1::SessionOpened& opene
       absl::StrCat("--angles_output ", path, ": expected .csv or .mot"));
 }
 
-double Percentile(const std::vector<double>& sorted, double p) {
-  if (sorted.empty()) return std::nan("");
-  const size_t index = static_cast<size_t>(
-      std::min<double>(sorted.size() - 1, std::ceil(p / 100.0 * sorted.size()) - 1));
-  return sorted[index];
-}
-
 void ErrorsJson(JsonWriter& json, const Errors& errors) {
   json.BeginObject();
   json.Key("joint_rmse_m").Number(errors.joint_rmse_m);
@@ -163,7 +147,7 @@ void ErrorsJson(JsonWriter& json, const Errors& errors) {
 int RunStream(int argc, char** argv) {
   FlagSet flags("stream",
                 "Streams a recording through mocap-refine-server as a capture station would.");
-  flags.Add("server", "HOST:PORT", "the mocap-refine-server to stream to", "127.0.0.1:50051");
+  AddConnectionFlags(flags);
   flags.Add("input", "SPEC",
             "recording spec: FILE.bvh, FILE.csv, FILE.tsv, A.asf+M.amc, synthetic[:S]",
             "synthetic");
@@ -177,12 +161,14 @@ int RunStream(int argc, char** argv) {
   flags.Add("output", "FILE", "refined positions, .csv or .trc (OpenSim)");
   flags.Add("angles_output", "FILE", "refined joint angles, .csv or .mot (OpenSim)");
   flags.Add("json", "FILE", "summary as JSON (no clock readings)");
-  flags.Add("token_file", "FILE", "file whose first line is the bearer token");
-  flags.Add("tls_ca", "FILE", "PEM CA of the server certificate (enables TLS)");
-  flags.Add("tls_cert", "FILE", "PEM client certificate (mutual TLS)");
-  flags.Add("tls_key", "FILE", "PEM client private key (mutual TLS)");
-  flags.Add("tls_server_name", "NAME", "name to expect on the server certificate");
-  flags.Add("connect_timeout_s", "S", "give up connecting after this long", "10");
+  flags.Add("checkpoint_interval_frames", "N",
+            "ask for a checkpoint every N frames (0: the server's default); frames after the "
+            "last one are kept for a resend",
+            "0");
+  flags.Add("max_reconnects", "N",
+            "attempts per broken stream to resume on the --server list (comma-separated) before "
+            "giving up",
+            "20");
   flags.AddSwitch("as_fast_as_possible", "send without pacing by the recording's timestamps");
   flags.AddSwitch("quiet", "no progress line");
   if (absl::Status parsed = flags.Parse(argc, argv); !parsed.ok()) return Fail(parsed);
@@ -197,9 +183,11 @@ int RunStream(int argc, char** argv) {
   absl::StatusOr<std::optional<double>> sigma = flags.GetDouble("sigma");
   absl::StatusOr<std::optional<int64_t>> seed = flags.GetInt("seed");
   absl::StatusOr<std::optional<int64_t>> lag = flags.GetInt("lag_ms");
-  absl::StatusOr<std::optional<double>> connect_timeout = flags.GetDouble("connect_timeout_s");
-  for (const absl::Status& s :
-       {rate.status(), sigma.status(), seed.status(), lag.status(), connect_timeout.status()}) {
+  absl::StatusOr<std::optional<int64_t>> checkpoint_interval =
+      flags.GetInt("checkpoint_interval_frames");
+  absl::StatusOr<std::optional<int64_t>> max_reconnects = flags.GetInt("max_reconnects");
+  for (const absl::Status& s : {rate.status(), sigma.status(), seed.status(), lag.status(),
+                                checkpoint_interval.status(), max_reconnects.status()}) {
     if (!s.ok()) return Fail(s);
   }
   absl::StatusOr<noise::NoiseModel> model = noise::ParseNoiseModel(*flags.Get("noise"));
@@ -223,37 +211,23 @@ int RunStream(int argc, char** argv) {
         "'; the server refines built-in skeletons only (cmu21, lower6, kinect_v2, azure_kinect)")));
   }
 
-  client::ConnectionOptions connection;
-  connection.server = *flags.Get("server");
-  connection.connect_timeout_s = connect_timeout->value_or(10.0);
-  if (flags.Has("token_file")) {
-    absl::StatusOr<std::string> token = ReadToken(*flags.Get("token_file"));
-    if (!token.ok()) return Fail(token.status());
-    connection.token = *token;
+  absl::StatusOr<client::ConnectionOptions> connection_or = ConnectionFromFlags(flags);
+  if (!connection_or.ok()) return Fail(connection_or.status());
+  const client::ConnectionOptions& connection = *connection_or;
+  client::SessionOptions session_options =
+      SessionOptionsFor(input, *method, setup.seed, static_cast<int>(lag->value_or(0)));
+  if (checkpoint_interval->value_or(0) < 0 || checkpoint_interval->value_or(0) > 1000000) {
+    return Fail(absl::InvalidArgumentError("--checkpoint_interval_frames: must be in [0, 1e6]"));
   }
-  connection.tls_ca_file = flags.Get("tls_ca").value_or("");
-  connection.tls_cert_file = flags.Get("tls_cert").value_or("");
-  connection.tls_key_file = flags.Get("tls_key").value_or("");
-  connection.tls_server_name = flags.Get("tls_server_name").value_or("");
-
-  client::SessionOptions session_options;
-  session_options.skeleton = noisy.skeleton.name();
-  session_options.refiner.method = method->method;
-  session_options.refiner.bone_lengths = method->bone_lengths;
-  session_options.refiner.seed = setup.seed;
-  session_options.refiner.nominal_rate_hz =
-      noisy.nominal_rate_hz > 0 ? noisy.nominal_rate_hz : 30.0;
-  session_options.refiner.lag_ms = static_cast<int>(lag->value_or(0));
-  if (method->bone_lengths == pipeline::BoneLengthSource::kGiven) {
-    // "_ref" methods get the true lengths, as in `eval`.
-    session_options.refiner.reference_bone_lengths_m.assign(
-        input.true_bone_lengths_m.data(),
-        input.true_bone_lengths_m.data() + input.true_bone_lengths_m.size());
-  }
-
-  absl::StatusOr<std::unique_ptr<client::RefinerClient>> refiner_client =
-      client::RefinerClient::Connect(connection);
-  if (!refiner_client.ok()) return Fail(refiner_client.status());
+  session_options.checkpoint_interval_frames =
+      static_cast<uint32_t>(checkpoint_interval->value_or(0));
+  // Failover: --server may list replicas; a broken stream resumes on the
+  // next one from the last checkpoint (client/lib/resuming_session.h).
+  client::FailoverOptions failover;
+  failover.servers = client::SplitServers(connection.server);
+  failover.max_attempts = static_cast<int>(max_reconnects->value_or(20));
+  failover.connect_timeout_s = std::min(connection.connect_timeout_s, failover.connect_timeout_s);
+  failover.jitter_seed = setup.seed;
 
   const int frame_count = noisy.frame_count();
   Collected collected;
@@ -281,8 +255,8 @@ int RunStream(int argc, char** argv) {
       collected.summary = response.summary();
     }
   };
-  absl::StatusOr<std::unique_ptr<client::ClientSession>> session =
-      (*refiner_client)->Open(session_options, on_response);
+  absl::StatusOr<std::unique_ptr<client::ResumingSession>> session =
+      client::ResumingSession::Open(connection, failover, session_options, on_response);
   if (!session.ok()) return Fail(session.status());
   const v1::SessionOpened opened = (*session)->opened();
 
@@ -367,6 +341,10 @@ int RunStream(int argc, char** argv) {
   std::printf("streamed %d frames of %s (%s, %.6g Hz) to %s: method %s, session %s\n", frame_count,
               input.spec.c_str(), noisy.skeleton.name().c_str(), noisy.nominal_rate_hz,
               connection.server.c_str(), opened.method_name().c_str(), opened.session_id().c_str());
+  if ((*session)->reconnects() > 0) {
+    std::printf("  resumed %d time(s) from checkpoints; finished on %s\n", (*session)->reconnects(),
+                (*session)->server().c_str());
+  }
   std::printf("  results %d, checkpoints %d, duplicates ignored %llu, missing joint-frames %llu\n",
               collected.results, collected.checkpoints,
               static_cast<unsigned long long>(

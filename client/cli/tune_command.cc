@@ -71,7 +71,8 @@ int RunTune(int argc, char** argv) {
   flags.Add("noise", "MODEL", "awgn | dmocap | none", "awgn");
   flags.Add("sigma", "M", "AWGN standard deviation per axis, metres", "0.07");
   flags.Add("seed", "N", "noise seed", "1");
-  flags.Add("methods", "LIST", "comma-separated methods to tune", "kf,tkf,one_euro,rts,butterworth,default,offline");
+  flags.Add("methods", "LIST", "comma-separated methods to tune",
+            "kf,tkf,one_euro,rts,butterworth,default,offline");
   flags.Add("lag_ms", "N", "fixed lag for the methods that support it", "0");
   flags.Add("rounds", "N", "step refinements of the search", "4");
   flags.Add("params", "FILE", "start from these parameters");
@@ -89,7 +90,8 @@ int RunTune(int argc, char** argv) {
   absl::StatusOr<std::optional<int64_t>> seed = flags.GetInt("seed");
   absl::StatusOr<std::optional<int64_t>> lag = flags.GetInt("lag_ms");
   absl::StatusOr<std::optional<int64_t>> rounds = flags.GetInt("rounds");
-  for (const absl::Status& s : {rate.status(), sigma.status(), seed.status(), lag.status(), rounds.status()}) {
+  for (const absl::Status& s :
+       {rate.status(), sigma.status(), seed.status(), lag.status(), rounds.status()}) {
     if (!s.ok()) return Fail(s);
   }
   setup.rate_hz = rate->value_or(0.0);
@@ -107,7 +109,8 @@ int RunTune(int argc, char** argv) {
   absl::StatusOr<std::vector<EvalCase>> cases = PrepareCases(setup);
   if (!cases.ok()) return Fail(cases.status());
 
-  const std::vector<std::string> methods = absl::StrSplit(*flags.Get("methods"), ',', absl::SkipEmpty());
+  const std::vector<std::string> methods =
+      absl::StrSplit(*flags.Get("methods"), ',', absl::SkipEmpty());
   for (const std::string& method : methods) {
     const bool lagged = lag->value_or(0) > 0 && pipeline::ParseMethodName(method).ok() &&
                         pipeline::SupportsLag(pipeline::ParseMethodName(method)->method);
@@ -144,10 +147,10 @@ int RunTune(int argc, char** argv) {
     }
     std::printf("%s: %.3f cm\n", method.c_str(), 100 * best);
   }
-  std::ofstream(*flags.Get("output")) << "# mocap-refine tune on " << setup.inputs.size()
-                                      << " clip(s), noise " << noise::NoiseModelName(setup.noise.model)
-                                      << ", rate " << setup.rate_hz << " Hz\n"
-                                      << params.Format();
+  std::ofstream(*flags.Get("output"))
+      << "# mocap-refine tune on " << setup.inputs.size() << " clip(s), noise "
+      << noise::NoiseModelName(setup.noise.model) << ", rate " << setup.rate_hz << " Hz\n"
+      << params.Format();
   std::printf("parameters: %s\n", flags.Get("output")->c_str());
   return 0;
 }

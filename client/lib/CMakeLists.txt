@@ -1,7 +1,8 @@
 # mocap_client: the library a capture station links (see refiner_client.h).
 find_package(gRPC CONFIG REQUIRED)
 
-add_library(mocap_client STATIC refiner_client.cc refiner_client.h)
+add_library(mocap_client STATIC refiner_client.cc refiner_client.h
+  resuming_session.cc resuming_session.h)
 add_library(mocap::client ALIAS mocap_client)
 target_include_directories(mocap_client PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(mocap_client PUBLIC

@@ -34,8 +34,8 @@ struct LoadOptions {
   // conversion (and so the paper's 21-joint skeleton) does, which makes every
   // cmu21 bone rigid; false follows the ASF bone ends of design.md exactly.
   bool match_cmu_bvh = true;
-  int bvh_skip_frames = 0;     // BVH frames dropped at the start (CMU BVH T-pose: 1)
-  uint64_t seed = 1;           // synthetic: seeds the walk's speed, cadence and height
+  int bvh_skip_frames = 0;  // BVH frames dropped at the start (CMU BVH T-pose: 1)
+  uint64_t seed = 1;        // synthetic: seeds the walk's speed, cadence and height
 
   // INVALID_ARGUMENT unless amc_rate_hz is finite and > 0 and bvh_skip_frames ≥ 0.
   absl::Status Validate() const;

@@ -29,7 +29,8 @@ Recording Decimate(const Recording& recording, int factor) {
   out.nominal_rate_hz = recording.nominal_rate_hz / factor;
   out.source = recording.source;
   out.frames.reserve(recording.frames.size() / factor + 1);
-  for (size_t k = 0; k < recording.frames.size(); k += factor) out.frames.push_back(recording.frames[k]);
+  for (size_t k = 0; k < recording.frames.size(); k += factor)
+    out.frames.push_back(recording.frames[k]);
   return out;
 }
 

@@ -153,8 +153,7 @@ void BoneLengthEstimator::Add(const motion::Positions& positions_m) {
 }
 
 void BoneLengthEstimator::Add(const motion::Positions& positions_m,
-                              absl::Span<const Eigen::Matrix3d> covariances_m2,
-                              double bias_scale) {
+                              absl::Span<const Eigen::Matrix3d> covariances_m2, double bias_scale) {
   assert(positions_m.cols() == joint_count_);
   assert(static_cast<int>(covariances_m2.size()) == joint_count_);
   for (int m = 0; m < bone_count(); ++m) {
@@ -175,7 +174,8 @@ void BoneLengthEstimator::Add(const motion::Frame& frame) {
   }
   for (int m = 0; m < bone_count(); ++m) {
     if (!present_[parent_[m]] || !present_[child_[m]]) continue;
-    AddBone(m, (frame.positions_m.col(parent_[m]) - frame.positions_m.col(child_[m])).squaredNorm());
+    AddBone(m,
+            (frame.positions_m.col(parent_[m]) - frame.positions_m.col(child_[m])).squaredNorm());
   }
 }
 

@@ -39,9 +39,9 @@
 #include <vector>
 
 #include "Eigen/Core"
-#include "absl/types/span.h"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/types/span.h"
 #include "core/motion/motion.h"
 #include "core/skeleton/skeleton.h"
 
@@ -62,7 +62,7 @@ class BoneLengthEstimator final {
     double window_s = 0.0;
     AfterCalibration after_calibration = AfterCalibration::kFreeze;
     double tracking_step_m = 1e-4;  // δ > 0, metres per frame for kTrackMedian (3 mm/s at 30 Hz)
-    double gate_m = 0.1;  // > 0, metres: kRunningMean ignores samples this far from L̄_m
+    double gate_m = 0.1;            // > 0, metres: kRunningMean ignores samples this far from L̄_m
 
     // INVALID_ARGUMENT naming the first bad field.
     absl::Status Validate() const;
@@ -120,15 +120,15 @@ class BoneLengthEstimator final {
 
   Options options_;
   int joint_count_ = 0;
-  std::vector<int> parent_;    // per bone: joint a
-  std::vector<int> child_;     // per bone: joint b
-  Eigen::MatrixXd window_m_;   // N × M, the calibration lengths
-  std::vector<int> count_;     // per bone: lengths in the window
-  Eigen::VectorXd lengths_m_;  // L̄_m, NaN until calibrated
+  std::vector<int> parent_;         // per bone: joint a
+  std::vector<int> child_;          // per bone: joint b
+  Eigen::MatrixXd window_m_;        // N × M, the calibration lengths
+  std::vector<int> count_;          // per bone: lengths in the window
+  Eigen::VectorXd lengths_m_;       // L̄_m, NaN until calibrated
   Eigen::VectorXd sum_squared_m2_;  // (E3) Σ s over the samples taken
   std::vector<int64_t> sum_count_;  // (E3) n_m
-  Eigen::VectorXd scratch_;    // N, the median's working copy
-  std::vector<char> present_;  // per joint, for the frame being added
+  Eigen::VectorXd scratch_;         // N, the median's working copy
+  std::vector<char> present_;       // per joint, for the frame being added
   int calibrated_bones_ = 0;
 };
 

@@ -211,8 +211,8 @@ absl::StatusOr<OfflineMethod> ParseOfflineMethodName(const std::string& name) {
   if (name == "offline") return OfflineMethod::kOffline;
   if (name == "rts") return OfflineMethod::kRts;
   if (name == "butterworth") return OfflineMethod::kButterworth;
-  return absl::InvalidArgumentError(
-      absl::StrCat("unknown whole-recording method '", name, "'; known: offline, rts, butterworth"));
+  return absl::InvalidArgumentError(absl::StrCat("unknown whole-recording method '", name,
+                                                 "'; known: offline, rts, butterworth"));
 }
 
 bool IsOfflineMethodName(const std::string& name) { return ParseOfflineMethodName(name).ok(); }

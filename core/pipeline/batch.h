@@ -62,7 +62,8 @@ absl::StatusOr<std::vector<RefinedFrame>> RefineOffline(const motion::Recording&
                                                         const OfflineOptions& options);
 
 // The refined positions as a recording (skeleton, rate, times of `like`).
-motion::Recording ToRecording(const std::vector<RefinedFrame>& frames, const motion::Recording& like);
+motion::Recording ToRecording(const std::vector<RefinedFrame>& frames,
+                              const motion::Recording& like);
 
 }  // namespace mocap::pipeline
 

@@ -69,8 +69,8 @@ absl::StatusOr<MethodChoice> ParseMethodName(absl::string_view name) {
       if (name == absl::StrCat(named.name, suffix)) return MethodChoice{method, source};
     }
   }
-  return absl::InvalidArgumentError(absl::StrCat("unknown method '", name, "'; known: ",
-                                                 absl::StrJoin(MethodNames(), ", ")));
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown method '", name, "'; known: ", absl::StrJoin(MethodNames(), ", ")));
 }
 
 std::string MethodName(MethodChoice choice) {
@@ -113,11 +113,11 @@ bool SupportsLag(Method method) {
 // 07_02 and 16_24 at 30 Hz with AWGN σ = 7 cm (docs/methods.md has the
 // command); the evaluation reports on other clips. q in m²/s⁴ (piecewise
 // white acceleration), κ in measurement σ.
-constexpr double kTunedKalmanProcessNoise = 71.0;      // kf, and the filter of the paper's rows
-constexpr double kTunedExtendedBandMargin = 2.4;       // ekf, ukf
-constexpr double kTunedTobitBandMargin = 2.8;          // tkf and the TKF of the DE rows
+constexpr double kTunedKalmanProcessNoise = 71.0;          // kf, and the filter of the paper's rows
+constexpr double kTunedExtendedBandMargin = 2.4;           // ekf, ukf
+constexpr double kTunedTobitBandMargin = 2.8;              // tkf and the TKF of the DE rows
 constexpr double kTunedProjectionPeerProcessNoise = 84.0;  // kf+projection
-constexpr double kTunedDefaultProcessNoise = 119.0;    // default (KF + fed-back projection)
+constexpr double kTunedDefaultProcessNoise = 119.0;        // default (KF + fed-back projection)
 constexpr double kTunedOneEuroMinCutoffHz = 0.5;
 constexpr double kTunedOneEuroBeta = 2.7;
 
@@ -166,6 +166,10 @@ Options DefaultOptions(MethodChoice choice) {
     // Chosen on the tuning clips as the best mean reduction over AWGN and
     // dmocap (0.5: 41.1/44.3%, 0.6: 42.1/43.7%, 0.7: 42.9/42.4%, 1.0: 42.1/35.2%).
     options.bone_debias_fraction = 0.6;
+    // A 10-frame calibration median, then the running mean: projection from
+    // the first third of a second (tuning clips: 5 → 44.9/52.1 %,
+    // 10 → 44.6/55.0 %, 20 → 43.4/54.3 %, AWGN/dmocap).
+    options.bone_estimator.window_frames = 10;
     options.bone_estimator.after_calibration =
         optimise::BoneLengthEstimator::AfterCalibration::kRunningMean;
     // The projection's fast path: one Gauss–Newton step, then Newton steps

@@ -52,7 +52,8 @@ bool NeedsReference(Method method) { return IsDe(method) || Projects(method); }
 
 int LagFrames(const Options& options) {
   if (options.lag_ms <= 0) return 0;
-  return std::max(1, static_cast<int>(std::lround(options.lag_ms * 1e-3 * options.nominal_rate_hz)));
+  return std::max(1,
+                  static_cast<int>(std::lround(options.lag_ms * 1e-3 * options.nominal_rate_hz)));
 }
 
 }  // namespace
@@ -89,8 +90,8 @@ absl::Status Options::Validate(const skeleton::Skeleton& skeleton) const {
         absl::StrCat("lag_ms must be in [0, ", kMaxLagMs, "], got ", lag_ms));
   }
   if (lag_ms > 0 && !SupportsLag(method)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "method ", MethodName({method, bone_lengths}), " does not support lag_ms > 0"));
+    return absl::InvalidArgumentError(absl::StrCat("method ", MethodName({method, bone_lengths}),
+                                                   " does not support lag_ms > 0"));
   }
   if (bone_lengths == BoneLengthSource::kGiven && NeedsReference(method)) {
     if (static_cast<int>(reference_bone_lengths_m.size()) != skeleton.bone_count()) {
@@ -194,7 +195,8 @@ absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options opt
     state->upper_ = Eigen::VectorXd::Zero(3 * J);
   }
   if (options.method == Method::kOneEuro) {
-    absl::StatusOr<filters::OneEuroFilter> one_euro = filters::OneEuroFilter::Create(options.one_euro);
+    absl::StatusOr<filters::OneEuroFilter> one_euro =
+        filters::OneEuroFilter::Create(options.one_euro);
     if (!one_euro.ok()) return one_euro.status();
     state->one_euro = *std::move(one_euro);
     state->one_euro_states.assign(3 * J, filters::OneEuroFilter::State{});
@@ -311,14 +313,13 @@ absl::Status Refiner::Push(uint64_t sequence, const motion::Frame& frame,
   State& s = *state_;
   const int J = s.joint_count();
   if (frame.joint_count() != J || frame.positions_m.rows() != 3) {
-    return absl::InvalidArgumentError(absl::StrCat("frame ", sequence, " has ",
-                                                   frame.positions_m.size(), " coordinates; skeleton '",
-                                                   s.skeleton.name(), "' needs ", 3 * J));
+    return absl::InvalidArgumentError(
+        absl::StrCat("frame ", sequence, " has ", frame.positions_m.size(),
+                     " coordinates; skeleton '", s.skeleton.name(), "' needs ", 3 * J));
   }
   if (frame.confidence.size() != 0 && frame.confidence.size() != J) {
-    return absl::InvalidArgumentError(absl::StrCat("frame ", sequence, " has ",
-                                                   frame.confidence.size(),
-                                                   " confidences; expected 0 or ", J));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "frame ", sequence, " has ", frame.confidence.size(), " confidences; expected 0 or ", J));
   }
   FrameReport report;
   for (int j = 0; j < J; ++j) {
@@ -460,7 +461,8 @@ void Refiner::Flush(std::vector<RefinedFrame>& out) {
     }
     const int64_t index = first_index + static_cast<int64_t>(w);
     const int slot = static_cast<int>(index % slots);
-    const int time_slot = static_cast<int>((s.lag_state.newest - (window.size() - 1 - w) + slots) % slots);
+    const int time_slot =
+        static_cast<int>((s.lag_state.newest - (window.size() - 1 - w) + slots) % slots);
     out.emplace_back();
     s.Finish(s.estimate_m, s.ring_sequence[slot], s.lag_state.capture_time_us[time_slot],
              s.ring_report[slot], out.back());

@@ -125,21 +125,21 @@ struct Options {
 
 // What happened to one frame's input; counted, never fatal.
 struct FrameReport {
-  int missing_joints = 0;    // confidence 0, NaN/Inf or absurd: predicted only
-  int coasting_joints = 0;   // TKF saw no usable measurement (p_U ≈ 0)
-  int censored_axes = 0;     // measurement axes clipped to the TKF band
+  int missing_joints = 0;         // confidence 0, NaN/Inf or absurd: predicted only
+  int coasting_joints = 0;        // TKF saw no usable measurement (p_U ≈ 0)
+  int censored_axes = 0;          // measurement axes clipped to the TKF band
   int optimiser_generations = 0;  // DE generations, or projection iterations
   int optimiser_evaluations = 0;
   double bone_error_m = 0.0;  // mean |L_m − L̄_m| after refinement (0 until lengths are known)
 };
 
 struct RefinedFrame {
-  uint64_t sequence = 0;               // the caller's tag of the input frame refined
-  int64_t capture_time_us = 0;         // that frame's capture time
-  motion::Positions positions_m;       // 3×J, metres
-  Eigen::VectorXd position_sigma_m;    // J: sqrt(trace(P_j)/3), metres
-  Eigen::VectorXd bone_lengths_m;      // per skeleton bone, metres
-  Eigen::VectorXd angles_deg;          // per skeleton angle definition, degrees (NaN: undefined)
+  uint64_t sequence = 0;             // the caller's tag of the input frame refined
+  int64_t capture_time_us = 0;       // that frame's capture time
+  motion::Positions positions_m;     // 3×J, metres
+  Eigen::VectorXd position_sigma_m;  // J: sqrt(trace(P_j)/3), metres
+  Eigen::VectorXd bone_lengths_m;    // per skeleton bone, metres
+  Eigen::VectorXd angles_deg;        // per skeleton angle definition, degrees (NaN: undefined)
   FrameReport report;
 };
 

@@ -48,8 +48,8 @@ void AddAngles(Skeleton& s, const char* left_hip, const char* right_hip, const c
                const char* left_knee, const char* right_knee, const char* left_ankle,
                const char* right_ankle, const char* shoulder_names[2], const char* elbow_names[2],
                const char* wrist_names[2], const char* trunk_base, const char* trunk_top) {
-  std::vector<AngleDefinition> angles =
-      LowerLimbAngles(s, left_hip, right_hip, spine, left_knee, right_knee, left_ankle, right_ankle);
+  std::vector<AngleDefinition> angles = LowerLimbAngles(s, left_hip, right_hip, spine, left_knee,
+                                                        right_knee, left_ankle, right_ankle);
   if (shoulder_names != nullptr) {
     angles.push_back(UpperAngle(s, "left_elbow_flexion", AngleKind::kElbowFlexion, Side::kLeft,
                                 shoulder_names[0], elbow_names[0], wrist_names[0]));
@@ -57,9 +57,11 @@ void AddAngles(Skeleton& s, const char* left_hip, const char* right_hip, const c
                                 shoulder_names[1], elbow_names[1], wrist_names[1]));
   }
   if (trunk_base != nullptr) {
-    for (auto [angle_name, kind] : {std::pair{"trunk_flexion", AngleKind::kTrunkFlexion},
-                                    std::pair{"trunk_lateral_flexion", AngleKind::kTrunkLateralFlexion}}) {
-      AngleDefinition angle = UpperAngle(s, angle_name, kind, Side::kCentre, trunk_base, "", trunk_top);
+    for (auto [angle_name, kind] :
+         {std::pair{"trunk_flexion", AngleKind::kTrunkFlexion},
+          std::pair{"trunk_lateral_flexion", AngleKind::kTrunkLateralFlexion}}) {
+      AngleDefinition angle =
+          UpperAngle(s, angle_name, kind, Side::kCentre, trunk_base, "", trunk_top);
       angle.left_hip = s.FindJoint(left_hip);
       angle.right_hip = s.FindJoint(right_hip);
       angles.push_back(angle);
@@ -192,30 +194,56 @@ using NamePairs = std::vector<std::pair<std::string, std::string>>;
 
 const NamePairs* FindMapTable(absl::string_view source, absl::string_view target) {
   static const auto* const kKinectV2ToLower6 = new NamePairs{
-      {"LeftHip", "HipLeft"},     {"LeftKnee", "KneeLeft"},   {"LeftAnkle", "AnkleLeft"},
-      {"RightHip", "HipRight"},   {"RightKnee", "KneeRight"}, {"RightAnkle", "AnkleRight"}};
+      {"LeftHip", "HipLeft"},   {"LeftKnee", "KneeLeft"},   {"LeftAnkle", "AnkleLeft"},
+      {"RightHip", "HipRight"}, {"RightKnee", "KneeRight"}, {"RightAnkle", "AnkleRight"}};
   static const auto* const kAzureToLower6 = new NamePairs{
       {"LeftHip", "HIP_LEFT"},   {"LeftKnee", "KNEE_LEFT"},   {"LeftAnkle", "ANKLE_LEFT"},
       {"RightHip", "HIP_RIGHT"}, {"RightKnee", "KNEE_RIGHT"}, {"RightAnkle", "ANKLE_RIGHT"}};
   static const auto* const kCmu21ToLower6 = new NamePairs{
       {"LeftHip", "LeftUpLeg"},   {"LeftKnee", "LeftLeg"},   {"LeftAnkle", "LeftFoot"},
       {"RightHip", "RightUpLeg"}, {"RightKnee", "RightLeg"}, {"RightAnkle", "RightFoot"}};
-  static const auto* const kKinectV2ToCmu21 = new NamePairs{
-      {"Hips", "SpineBase"},          {"LeftUpLeg", "HipLeft"},        {"LeftLeg", "KneeLeft"},
-      {"LeftFoot", "AnkleLeft"},      {"LeftToeBase", "FootLeft"},     {"RightUpLeg", "HipRight"},
-      {"RightLeg", "KneeRight"},      {"RightFoot", "AnkleRight"},     {"RightToeBase", "FootRight"},
-      {"Spine", "SpineMid"},          {"Spine1", "SpineShoulder"},     {"Neck1", "Neck"},
-      {"Head", "Head"},               {"LeftArm", "ShoulderLeft"},     {"LeftForeArm", "ElbowLeft"},
-      {"LeftHand", "WristLeft"},      {"LeftHandIndex1", "HandLeft"},  {"RightArm", "ShoulderRight"},
-      {"RightForeArm", "ElbowRight"}, {"RightHand", "WristRight"},     {"RightHandIndex1", "HandRight"}};
-  static const auto* const kAzureToCmu21 = new NamePairs{
-      {"Hips", "PELVIS"},              {"LeftUpLeg", "HIP_LEFT"},        {"LeftLeg", "KNEE_LEFT"},
-      {"LeftFoot", "ANKLE_LEFT"},      {"LeftToeBase", "FOOT_LEFT"},     {"RightUpLeg", "HIP_RIGHT"},
-      {"RightLeg", "KNEE_RIGHT"},      {"RightFoot", "ANKLE_RIGHT"},     {"RightToeBase", "FOOT_RIGHT"},
-      {"Spine", "SPINE_NAVEL"},        {"Spine1", "SPINE_CHEST"},        {"Neck1", "NECK"},
-      {"Head", "HEAD"},                {"LeftArm", "SHOULDER_LEFT"},     {"LeftForeArm", "ELBOW_LEFT"},
-      {"LeftHand", "WRIST_LEFT"},      {"LeftHandIndex1", "HAND_LEFT"},  {"RightArm", "SHOULDER_RIGHT"},
-      {"RightForeArm", "ELBOW_RIGHT"}, {"RightHand", "WRIST_RIGHT"},     {"RightHandIndex1", "HAND_RIGHT"}};
+  static const auto* const kKinectV2ToCmu21 = new NamePairs{{"Hips", "SpineBase"},
+                                                            {"LeftUpLeg", "HipLeft"},
+                                                            {"LeftLeg", "KneeLeft"},
+                                                            {"LeftFoot", "AnkleLeft"},
+                                                            {"LeftToeBase", "FootLeft"},
+                                                            {"RightUpLeg", "HipRight"},
+                                                            {"RightLeg", "KneeRight"},
+                                                            {"RightFoot", "AnkleRight"},
+                                                            {"RightToeBase", "FootRight"},
+                                                            {"Spine", "SpineMid"},
+                                                            {"Spine1", "SpineShoulder"},
+                                                            {"Neck1", "Neck"},
+                                                            {"Head", "Head"},
+                                                            {"LeftArm", "ShoulderLeft"},
+                                                            {"LeftForeArm", "ElbowLeft"},
+                                                            {"LeftHand", "WristLeft"},
+                                                            {"LeftHandIndex1", "HandLeft"},
+                                                            {"RightArm", "ShoulderRight"},
+                                                            {"RightForeArm", "ElbowRight"},
+                                                            {"RightHand", "WristRight"},
+                                                            {"RightHandIndex1", "HandRight"}};
+  static const auto* const kAzureToCmu21 = new NamePairs{{"Hips", "PELVIS"},
+                                                         {"LeftUpLeg", "HIP_LEFT"},
+                                                         {"LeftLeg", "KNEE_LEFT"},
+                                                         {"LeftFoot", "ANKLE_LEFT"},
+                                                         {"LeftToeBase", "FOOT_LEFT"},
+                                                         {"RightUpLeg", "HIP_RIGHT"},
+                                                         {"RightLeg", "KNEE_RIGHT"},
+                                                         {"RightFoot", "ANKLE_RIGHT"},
+                                                         {"RightToeBase", "FOOT_RIGHT"},
+                                                         {"Spine", "SPINE_NAVEL"},
+                                                         {"Spine1", "SPINE_CHEST"},
+                                                         {"Neck1", "NECK"},
+                                                         {"Head", "HEAD"},
+                                                         {"LeftArm", "SHOULDER_LEFT"},
+                                                         {"LeftForeArm", "ELBOW_LEFT"},
+                                                         {"LeftHand", "WRIST_LEFT"},
+                                                         {"LeftHandIndex1", "HAND_LEFT"},
+                                                         {"RightArm", "SHOULDER_RIGHT"},
+                                                         {"RightForeArm", "ELBOW_RIGHT"},
+                                                         {"RightHand", "WRIST_RIGHT"},
+                                                         {"RightHandIndex1", "HAND_RIGHT"}};
   if (target == "lower6") {
     if (source == "kinect_v2") return kKinectV2ToLower6;
     if (source == "azure_kinect") return kAzureToLower6;
@@ -235,8 +263,8 @@ absl::StatusOr<Skeleton> BuiltIn(absl::string_view name) {
   if (name == "lower6") return Lower6();
   if (name == "kinect_v2") return KinectV2();
   if (name == "azure_kinect") return AzureKinect();
-  return absl::NotFoundError(absl::StrCat("unknown skeleton '", name, "'; known: ",
-                                          absl::StrJoin(BuiltInNames(), ", ")));
+  return absl::NotFoundError(
+      absl::StrCat("unknown skeleton '", name, "'; known: ", absl::StrJoin(BuiltInNames(), ", ")));
 }
 
 std::vector<std::string> BuiltInNames() { return {"cmu21", "lower6", "kinect_v2", "azure_kinect"}; }
@@ -249,9 +277,9 @@ absl::StatusOr<JointMap> MakeJointMap(
     const int t = target.FindJoint(target_name);
     const int s = source.FindJoint(source_name);
     if (t == kNoJoint || s == kNoJoint) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "joint map ", source.name(), " -> ", target.name(), ": unknown joint '",
-          t == kNoJoint ? target_name : source_name, "'"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("joint map ", source.name(), " -> ", target.name(), ": unknown joint '",
+                       t == kNoJoint ? target_name : source_name, "'"));
     }
     map.source_joint[t] = s;
   }

@@ -32,9 +32,9 @@ std::vector<std::string> BuiltInNames();
 // Which source joint stands for each target joint where two joint sets
 // overlap. Joints with no counterpart map to kNoJoint.
 struct JointMap {
-  std::string source;              // source skeleton name
-  std::string target;              // target skeleton name
-  std::vector<int> source_joint;   // per target joint: source index or kNoJoint
+  std::string source;             // source skeleton name
+  std::string target;             // target skeleton name
+  std::vector<int> source_joint;  // per target joint: source index or kNoJoint
 };
 
 // Maps between built-in skeletons: kinect_v2, azure_kinect and cmu21 to

@@ -19,7 +19,8 @@ absl::StatusOr<Skeleton> Skeleton::Create(std::string name, std::vector<std::str
   }
   if (parents.size() != joint_names.size()) {
     return absl::InvalidArgumentError(absl::StrCat("skeleton '", name, "' has ", joint_count,
-                                                   " joint names but ", parents.size(), " parents"));
+                                                   " joint names but ", parents.size(),
+                                                   " parents"));
   }
   absl::flat_hash_set<std::string> seen;
   int root = kNoJoint;
@@ -35,14 +36,13 @@ absl::StatusOr<Skeleton> Skeleton::Create(std::string name, std::vector<std::str
     if (parents[j] == kNoParent) {
       if (root != kNoJoint) {
         return absl::InvalidArgumentError(absl::StrCat("skeleton '", name, "' has two roots: '",
-                                                       joint_names[root], "' and '",
-                                                       joint_names[j], "'"));
+                                                       joint_names[root], "' and '", joint_names[j],
+                                                       "'"));
       }
       root = j;
     } else if (parents[j] < 0 || parents[j] >= joint_count || parents[j] == j) {
-      return absl::InvalidArgumentError(absl::StrCat("skeleton '", name, "': joint '",
-                                                     joint_names[j], "' has invalid parent ",
-                                                     parents[j]));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "skeleton '", name, "': joint '", joint_names[j], "' has invalid parent ", parents[j]));
     }
   }
   if (root == kNoJoint) {
@@ -62,7 +62,8 @@ absl::StatusOr<Skeleton> Skeleton::Create(std::string name, std::vector<std::str
   if (static_cast<int>(order.size()) != joint_count) {
     std::vector<bool> reached(joint_count, false);
     for (int j : order) reached[j] = true;
-    const int lost = static_cast<int>(std::find(reached.begin(), reached.end(), false) - reached.begin());
+    const int lost =
+        static_cast<int>(std::find(reached.begin(), reached.end(), false) - reached.begin());
     return absl::InvalidArgumentError(absl::StrCat("skeleton '", name, "': joint '",
                                                    joint_names[lost],
                                                    "' is not connected to the root (a cycle)"));
@@ -115,7 +116,8 @@ absl::Status Skeleton::SetAngles(std::vector<AngleDefinition> angles) {
 
 std::vector<AngleDefinition> LowerLimbAngles(const Skeleton& skeleton, absl::string_view left_hip,
                                              absl::string_view right_hip, absl::string_view spine,
-                                             absl::string_view left_knee, absl::string_view right_knee,
+                                             absl::string_view left_knee,
+                                             absl::string_view right_knee,
                                              absl::string_view left_ankle,
                                              absl::string_view right_ankle) {
   const int lh = skeleton.FindJoint(left_hip);
@@ -141,13 +143,18 @@ std::vector<AngleDefinition> LowerLimbAngles(const Skeleton& skeleton, absl::str
     return angle;
   };
   if (lk != kNoJoint && rk != kNoJoint) {
-    angles.push_back(make("left_hip_flexion", AngleKind::kHipFlexion, Side::kLeft, lh, kNoJoint, lk));
-    angles.push_back(make("right_hip_flexion", AngleKind::kHipFlexion, Side::kRight, rh, kNoJoint, rk));
-    angles.push_back(make("left_hip_abduction", AngleKind::kHipAbduction, Side::kLeft, lh, kNoJoint, lk));
-    angles.push_back(make("right_hip_abduction", AngleKind::kHipAbduction, Side::kRight, rh, kNoJoint, rk));
+    angles.push_back(
+        make("left_hip_flexion", AngleKind::kHipFlexion, Side::kLeft, lh, kNoJoint, lk));
+    angles.push_back(
+        make("right_hip_flexion", AngleKind::kHipFlexion, Side::kRight, rh, kNoJoint, rk));
+    angles.push_back(
+        make("left_hip_abduction", AngleKind::kHipAbduction, Side::kLeft, lh, kNoJoint, lk));
+    angles.push_back(
+        make("right_hip_abduction", AngleKind::kHipAbduction, Side::kRight, rh, kNoJoint, rk));
     if (la != kNoJoint && ra != kNoJoint) {
       angles.push_back(make("left_knee_flexion", AngleKind::kKneeFlexion, Side::kLeft, lh, lk, la));
-      angles.push_back(make("right_knee_flexion", AngleKind::kKneeFlexion, Side::kRight, rh, rk, ra));
+      angles.push_back(
+          make("right_knee_flexion", AngleKind::kKneeFlexion, Side::kRight, rh, rk, ra));
     }
   }
   return angles;

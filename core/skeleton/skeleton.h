@@ -7,9 +7,9 @@
 // segment from parents()[child] to child for the m-th non-root joint in index
 // order, so bone order is fixed by joint order.
 //
-//   absl::StatusOr<Skeleton> s = Skeleton::Create("arm", {"Shoulder", "Elbow", "Wrist"}, {-1, 0, 1});
-//   int elbow = s->FindJoint("Elbow");       // 1
-//   s->bones()[1].name;                       // "Elbow-Wrist"
+//   absl::StatusOr<Skeleton> s = Skeleton::Create("arm", {"Shoulder", "Elbow", "Wrist"}, {-1, 0,
+//   1}); int elbow = s->FindJoint("Elbow");       // 1 s->bones()[1].name;                       //
+//   "Elbow-Wrist"
 #ifndef MOCAP_CORE_SKELETON_SKELETON_H_
 #define MOCAP_CORE_SKELETON_SKELETON_H_
 
@@ -34,12 +34,12 @@ struct Bone {
 // The clinical angle families; each names the joints it reads in
 // AngleDefinition. Conventions (signs, zero) are documented in core/angles.
 enum class AngleKind {
-  kHipFlexion,            // + flexion, - extension (sagittal, pelvis frame)
-  kHipAbduction,          // + abduction, - adduction (JCS)
-  kKneeFlexion,           // 0 straight, + flexion, - hyperextension
-  kElbowFlexion,          // 0 straight, + flexion (unsigned)
-  kTrunkFlexion,          // + forward lean of the trunk against the vertical
-  kTrunkLateralFlexion,   // + lean to the right against the vertical
+  kHipFlexion,           // + flexion, - extension (sagittal, pelvis frame)
+  kHipAbduction,         // + abduction, - adduction (JCS)
+  kKneeFlexion,          // 0 straight, + flexion, - hyperextension
+  kElbowFlexion,         // 0 straight, + flexion (unsigned)
+  kTrunkFlexion,         // + forward lean of the trunk against the vertical
+  kTrunkLateralFlexion,  // + lean to the right against the vertical
 };
 
 enum class Side { kLeft, kRight, kCentre };
@@ -111,7 +111,8 @@ class Skeleton final {
 // built-in skeletons and by readers that build skeletons from files.
 std::vector<AngleDefinition> LowerLimbAngles(const Skeleton& skeleton, absl::string_view left_hip,
                                              absl::string_view right_hip, absl::string_view spine,
-                                             absl::string_view left_knee, absl::string_view right_knee,
+                                             absl::string_view left_knee,
+                                             absl::string_view right_knee,
                                              absl::string_view left_ankle,
                                              absl::string_view right_ankle);
 

@@ -10,3 +10,16 @@ mocap_test(stream_command_test
 target_compile_definitions(stream_command_test PRIVATE
   MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
 add_dependencies(stream_command_test mocap-refine)
+
+mocap_test(loadtest_command_test
+  SOURCES loadtest_test.cc
+  DEPS mocap_server_test_support
+  LABELS service)
+target_compile_definitions(loadtest_command_test PRIVATE
+  MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
+add_dependencies(loadtest_command_test mocap-refine)
+
+mocap_test(resuming_session_test
+  SOURCES resuming_session_test.cc
+  DEPS mocap::client mocap_server_test_support
+  LABELS service)

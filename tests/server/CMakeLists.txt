@@ -33,3 +33,13 @@ mocap_test(server_process_test
 target_compile_definitions(server_process_test PRIVATE
   MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>")
 add_dependencies(server_process_test mocap-refine-server)
+
+# Failover with real processes: SIGKILL, restart, drain under live sessions.
+mocap_test(failover_process_test
+  SOURCES failover_process_test.cc
+  DEPS mocap_server_test_support
+  LABELS service)
+target_compile_definitions(failover_process_test PRIVATE
+  MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>"
+  MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
+add_dependencies(failover_process_test mocap-refine-server mocap-refine)

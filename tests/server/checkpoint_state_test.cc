@@ -27,6 +27,11 @@ TEST(CheckpointState, RoundTripsEveryField) {
   state.skeleton = "cmu21";
   state.method_name = "tkf+de_raw";
   state.refiner_state = std::string("\0\x01\xFFpayload", 10);
+  state.has_last_sequence = true;
+  state.has_last_capture_time = true;
+  state.last_capture_time_us = -5;
+  state.summary = "summary bytes";
+  state.pending = {{7, "seven"}, {8, ""}};
   absl::StatusOr<CheckpointState> back = DecodeCheckpointState(EncodeCheckpointState(state));
   ASSERT_THAT(back.status(), IsOk());
   EXPECT_EQ(back->version, kCheckpointFormatVersion);
@@ -35,12 +40,40 @@ TEST(CheckpointState, RoundTripsEveryField) {
   EXPECT_EQ(back->skeleton, "cmu21");
   EXPECT_EQ(back->method_name, "tkf+de_raw");
   EXPECT_EQ(back->refiner_state, state.refiner_state);
+  EXPECT_TRUE(back->has_last_sequence);
+  EXPECT_TRUE(back->has_last_capture_time);
+  EXPECT_EQ(back->last_capture_time_us, -5);
+  EXPECT_EQ(back->summary, "summary bytes");
+  ASSERT_EQ(back->pending.size(), 2u);
+  EXPECT_EQ(back->pending[0].sequence, 7u);
+  EXPECT_EQ(back->pending[0].problems, "seven");
+  EXPECT_EQ(back->pending[1].sequence, 8u);
+  EXPECT_EQ(back->pending[1].problems, "");
+}
+
+TEST(CheckpointState, EverySingleByteCorruptionIsRefused) {
+  CheckpointState state;
+  state.last_sequence = 12;
+  state.skeleton = "lower6";
+  state.method_name = "default";
+  state.refiner_state = "refiner";
+  state.pending = {{11, "x"}};
+  const std::string bytes = EncodeCheckpointState(state);
+  for (size_t i = 0; i < bytes.size(); ++i) {
+    for (unsigned mask : {1u << (i % 8), 0xFFu}) {
+      std::string corrupted = bytes;
+      corrupted[i] = static_cast<char>(static_cast<unsigned char>(corrupted[i]) ^ mask);
+      EXPECT_THAT(DecodeCheckpointState(corrupted).status(),
+                  StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_))
+          << "byte " << i << " mask " << mask;
+    }
+  }
 }
 
 TEST(CheckpointState, StartsWithTheMagicAndVersion) {
   const std::string bytes = EncodeCheckpointState({});
   EXPECT_EQ(bytes.substr(0, 4), "MRCK");
-  EXPECT_EQ(bytes.substr(4, 4), std::string("\x01\0\0\0", 4));  // version 1, little-endian
+  EXPECT_EQ(bytes.substr(4, 4), std::string("\x02\0\0\0", 4));  // version 2, little-endian
 }
 
 TEST(CheckpointState, RejectsCorruptedTruncatedAndForeignBytes) {
@@ -58,9 +91,13 @@ TEST(CheckpointState, RejectsCorruptedTruncatedAndForeignBytes) {
   EXPECT_THAT(DecodeCheckpointState("not a checkpoint").status(),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("not a mocap-refine")));
   std::string future = bytes;
-  future[4] = 2;
+  future[4] = 3;  // too new
   EXPECT_THAT(DecodeCheckpointState(future).status(),
-              StatusIs(absl::StatusCode::kFailedPrecondition, HasSubstr("version 2")));
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("version 3")));
+  std::string old = bytes;
+  old[4] = 1;  // version 1 carried no refiner state
+  EXPECT_THAT(DecodeCheckpointState(old).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("version 1")));
 }
 
 }  // namespace

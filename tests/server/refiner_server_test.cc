@@ -296,9 +296,9 @@ TEST(RefinerServer, BadSessionsGetTheirStatusAndTheServerStaysUp) {
     server::CheckpointState state;
     state.skeleton = "lower6";
     open.set_resume_checkpoint(server::EncodeCheckpointState(state));
-    cases.push_back({"resume not yet possible",
+    cases.push_back({"checkpoint without refiner state",
                      {OpenRequest(open)},
-                     grpc::StatusCode::UNIMPLEMENTED,
+                     grpc::StatusCode::INVALID_ARGUMENT,
                      "resume_checkpoint"});
   }
   for (const Case& c : cases) {

@@ -145,5 +145,116 @@ TEST(Session, ChecksInEveryNFramesAndOnRequest) {
   EXPECT_EQ(session.summary().checkpoints_sent(), 3u);
 }
 
+// The RefinedFrame without its timing (wall-clock durations), as bytes.
+std::string WithoutTiming(v1::RefinedFrame frame) {
+  frame.clear_timing();
+  return frame.SerializeAsString();
+}
+
+// A session interrupted after `cut` frames and resumed, in a new Session,
+// from its last checkpoint, with every frame resent from the first: the
+// results, deduplicated by sequence as a client does, are those of the
+// uninterrupted session, byte for byte (timing aside), input problems of
+// frames held in the lag window included.
+void ExpectResumeIsSeamless(const std::string& method, int lag_ms, size_t cut) {
+  SCOPED_TRACE(method + " lag " + std::to_string(lag_ms) + " cut " + std::to_string(cut));
+  std::vector<v1::Frame> frames = testing::WalkFrames("lower6", 1.2, 30.0, 4);  // 36 frames
+  frames[cut - 2].set_positions_m(0, std::numeric_limits<float>::quiet_NaN());
+  frames[cut - 1].set_capture_time_us(frames[cut - 2].capture_time_us());
+
+  std::vector<v1::RefineResponse> whole;
+  {
+    Session session = MakeSession();
+    ASSERT_THAT(session.Handle(Open("lower6", method, lag_ms), 0, whole), IsOk());
+    for (const v1::Frame& frame : frames)
+      ASSERT_THAT(session.Handle(Request(frame), 0, whole), IsOk());
+    session.End(whole);
+  }
+  std::vector<v1::RefineResponse> first;
+  std::string checkpoint;
+  uint64_t checkpoint_sequence = 0;
+  {
+    Session session = MakeSession();
+    ASSERT_THAT(session.Handle(Open("lower6", method, lag_ms, /*checkpoint_interval=*/5), 0, first),
+                IsOk());
+    for (size_t k = 0; k < cut; ++k)
+      ASSERT_THAT(session.Handle(Request(frames[k]), 0, first), IsOk());
+    for (const v1::RefineResponse& response : first) {
+      if (!response.has_checkpoint()) continue;
+      checkpoint = response.checkpoint().state();
+      checkpoint_sequence = response.checkpoint().last_sequence();
+    }
+  }  // the session dies here without End
+  ASSERT_FALSE(checkpoint.empty());
+  v1::RefineRequest resume = Open("lower6", method, lag_ms);
+  resume.mutable_open()->set_resume_checkpoint(checkpoint);
+  std::vector<v1::RefineResponse> second;
+  Session session = MakeSession();
+  ASSERT_THAT(session.Handle(resume, 0, second), IsOk());
+  for (const v1::Frame& frame : frames) {
+    FrameOutcome outcome = FrameOutcome::kRejected;
+    ASSERT_THAT(session.Handle(Request(frame), 0, second, &outcome), IsOk());
+    EXPECT_EQ(outcome, frame.sequence() <= checkpoint_sequence ? FrameOutcome::kDuplicate
+                                                               : FrameOutcome::kRefined);
+  }
+  session.End(second);
+  EXPECT_EQ(second.back().summary().duplicates_ignored(), checkpoint_sequence);
+
+  std::vector<std::string> expected, actual;
+  for (const v1::RefinedFrame& result : testing::Results(whole))
+    expected.push_back(WithoutTiming(result));
+  uint64_t written = 0;
+  for (const std::vector<v1::RefineResponse>* part : {&first, &second}) {
+    for (const v1::RefinedFrame& result : testing::Results(*part)) {
+      if (result.sequence() <= written) continue;
+      written = result.sequence();
+      actual.push_back(WithoutTiming(result));
+    }
+  }
+  ASSERT_EQ(actual.size(), expected.size());
+  for (size_t k = 0; k < expected.size(); ++k) EXPECT_EQ(actual[k], expected[k]) << "result " << k;
+}
+
+TEST(Session, ResumesFromACheckpointWithResultsIdenticalToAnUninterruptedRun) {
+  ExpectResumeIsSeamless("kf", 0, 13);
+  ExpectResumeIsSeamless("default", 200, 23);
+  ExpectResumeIsSeamless("tkf_g-de_tkf", 0, 18);
+  ExpectResumeIsSeamless("tkf_u-de_tkf", 0, 34);
+  ExpectResumeIsSeamless("one_euro", 0, 9);
+}
+
+TEST(Session, RefusesAForeignOrCorruptedResumeCheckpoint) {
+  std::vector<v1::RefineResponse> out;
+  Session session = MakeSession();
+  ASSERT_THAT(session.Handle(Open("lower6", "tkf", 0, 4), 0, out), IsOk());
+  for (const v1::Frame& frame : testing::WalkFrames("lower6", 0.2, 30.0, 2))
+    ASSERT_THAT(session.Handle(Request(frame), 0, out), IsOk());
+  session.AppendCheckpoint(out);  // as on drain
+  ASSERT_TRUE(out.back().has_checkpoint());
+  const std::string checkpoint = out.back().checkpoint().state();
+  auto open_with = [&](const std::string& skeleton, const std::string& method, int lag_ms,
+                       const std::string& bytes) {
+    v1::RefineRequest request = Open(skeleton, method, lag_ms);
+    request.mutable_open()->set_resume_checkpoint(bytes);
+    std::vector<v1::RefineResponse> ignored;
+    Session fresh = MakeSession();
+    return fresh.Handle(request, 0, ignored);
+  };
+  EXPECT_THAT(open_with("lower6", "tkf", 0, checkpoint), IsOk());
+  EXPECT_THAT(open_with("cmu21", "tkf", 0, checkpoint),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("made for skeleton")));
+  EXPECT_THAT(open_with("lower6", "kf", 0, checkpoint),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("made for skeleton")));
+  EXPECT_THAT(open_with("lower6", "tkf", 100, checkpoint),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("another")));
+  for (size_t i = 0; i < checkpoint.size(); i += 7) {
+    std::string corrupted = checkpoint;
+    corrupted[i] = static_cast<char>(corrupted[i] ^ 0x10);
+    EXPECT_THAT(open_with("lower6", "tkf", 0, corrupted),
+                StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("resume_checkpoint")))
+        << i;
+  }
+}
+
 }  // namespace
 }  // namespace mocap::server

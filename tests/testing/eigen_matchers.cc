@@ -7,9 +7,9 @@ namespace mocap::testing {
 ::testing::AssertionResult MatricesNear(const Eigen::MatrixXd& actual,
                                         const Eigen::MatrixXd& expected, double tolerance) {
   if (actual.rows() != expected.rows() || actual.cols() != expected.cols()) {
-    return ::testing::AssertionFailure() << "shape " << actual.rows() << "x" << actual.cols()
-                                         << " != expected " << expected.rows() << "x"
-                                         << expected.cols();
+    return ::testing::AssertionFailure()
+           << "shape " << actual.rows() << "x" << actual.cols() << " != expected "
+           << expected.rows() << "x" << expected.cols();
   }
   double worst = 0.0;
   Eigen::Index worst_row = 0, worst_col = 0;

@@ -2,7 +2,8 @@
 // (abseil 20220623 ships none).
 //
 //   EXPECT_TRUE(MatricesNear(actual, expected, 1e-9));
-//   EXPECT_THAT(ReadBvh("missing.bvh"), StatusIs(absl::StatusCode::kNotFound, HasSubstr("missing")));
+//   EXPECT_THAT(ReadBvh("missing.bvh"), StatusIs(absl::StatusCode::kNotFound,
+//   HasSubstr("missing")));
 #ifndef MOCAP_TESTS_TESTING_EIGEN_MATCHERS_H_
 #define MOCAP_TESTS_TESTING_EIGEN_MATCHERS_H_
 

@@ -22,15 +22,15 @@ std::optional<std::string> SharedDataFile(const std::string& relative_path);
 
 }  // namespace mocap::testing
 
-#define MOCAP_REQUIRE_SHARED_DATA(variable, relative_path)                                  \
-  std::string variable;                                                                     \
-  do {                                                                                      \
-    std::optional<std::string> found_ = ::mocap::testing::SharedDataFile(relative_path);    \
-    if (!found_) {                                                                          \
-      GTEST_SKIP() << "shared data file " << (relative_path) << " is absent under "         \
-                   << ::mocap::testing::SharedDataDir() << "; this test needs it";          \
-    }                                                                                       \
-    variable = *found_;                                                                     \
+#define MOCAP_REQUIRE_SHARED_DATA(variable, relative_path)                               \
+  std::string variable;                                                                  \
+  do {                                                                                   \
+    std::optional<std::string> found_ = ::mocap::testing::SharedDataFile(relative_path); \
+    if (!found_) {                                                                       \
+      GTEST_SKIP() << "shared data file " << (relative_path) << " is absent under "      \
+                   << ::mocap::testing::SharedDataDir() << "; this test needs it";       \
+    }                                                                                    \
+    variable = *found_;                                                                  \
   } while (false)
 
 #endif  // MOCAP_TESTS_TESTING_SHARED_DATA_H_

@@ -187,6 +187,42 @@ TEST_F(BoneLengthEstimatorOnLower6, CopyIsACheckpointAndResetStartsOver) {
   EXPECT_TRUE(estimator.lengths_m().array().isNaN().all());
 }
 
+TEST_F(BoneLengthEstimatorOnLower6, ExportedStateImportsIntoAFreshEstimator) {
+  Options options;
+  options.window_frames = 9;
+  options.after_calibration = BoneLengthEstimator::AfterCalibration::kRunningMean;
+  BoneLengthEstimator estimator = Make(options);
+  std::mt19937_64 rng(8);
+  std::vector<motion::Positions> poses;
+  for (int k = 0; k < 20; ++k)
+    poses.push_back(PoseWithLengths(lower6_, NoisyLengths(true_m_, rng), rng));
+  for (int k = 0; k < 6; ++k) estimator.Add(poses[k]);
+  BoneLengthEstimator resumed = Make(options);  // fresh: nothing added
+  ASSERT_TRUE(resumed.ImportState(estimator.ExportState()).ok());
+  EXPECT_EQ(resumed.sample_count(2), estimator.sample_count(2));
+  for (int k = 6; k < 20; ++k) {
+    estimator.Add(poses[k]);
+    resumed.Add(poses[k]);
+  }
+  ASSERT_TRUE(estimator.ready());
+  EXPECT_TRUE(resumed.ready());
+  EXPECT_TRUE(MatricesNear(resumed.lengths_m(), estimator.lengths_m(), 0.0));
+
+  // Shapes of another window, and out-of-range counts, are refused and
+  // leave the estimator as it was.
+  BoneLengthEstimator::State state = estimator.ExportState();
+  Options wider = options;
+  wider.window_frames = 10;
+  BoneLengthEstimator other = Make(wider);
+  EXPECT_THAT(other.ImportState(state),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("shapes")));
+  state.count[0] = 10;
+  EXPECT_THAT(resumed.ImportState(state),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("count")));
+  EXPECT_TRUE(resumed.ready());
+  EXPECT_TRUE(MatricesNear(resumed.lengths_m(), estimator.lengths_m(), 0.0));
+}
+
 TEST(BoneLengthEstimator, CreateRejectsBadOptions) {
   const skeleton::Skeleton lower6 = *skeleton::BuiltIn("lower6");
   Options options;

@@ -32,8 +32,10 @@ TEST(RefineOffline, OfflineBeatsTheCausalDefaultAndKeepsBonesConstant) {
   ASSERT_THAT(streamed, IsOk());
   ASSERT_THAT(smoothed, IsOk());
   ASSERT_EQ(smoothed->size(), noisy.frames.size());
-  const double causal_rmse = metrics::ComparePositions(ToRecording(*streamed, clean), clean)->per_coordinate_rmse_m;
-  const double offline_rmse = metrics::ComparePositions(ToRecording(*smoothed, clean), clean)->per_coordinate_rmse_m;
+  const double causal_rmse =
+      metrics::ComparePositions(ToRecording(*streamed, clean), clean)->per_coordinate_rmse_m;
+  const double offline_rmse =
+      metrics::ComparePositions(ToRecording(*smoothed, clean), clean)->per_coordinate_rmse_m;
   EXPECT_LT(offline_rmse, causal_rmse);
   // One set of lengths for the whole recording: every frame has the first's,
   // to the projection's tolerance (1e-5 m) on both sides.

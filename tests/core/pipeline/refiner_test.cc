@@ -68,7 +68,8 @@ TEST(MethodNames, RoundTripEveryName) {
 
 TEST(Refiner, RawPassesTheInputThroughAndHoldsMissingJoints) {
   Take take = MakeTake("lower6", 3);
-  absl::StatusOr<Refiner> refiner = Refiner::Create(take.noisy.skeleton, OptionsFor("raw", take.noisy));
+  absl::StatusOr<Refiner> refiner =
+      Refiner::Create(take.noisy.skeleton, OptionsFor("raw", take.noisy));
   ASSERT_THAT(refiner, IsOk());
   std::vector<RefinedFrame> out;
   ASSERT_THAT(refiner->Push(7, take.noisy.frames[0], out), IsOk());
@@ -79,18 +80,20 @@ TEST(Refiner, RawPassesTheInputThroughAndHoldsMissingJoints) {
   EXPECT_EQ(out[0].sequence, 7u);
   EXPECT_TRUE(MatricesNear(out[0].positions_m, take.noisy.frames[0].positions_m, 0.0));
   EXPECT_EQ(out[1].report.missing_joints, 1);
-  EXPECT_TRUE(MatricesNear(out[1].positions_m.col(2), take.noisy.frames[0].positions_m.col(2), 0.0));
+  EXPECT_TRUE(
+      MatricesNear(out[1].positions_m.col(2), take.noisy.frames[0].positions_m.col(2), 0.0));
   EXPECT_TRUE(MatricesNear(out[1].positions_m.col(1), second.positions_m.col(1), 0.0));
 }
 
 TEST(Refiner, RejectsAFrameOfTheWrongSizeAndCarriesOn) {
   Take take = MakeTake("lower6", 4);
-  absl::StatusOr<Refiner> refiner = Refiner::Create(take.noisy.skeleton, OptionsFor("default", take.noisy));
+  absl::StatusOr<Refiner> refiner =
+      Refiner::Create(take.noisy.skeleton, OptionsFor("default", take.noisy));
   ASSERT_THAT(refiner, IsOk());
   std::vector<RefinedFrame> out;
   motion::Frame wrong = motion::Frame::Zero(5, 0);
-  EXPECT_THAT(refiner->Push(1, wrong, out),
-              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("frame 1 has 15 coordinates")));
+  EXPECT_THAT(refiner->Push(1, wrong, out), StatusIs(absl::StatusCode::kInvalidArgument,
+                                                     HasSubstr("frame 1 has 15 coordinates")));
   EXPECT_TRUE(out.empty());
   EXPECT_EQ(refiner->frames_pushed(), 0);
   ASSERT_THAT(refiner->Push(2, take.noisy.frames[0], out), IsOk());
@@ -99,7 +102,8 @@ TEST(Refiner, RejectsAFrameOfTheWrongSizeAndCarriesOn) {
 
 TEST(Refiner, NonFiniteAndAbsurdCoordinatesAreMissingNotFatal) {
   Take take = MakeTake("lower6", 5);
-  absl::StatusOr<Refiner> refiner = Refiner::Create(take.noisy.skeleton, OptionsFor("tkf", take.noisy));
+  absl::StatusOr<Refiner> refiner =
+      Refiner::Create(take.noisy.skeleton, OptionsFor("tkf", take.noisy));
   ASSERT_THAT(refiner, IsOk());
   std::vector<RefinedFrame> out;
   for (int k = 0; k < 10; ++k) ASSERT_THAT(refiner->Push(k, take.noisy.frames[k], out), IsOk());
@@ -140,7 +144,8 @@ TEST(Refiner, ACopyMidStreamContinuesExactlyLikeTheOriginal) {
     absl::StatusOr<Refiner> original = Refiner::Create(take.noisy.skeleton, options);
     ASSERT_THAT(original, IsOk());
     std::vector<RefinedFrame> first, second;
-    for (int k = 0; k < 60; ++k) ASSERT_THAT(original->Push(k, take.noisy.frames[k], first), IsOk());
+    for (int k = 0; k < 60; ++k)
+      ASSERT_THAT(original->Push(k, take.noisy.frames[k], first), IsOk());
     Refiner copy = *original;
     first.clear();
     for (int k = 60; k < 90; ++k) {
@@ -149,7 +154,8 @@ TEST(Refiner, ACopyMidStreamContinuesExactlyLikeTheOriginal) {
     }
     ASSERT_EQ(first.size(), second.size());
     for (size_t i = 0; i < first.size(); ++i) {
-      ASSERT_TRUE(MatricesNear(first[i].positions_m, second[i].positions_m, 0.0)) << name << " " << i;
+      ASSERT_TRUE(MatricesNear(first[i].positions_m, second[i].positions_m, 0.0))
+          << name << " " << i;
     }
   }
 }
@@ -181,7 +187,8 @@ TEST(Refiner, GivenBoneLengthsAreRestoredByTheProjection) {
   // kf+projection runs the exact projection on every frame.
   Take take = MakeTake("cmu21", 9);
   Options options = OptionsFor("kf+projection_ref", take.noisy);
-  const Eigen::VectorXd truth = motion::BoneLengths(take.clean.skeleton, take.clean.frames[0].positions_m);
+  const Eigen::VectorXd truth =
+      motion::BoneLengths(take.clean.skeleton, take.clean.frames[0].positions_m);
   options.reference_bone_lengths_m.assign(truth.data(), truth.data() + truth.size());
   absl::StatusOr<std::vector<RefinedFrame>> out = RefineRecording(take.noisy, options);
   ASSERT_THAT(out, IsOk());
@@ -196,7 +203,8 @@ TEST(Refiner, GivenBoneLengthsAreRestoredByTheProjection) {
 // bone-length error, which is what its objective measures.
 TEST(Refiner, EveryMethodReducesTheErrorOfTheRawInput) {
   Take take = MakeTake("cmu21", 10);
-  absl::StatusOr<std::vector<RefinedFrame>> raw_frames = RefineRecording(take.noisy, OptionsFor("raw", take.noisy));
+  absl::StatusOr<std::vector<RefinedFrame>> raw_frames =
+      RefineRecording(take.noisy, OptionsFor("raw", take.noisy));
   ASSERT_THAT(raw_frames, IsOk());
   const double raw = Rmse(*raw_frames, take.clean);
   // AWGN σ = 7 cm per axis: the raw per-coordinate RMSE is σ (algorithms.md §6).
@@ -206,7 +214,8 @@ TEST(Refiner, EveryMethodReducesTheErrorOfTheRawInput) {
     Options options = OptionsFor(name, take.noisy);
     options.evolution.max_generations = 30;
     if (options.bone_lengths == BoneLengthSource::kGiven) {
-      const Eigen::VectorXd truth = motion::BoneLengths(take.clean.skeleton, take.clean.frames[0].positions_m);
+      const Eigen::VectorXd truth =
+          motion::BoneLengths(take.clean.skeleton, take.clean.frames[0].positions_m);
       options.reference_bone_lengths_m.assign(truth.data(), truth.data() + truth.size());
     }
     absl::StatusOr<std::vector<RefinedFrame>> out = RefineRecording(take.noisy, options);
@@ -235,7 +244,8 @@ TEST(Options, ValidationNamesTheProblem) {
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("LeftFoot-LeftToeBase")));
   options = DefaultOptions({});
   options.nominal_rate_hz = 0;
-  EXPECT_THAT(options.Validate(cmu21), StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("nominal_rate_hz")));
+  EXPECT_THAT(options.Validate(cmu21),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("nominal_rate_hz")));
 }
 
 }  // namespace

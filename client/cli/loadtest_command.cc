@@ -1,0 +1,604 @@
+// mocap-refine loadtest: many capture stations against one mocap-refine-server
+// on this machine, to size a deployment.
+//
+//   mocap-refine loadtest --server 127.0.0.1:50051 --input synthetic:20 --rate 30
+//       --sessions 200 --ramp_s 5 --duration_s 30 --method default --server_pid 1234
+//       --json load.json
+//   mocap-refine loadtest ... --find_max --p99_ms 10     # the largest sustainable count
+//
+// Session i opens at ramp_s·i/N, replays the recording from its own offset
+// (frame i·K/N), looping (the capture times keep increasing across loops), and
+// sends each frame at its intended time: session start + the frame's capture
+// time offset. The load is open-loop: a frame's latency runs from its intended
+// send time (not from when a busy sender got to it, so a slow server cannot
+// hide behind a slow client) to the arrival of its result, matched by
+// sequence number. A few sender threads pace every session; results arrive on
+// the client library's reader threads. Bounded: at most kMaxSessions
+// sessions, kMaxDurationS seconds, loopback servers only.
+#include <sys/types.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <queue>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "absl/synchronization/mutex.h"
+#include "client/cli/commands.h"
+#include "client/cli/evaluation.h"
+#include "client/cli/flags.h"
+#include "client/cli/json_writer.h"
+#include "client/cli/streaming_flags.h"
+#include "client/lib/refiner_client.h"
+#include "core/skeleton/builtin.h"
+
+namespace mocap::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace v1 = ::mocap::refine::v1;
+
+constexpr int kMaxSessions = 5000;        // sessions per step
+constexpr double kMaxDurationS = 3600.0;  // duration_s and ramp_s, each
+constexpr int kMaxSenderThreads = 64;
+
+int Fail(const absl::Status& status) {
+  std::fprintf(stderr, "mocap-refine loadtest: %s\n", std::string(status.message()).c_str());
+  return status.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
+}
+
+// Loopback only: the load must not leave the machine.
+absl::Status CheckLoopback(const std::string& server) {
+  std::string host = server.substr(0, server.rfind(':'));
+  if (absl::StartsWith(host, "ipv4:")) host = host.substr(5);
+  if (absl::StartsWith(host, "ipv6:")) host = host.substr(5);
+  if (host == "localhost" || host == "[::1]" || absl::StartsWith(host, "127.")) {
+    return absl::OkStatus();
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("--server ", server,
+                   ": loadtest only targets a server on this machine (127.x, localhost, "
+                   "[::1])"));
+}
+
+// The server process as /proc shows it (Linux): CPU seconds used and RSS.
+struct ProcessSample {
+  double cpu_s = 0.0;
+  double rss_mb = 0.0;
+  Clock::time_point at;
+};
+
+std::optional<ProcessSample> SampleProcess(int64_t pid) {
+  ProcessSample sample;
+  sample.at = Clock::now();
+  std::ifstream stat(absl::StrCat("/proc/", pid, "/stat"));
+  std::string line;
+  if (!stat || !std::getline(stat, line)) return std::nullopt;
+  // Fields after the parenthesised command name: state is field 3, utime 14, stime 15.
+  const size_t close = line.rfind(')');
+  if (close == std::string::npos) return std::nullopt;
+  std::vector<std::string> fields = absl::StrSplit(line.substr(close + 2), ' ');
+  double utime = 0, stime = 0;
+  if (fields.size() < 13 || !absl::SimpleAtod(fields[11], &utime) ||
+      !absl::SimpleAtod(fields[12], &stime)) {
+    return std::nullopt;
+  }
+  sample.cpu_s = (utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
+  std::ifstream status(absl::StrCat("/proc/", pid, "/status"));
+  while (std::getline(status, line)) {
+    if (absl::StartsWith(line, "VmRSS:")) {
+      std::vector<std::string> parts = absl::StrSplit(line, ' ', absl::SkipEmpty());
+      double kib = 0;
+      if (parts.size() >= 2 && absl::SimpleAtod(parts[1], &kib)) sample.rss_mb = kib / 1024.0;
+    }
+  }
+  return sample;
+}
+
+struct LoadConfig {
+  int sessions = 10;
+  double ramp_s = 2.0;
+  double duration_s = 10.0;
+  int sender_threads = 8;
+  int64_t server_pid = 0;  // 0: no server CPU/RSS
+  bool progress = true;
+};
+
+// One simulated station. The sender thread owns `session` and `next_sequence`;
+// the reader thread appends to the samples; both are read after Close.
+struct Station {
+  int index = 0;
+  int offset = 0;  // first frame index
+  Clock::time_point start;
+  std::unique_ptr<client::ClientSession> session;
+  uint64_t next_sequence = 1;
+  bool open = false;
+  bool done = false;
+  std::vector<float> latency_ms;     // reader thread
+  std::vector<float> processing_us;  // reader thread
+  int64_t unexpected = 0;            // reader thread: results for sequences never sent
+  std::atomic<int64_t> sent{0};
+  std::atomic<uint64_t> sent_bound{1};  // one above the last sequence sent
+  std::atomic<int64_t> received{0};
+  absl::Status status;  // the Open or Close status
+};
+
+// The replay of one recording: frame k of a station (1-based sequence) and its
+// intended time offset from the station's start.
+class Replay {
+ public:
+  explicit Replay(const motion::Recording& recording) : recording_(recording) {
+    const auto& frames = recording.frames;
+    const int64_t step_us =
+        frames.size() > 1 ? (frames.back().capture_time_us - frames.front().capture_time_us) /
+                                static_cast<int64_t>(frames.size() - 1)
+                          : static_cast<int64_t>(1e6 / std::max(1.0, recording.nominal_rate_hz));
+    period_us_ = frames.back().capture_time_us - frames.front().capture_time_us + step_us;
+  }
+  int frame_count() const { return recording_.frame_count(); }
+  // Capture time of the station's sequence-th frame, relative to its first one.
+  int64_t OffsetUs(int offset, uint64_t sequence) const {
+    const int64_t n = static_cast<int64_t>(offset) + static_cast<int64_t>(sequence) - 1;
+    const int64_t k = n % frame_count();
+    const int64_t loop = n / frame_count();
+    return recording_.frames[k].capture_time_us + loop * period_us_ -
+           recording_.frames[offset].capture_time_us;
+  }
+  // The frame to send, its capture time continuing across loops.
+  void Fill(int offset, uint64_t sequence, motion::Frame& out) const {
+    const int64_t n = static_cast<int64_t>(offset) + static_cast<int64_t>(sequence) - 1;
+    const motion::Frame& source = recording_.frames[n % frame_count()];
+    out.positions_m = source.positions_m;
+    out.confidence = source.confidence;
+    out.capture_time_us = recording_.frames[offset].capture_time_us + OffsetUs(offset, sequence);
+  }
+
+ private:
+  const motion::Recording& recording_;
+  int64_t period_us_ = 0;
+};
+
+struct LoadResult {
+  int sessions = 0;
+  int admitted = 0;
+  int rejected = 0;
+  int64_t sent = 0;
+  int64_t received = 0;
+  int64_t lost = 0;
+  int64_t unexpected = 0;
+  double throughput_fps = 0.0;
+  double offered_fps = 0.0;           // what the stations meant to send
+  std::vector<double> latency_ms;     // sorted
+  std::vector<double> processing_us;  // sorted
+  std::map<std::string, int> status_codes;
+  std::optional<double> server_cpu_percent;
+  std::optional<double> server_rss_mb;
+
+  double LatencyP(double p) const { return Percentile(latency_ms, p); }
+};
+
+LoadResult RunLoad(client::RefinerClient& refiner, const client::SessionOptions& options,
+                   const motion::Recording& recording, const LoadConfig& config) {
+  const Replay replay(recording);
+  std::vector<std::unique_ptr<Station>> stations;
+  for (int i = 0; i < config.sessions; ++i) {
+    auto station = std::make_unique<Station>();
+    station->index = i;
+    station->offset = static_cast<int>(static_cast<int64_t>(i) * replay.frame_count() /
+                                       std::max(1, config.sessions));
+    const int64_t expected = static_cast<int64_t>(
+        (config.duration_s + config.ramp_s) * std::max(1.0, recording.nominal_rate_hz) + 16);
+    station->latency_ms.reserve(static_cast<size_t>(expected));
+    station->processing_us.reserve(static_cast<size_t>(expected));
+    stations.push_back(std::move(station));
+  }
+  const Clock::time_point begin = Clock::now() + std::chrono::milliseconds(100);
+  const Clock::time_point end =
+      begin + std::chrono::duration_cast<Clock::duration>(
+                  std::chrono::duration<double>(config.ramp_s + config.duration_s));
+  const Clock::time_point measured_from = begin + std::chrono::duration_cast<Clock::duration>(
+                                                      std::chrono::duration<double>(config.ramp_s));
+  for (auto& station : stations) {
+    station->start =
+        begin + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                    config.ramp_s * station->index / std::max(1, config.sessions)));
+  }
+
+  auto sender = [&](int thread_index) {
+    // Min-heap of (due time, station); a station is due to open or to send.
+    using Due = std::pair<Clock::time_point, Station*>;
+    std::priority_queue<Due, std::vector<Due>, std::greater<Due>> heap;
+    for (auto& station : stations) {
+      if (station->index % config.sender_threads == thread_index) {
+        heap.emplace(station->start, station.get());
+      }
+    }
+    motion::Frame scratch;
+    while (!heap.empty()) {
+      auto [due, station] = heap.top();
+      heap.pop();
+      if (due >= end) {
+        continue;  // closed below
+      }
+      std::this_thread::sleep_until(due);
+      if (!station->open) {
+        Station* s = station;
+        absl::StatusOr<std::unique_ptr<client::ClientSession>> session =
+            refiner.Open(options, [s, &replay](const v1::RefineResponse& response) {
+              if (!response.has_result()) return;
+              const Clock::time_point now = Clock::now();
+              const uint64_t sequence = response.result().sequence();
+              if (sequence < 1 || sequence >= s->sent_bound.load(std::memory_order_acquire)) {
+                ++s->unexpected;
+                return;
+              }
+              const Clock::time_point intended =
+                  s->start + std::chrono::microseconds(replay.OffsetUs(s->offset, sequence));
+              s->latency_ms.push_back(static_cast<float>(
+                  std::chrono::duration<double, std::milli>(now - intended).count()));
+              s->processing_us.push_back(
+                  static_cast<float>(response.result().timing().processing_us()));
+              s->received.fetch_add(1, std::memory_order_relaxed);
+            });
+        if (!session.ok()) {
+          station->status = session.status();
+          station->done = true;
+          continue;
+        }
+        station->session = std::move(*session);
+        station->open = true;
+        // The station's clock starts once the server has answered: the
+        // opening round trip is not charged to its first frame.
+        station->start = Clock::now();
+      }
+      replay.Fill(station->offset, station->next_sequence, scratch);
+      // Before the send: its result may arrive before Send returns.
+      station->sent_bound.store(station->next_sequence + 1, std::memory_order_release);
+      const absl::Status sent = station->session->Send(station->next_sequence, scratch);
+      if (!sent.ok()) {
+        station->status = sent;
+        station->done = true;
+        continue;
+      }
+      ++station->next_sequence;
+      station->sent.fetch_add(1, std::memory_order_relaxed);
+      heap.emplace(station->start + std::chrono::microseconds(
+                                        replay.OffsetUs(station->offset, station->next_sequence)),
+                   station);
+    }
+  };
+
+  std::optional<ProcessSample> before;
+  std::atomic<bool> sampled{false};
+  std::thread sampler;
+  if (config.server_pid > 0) {
+    sampler = std::thread([&] {
+      std::this_thread::sleep_until(measured_from);
+      before = SampleProcess(config.server_pid);
+      sampled.store(true);
+    });
+  }
+  std::thread progress;
+  std::atomic<bool> finished{false};
+  if (config.progress) {
+    progress = std::thread([&] {
+      Clock::time_point last = Clock::now();
+      while (!finished.load()) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
+        if (Clock::now() - last < std::chrono::seconds(1)) continue;
+        last = Clock::now();
+        int64_t sent = 0, received = 0;
+        int open = 0;
+        for (auto& station : stations) {
+          sent += station->sent.load(std::memory_order_relaxed);
+          received += station->received.load(std::memory_order_relaxed);
+          open += station->sent.load(std::memory_order_relaxed) > 0 ? 1 : 0;
+        }
+        std::fprintf(stderr, "\rloadtest: %d sessions sending, %lld sent, %lld received   ", open,
+                     static_cast<long long>(sent), static_cast<long long>(received));
+      }
+    });
+  }
+  std::vector<std::thread> senders;
+  for (int t = 0; t < config.sender_threads; ++t) senders.emplace_back(sender, t);
+  for (std::thread& t : senders) t.join();
+  std::optional<ProcessSample> after;
+  if (config.server_pid > 0) {
+    sampler.join();
+    after = SampleProcess(config.server_pid);
+  }
+  // Close every session: the server sends the remaining results first.
+  for (auto& station : stations) {
+    if (station->open) station->status = station->session->Close();
+  }
+  Clock::time_point last_result = Clock::now();
+  finished.store(true);
+  if (progress.joinable()) {
+    progress.join();
+    std::fprintf(stderr, "\r%70s\r", "");
+  }
+
+  LoadResult result;
+  result.sessions = config.sessions;
+  for (auto& station : stations) {
+    if (station->open) {
+      ++result.admitted;
+    } else {
+      ++result.rejected;
+    }
+    ++result.status_codes[absl::StatusCodeToString(station->status.code())];
+    result.sent += station->sent.load();
+    result.received += station->received.load();
+    result.unexpected += station->unexpected;
+    result.latency_ms.insert(result.latency_ms.end(), station->latency_ms.begin(),
+                             station->latency_ms.end());
+    result.processing_us.insert(result.processing_us.end(), station->processing_us.begin(),
+                                station->processing_us.end());
+    station->session.reset();
+  }
+  result.lost = result.sent - result.received;
+  std::sort(result.latency_ms.begin(), result.latency_ms.end());
+  std::sort(result.processing_us.begin(), result.processing_us.end());
+  const double span_s = std::chrono::duration<double>(last_result - begin).count();
+  result.throughput_fps = span_s > 0 ? static_cast<double>(result.received) / span_s : 0.0;
+  result.offered_fps = result.admitted * std::max(1.0, recording.nominal_rate_hz);
+  if (before && after && after->at > before->at) {
+    result.server_cpu_percent = 100.0 * (after->cpu_s - before->cpu_s) /
+                                std::chrono::duration<double>(after->at - before->at).count();
+    result.server_rss_mb = after->rss_mb;
+  }
+  return result;
+}
+
+void PrintResult(const LoadResult& r) {
+  std::printf("  %-26s %d admitted, %d rejected\n", "sessions", r.admitted, r.rejected);
+  std::printf("  %-26s %lld sent, %lld received, %lld lost\n", "frames",
+              static_cast<long long>(r.sent), static_cast<long long>(r.received),
+              static_cast<long long>(r.lost));
+  std::printf("  %-26s p50 %.2f  p90 %.2f  p99 %.2f  p99.9 %.2f  max %.2f\n", "latency (ms)",
+              r.LatencyP(50), r.LatencyP(90), r.LatencyP(99), r.LatencyP(99.9),
+              r.latency_ms.empty() ? std::nan("") : r.latency_ms.back());
+  std::printf("  %-26s p50 %.0f  p99 %.0f\n", "server processing (us)",
+              Percentile(r.processing_us, 50), Percentile(r.processing_us, 99));
+  std::printf("  %-26s %.1f frames/s\n", "throughput", r.throughput_fps);
+  std::string codes;
+  for (const auto& [code, count] : r.status_codes) absl::StrAppend(&codes, code, " ", count, "  ");
+  std::printf("  %-26s %s\n", "final status", codes.c_str());
+  if (r.server_cpu_percent) {
+    std::printf("  %-26s CPU %.0f%% (100%% = one core), RSS %.1f MB\n", "server",
+                *r.server_cpu_percent, *r.server_rss_mb);
+  }
+}
+
+void ResultJson(JsonWriter& json, const LoadResult& r) {
+  auto optional_number = [&json](const std::optional<double>& value) {
+    json.Number(value.value_or(std::nan("")));  // NaN is written as null
+  };
+  json.Key("sessions").Number(r.sessions);
+  json.Key("sessions_admitted").Number(r.admitted);
+  json.Key("sessions_rejected").Number(r.rejected);
+  json.Key("frames_sent").Number(static_cast<double>(r.sent));
+  json.Key("frames_received").Number(static_cast<double>(r.received));
+  json.Key("frames_lost").Number(static_cast<double>(r.lost));
+  json.Key("frames_unexpected").Number(static_cast<double>(r.unexpected));
+  json.Key("latency_ms").BeginObject();
+  json.Key("p50").Number(r.LatencyP(50));
+  json.Key("p90").Number(r.LatencyP(90));
+  json.Key("p99").Number(r.LatencyP(99));
+  json.Key("p999").Number(r.LatencyP(99.9));
+  json.Key("max").Number(r.latency_ms.empty() ? std::nan("") : r.latency_ms.back());
+  json.EndObject();
+  json.Key("throughput_fps").Number(r.throughput_fps);
+  json.Key("offered_fps").Number(r.offered_fps);
+  json.Key("server_processing_us").BeginObject();
+  json.Key("p50").Number(Percentile(r.processing_us, 50));
+  json.Key("p99").Number(Percentile(r.processing_us, 99));
+  json.EndObject();
+  json.Key("status_codes").BeginObject();
+  for (const auto& [code, count] : r.status_codes) json.Key(code).Number(count);
+  json.EndObject();
+  json.Key("server_cpu_percent");
+  optional_number(r.server_cpu_percent);
+  json.Key("server_rss_mb");
+  optional_number(r.server_rss_mb);
+}
+
+// A step of --find_max passes when every session was admitted and ended OK,
+// no frame was lost, p99 is within the bound and results kept up with the
+// offered rate.
+bool Sustainable(const LoadResult& r, double p99_ms) {
+  return r.rejected == 0 && r.lost == 0 && r.unexpected == 0 && !r.latency_ms.empty() &&
+         r.LatencyP(99) <= p99_ms && r.status_codes.size() == 1 && r.status_codes.count("OK") == 1;
+}
+
+}  // namespace
+
+int RunLoadtest(int argc, char** argv) {
+  FlagSet flags("loadtest",
+                "Many simulated capture stations against one local mocap-refine-server.");
+  AddConnectionFlags(flags);
+  flags.Add("input", "SPEC",
+            "recording spec: A.asf+M.amc (CMU), FILE.tsv (Kinect v2), synthetic[:S], ...",
+            "synthetic:20");
+  flags.Add("rate", "HZ", "decimate the recording to this rate (0: native)", "0");
+  flags.Add("method", "NAME", "refinement method (the eval names)", "default");
+  flags.Add("seed", "N", "the sessions' seed", "1");
+  flags.Add("sessions", "N", "concurrent sessions (with --find_max: the first step)", "10");
+  flags.Add("ramp_s", "S", "open the sessions evenly over this long", "2");
+  flags.Add("duration_s", "S", "then run all of them this long", "10");
+  flags.Add("sender_threads", "N", "threads pacing the sessions' sends (each Send blocks)", "8");
+  flags.Add("server_pid", "PID", "the local server's process: CPU and RSS from /proc");
+  flags.AddSwitch("find_max", "step the session count up to the largest sustainable one");
+  flags.Add("p99_ms", "MS", "--find_max: the p99 latency bound", "10");
+  flags.Add("max_sessions", "N", "--find_max: stop stepping here", "2000");
+  flags.Add("json", "FILE", "the report as JSON");
+  flags.AddSwitch("quiet", "no progress line");
+  if (absl::Status parsed = flags.Parse(argc, argv); !parsed.ok()) return Fail(parsed);
+  if (flags.help_requested()) {
+    std::printf("%s", flags.Usage().c_str());
+    return 0;
+  }
+  absl::StatusOr<std::optional<double>> rate = flags.GetDouble("rate");
+  absl::StatusOr<std::optional<int64_t>> seed = flags.GetInt("seed");
+  absl::StatusOr<std::optional<int64_t>> sessions = flags.GetInt("sessions");
+  absl::StatusOr<std::optional<double>> ramp = flags.GetDouble("ramp_s");
+  absl::StatusOr<std::optional<double>> duration = flags.GetDouble("duration_s");
+  absl::StatusOr<std::optional<int64_t>> threads = flags.GetInt("sender_threads");
+  absl::StatusOr<std::optional<int64_t>> pid = flags.GetInt("server_pid");
+  absl::StatusOr<std::optional<double>> p99_ms = flags.GetDouble("p99_ms");
+  absl::StatusOr<std::optional<int64_t>> max_sessions = flags.GetInt("max_sessions");
+  for (const absl::Status& s :
+       {rate.status(), seed.status(), sessions.status(), ramp.status(), duration.status(),
+        threads.status(), pid.status(), p99_ms.status(), max_sessions.status()}) {
+    if (!s.ok()) return Fail(s);
+  }
+  LoadConfig config;
+  config.sessions = static_cast<int>(sessions->value_or(10));
+  config.ramp_s = ramp->value_or(2.0);
+  config.duration_s = duration->value_or(10.0);
+  config.sender_threads = static_cast<int>(threads->value_or(8));
+  config.server_pid = pid->value_or(0);
+  config.progress = !flags.Switch("quiet");
+  const int max_count = static_cast<int>(max_sessions->value_or(2000));
+  if (config.sessions < 1 || config.sessions > kMaxSessions || max_count < 1 ||
+      max_count > kMaxSessions) {
+    return Fail(absl::InvalidArgumentError(
+        absl::StrCat("--sessions and --max_sessions: must be in [1, ", kMaxSessions, "]")));
+  }
+  if (!(config.ramp_s >= 0 && config.ramp_s <= kMaxDurationS && config.duration_s > 0 &&
+        config.duration_s <= kMaxDurationS)) {
+    return Fail(absl::InvalidArgumentError(absl::StrCat(
+        "--ramp_s in [0, ", kMaxDurationS, "], --duration_s in (0, ", kMaxDurationS, "] seconds")));
+  }
+  if (config.sender_threads < 1 || config.sender_threads > kMaxSenderThreads) {
+    return Fail(absl::InvalidArgumentError(
+        absl::StrCat("--sender_threads: must be in [1, ", kMaxSenderThreads, "]")));
+  }
+  absl::StatusOr<pipeline::MethodChoice> method = pipeline::ParseMethodName(*flags.Get("method"));
+  if (!method.ok()) return Fail(method.status());
+  absl::StatusOr<client::ConnectionOptions> connection = ConnectionFromFlags(flags);
+  if (!connection.ok()) return Fail(connection.status());
+  if (absl::Status loopback = CheckLoopback(connection->server); !loopback.ok()) {
+    return Fail(loopback);
+  }
+
+  EvalSetup setup;
+  setup.inputs = {*flags.Get("input")};
+  setup.rate_hz = rate->value_or(0.0);
+  setup.seed = static_cast<uint64_t>(seed->value_or(1));
+  absl::StatusOr<std::vector<EvalCase>> cases = PrepareCases(setup);
+  if (!cases.ok()) return Fail(cases.status());
+  const EvalCase& input = cases->front();
+  const motion::Recording& recording = input.noisy;
+  if (!skeleton::BuiltIn(recording.skeleton.name()).ok() || recording.frame_count() < 2) {
+    return Fail(absl::InvalidArgumentError(
+        absl::StrCat(input.spec, ": needs a built-in skeleton (has '", recording.skeleton.name(),
+                     "') and at least 2 frames")));
+  }
+  const client::SessionOptions options = SessionOptionsFor(input, *method, setup.seed, 0);
+
+  absl::StatusOr<std::unique_ptr<client::RefinerClient>> refiner =
+      client::RefinerClient::Connect(*connection);
+  if (!refiner.ok()) return Fail(refiner.status());
+
+  std::printf("loadtest of %s: %s (%s, %d frames, %.6g Hz), method %s\n",
+              connection->server.c_str(), input.spec.c_str(), recording.skeleton.name().c_str(),
+              recording.frame_count(), recording.nominal_rate_hz,
+              pipeline::MethodName(*method).c_str());
+
+  JsonWriter json;
+  json.BeginObject();
+  json.Key("input").String(input.spec);
+  json.Key("skeleton").String(recording.skeleton.name());
+  json.Key("rate_hz").Number(recording.nominal_rate_hz);
+  json.Key("method").String(pipeline::MethodName(*method));
+  json.Key("ramp_s").Number(config.ramp_s);
+  json.Key("duration_s").Number(config.duration_s);
+
+  if (!flags.Switch("find_max")) {
+    const LoadResult result = RunLoad(**refiner, options, recording, config);
+    std::printf("%d sessions, ramp %.3g s, then %.3g s:\n", config.sessions, config.ramp_s,
+                config.duration_s);
+    PrintResult(result);
+    ResultJson(json, result);
+  } else {
+    // Double the count until a step fails, then bisect between the last
+    // passing and the first failing count until they are within 10 %.
+    const double bound_ms = p99_ms->value_or(10.0);
+    int passing = 0;
+    std::optional<int> failing;
+    std::optional<LoadResult> best;
+    std::vector<std::pair<int, bool>> steps;
+    int count = std::min(config.sessions, max_count);
+    while (true) {
+      LoadConfig step = config;
+      step.sessions = count;
+      const LoadResult result = RunLoad(**refiner, options, recording, step);
+      const bool ok = Sustainable(result, bound_ms);
+      steps.emplace_back(count, ok);
+      std::printf("step: %d sessions: %s (p99 %.2f ms, lost %lld, rejected %d)\n", count,
+                  ok ? "sustained" : "not sustained", result.LatencyP(99),
+                  static_cast<long long>(result.lost), result.rejected);
+      std::fflush(stdout);
+      if (ok) {
+        passing = count;
+        best = result;
+      } else {
+        failing = count;
+      }
+      int next;
+      if (!failing) {
+        if (count >= max_count) break;
+        next = std::min(max_count, count * 2);
+      } else {
+        if (*failing - passing <= std::max(1, passing / 10)) break;
+        next = (passing + *failing) / 2;
+      }
+      count = next;
+      std::this_thread::sleep_for(std::chrono::seconds(1));  // let the server settle
+    }
+    std::printf("largest sustainable: %d sessions (p99 <= %.3g ms, no frame lost)\n", passing,
+                bound_ms);
+    if (best) PrintResult(*best);
+    json.Key("find_max").BeginObject();
+    json.Key("p99_ms").Number(bound_ms);
+    json.Key("max_sustainable_sessions").Number(passing);
+    json.Key("steps").BeginArray();
+    for (const auto& [n, ok] : steps) {
+      json.BeginObject();
+      json.Key("sessions").Number(n);
+      json.Key("sustained").Bool(ok);
+      json.EndObject();
+    }
+    json.EndArray();
+    json.EndObject();
+    if (best) ResultJson(json, *best);
+  }
+  json.EndObject();
+  if (flags.Has("json")) {
+    std::ofstream file(*flags.Get("json"));
+    file << json.Take() << "\n";
+    if (!file) {
+      return Fail(
+          absl::InternalError(absl::StrCat("--json: cannot write '", *flags.Get("json"), "'")));
+    }
+  }
+  return 0;
+}
+
+}  // namespace mocap::cli

@@ -1,0 +1,209 @@
+#include "client/lib/resuming_session.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <thread>
+#include <utility>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "proto/wire/frame_conversion.h"
+#include "proto/wire/session_config.h"
+
+namespace mocap::client {
+
+absl::Status FailoverOptions::Validate() const {
+  if (max_attempts < 1) return absl::InvalidArgumentError("max_attempts must be >= 1");
+  if (!(initial_backoff_s > 0.0) || !(max_backoff_s >= initial_backoff_s)) {
+    return absl::InvalidArgumentError("backoff: need 0 < initial_backoff_s <= max_backoff_s");
+  }
+  if (!(jitter >= 0.0 && jitter <= 1.0))
+    return absl::InvalidArgumentError("jitter must be in [0, 1]");
+  if (!(connect_timeout_s > 0.0))
+    return absl::InvalidArgumentError("connect_timeout_s must be > 0");
+  return absl::OkStatus();
+}
+
+std::vector<std::string> SplitServers(const std::string& servers) {
+  std::vector<std::string> out;
+  for (absl::string_view part : absl::StrSplit(servers, ',', absl::SkipWhitespace())) {
+    out.emplace_back(absl::StripAsciiWhitespace(part));
+  }
+  return out;
+}
+
+bool IsRetryable(absl::StatusCode code) {
+  switch (code) {
+    case absl::StatusCode::kUnavailable:
+    case absl::StatusCode::kAborted:
+    case absl::StatusCode::kUnknown:
+    case absl::StatusCode::kInternal:
+    case absl::StatusCode::kCancelled:
+      return true;
+    default:
+      return false;
+  }
+}
+
+ResumingSession::ResumingSession(ConnectionOptions connection, FailoverOptions failover,
+                                 v1::SessionOpen open, ResponseCallback callback)
+    : connection_(std::move(connection)),
+      failover_(std::move(failover)),
+      open_(std::move(open)),
+      callback_(std::move(callback)),
+      jitter_rng_(failover_.jitter_seed) {
+  servers_ = failover_.servers;
+  if (servers_.empty()) servers_ = SplitServers(connection_.server);
+}
+
+ResumingSession::~ResumingSession() {
+  session_.reset();  // cancels the stream and joins its reader before the rest goes
+}
+
+absl::StatusOr<std::unique_ptr<ResumingSession>> ResumingSession::Open(
+    const ConnectionOptions& connection, const FailoverOptions& failover,
+    const SessionOptions& session, ResponseCallback callback) {
+  if (absl::Status valid = failover.Validate(); !valid.ok()) return valid;
+  std::unique_ptr<ResumingSession> resuming(
+      new ResumingSession(connection, failover,
+                          wire::SessionOpenToProto(session.skeleton, session.refiner,
+                                                   session.checkpoint_interval_frames),
+                          std::move(callback)));
+  if (resuming->servers_.empty()) return absl::InvalidArgumentError("no server given");
+  if (absl::Status opened = resuming->Reconnect(absl::OkStatus(), /*advance_first=*/false);
+      !opened.ok()) {
+    return opened;
+  }
+  return resuming;
+}
+
+void ResumingSession::OnResponse(const v1::RefineResponse& response) {
+  {
+    absl::MutexLock lock(&mutex_);
+    if (response.has_result()) {
+      const uint64_t sequence = response.result().sequence();
+      if (delivered_ > 0 && sequence < delivered_) return;  // already delivered once
+      delivered_ = sequence + 1;
+    } else if (response.has_checkpoint()) {
+      checkpoint_ = response.checkpoint().state();
+      checkpoint_sequence_ = response.checkpoint().last_sequence();
+      while (!kept_.empty() && kept_.front().sequence() <= checkpoint_sequence_) kept_.pop_front();
+    } else if (response.has_summary()) {
+      summary_seen_ = true;
+    }
+  }
+  if (callback_) callback_(response);
+}
+
+absl::Status ResumingSession::TryOnce(const std::string& server) {
+  ConnectionOptions connection = connection_;
+  connection.server = server;
+  connection.connect_timeout_s = failover_.connect_timeout_s;
+  absl::StatusOr<std::unique_ptr<RefinerClient>> client = RefinerClient::Connect(connection);
+  if (!client.ok()) return client.status();
+  v1::SessionOpen open = open_;
+  std::deque<v1::Frame> resend;
+  {
+    absl::MutexLock lock(&mutex_);
+    open.set_resume_checkpoint(checkpoint_);
+    resend = kept_;
+    current_server_ = server;
+  }
+  absl::StatusOr<std::unique_ptr<ClientSession>> session =
+      (*client)->Open(open, [this](const v1::RefineResponse& response) { OnResponse(response); });
+  if (!session.ok()) return session.status();
+  if (!has_opened_) {
+    opened_ = (*session)->opened();
+    has_opened_ = true;
+  }
+  // The client goes after its session (the session uses the channel).
+  session_.reset();
+  client_ = *std::move(client);
+  session_ = *std::move(session);
+  for (const v1::Frame& frame : resend) {
+    if (absl::Status sent = session_->Send(frame); !sent.ok()) return sent;
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ResumingSession::Reconnect(const absl::Status& why, bool advance_first) {
+  session_.reset();
+  client_.reset();
+  absl::Status last = why;
+  double backoff_s = failover_.initial_backoff_s;
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int attempt = 0; attempt < failover_.max_attempts; ++attempt) {
+    if (attempt > 0) {
+      const double wait_s = backoff_s * (1.0 - failover_.jitter * unit(jitter_rng_));
+      std::this_thread::sleep_for(std::chrono::duration<double>(wait_s));
+      backoff_s = std::min(failover_.max_backoff_s, 2.0 * backoff_s);
+    }
+    if (advance_first || attempt > 0) server_index_ = (server_index_ + 1) % servers_.size();
+    last = TryOnce(servers_[server_index_]);
+    if (last.ok()) {
+      if (!why.ok()) ++reconnects_;
+      return absl::OkStatus();
+    }
+    session_.reset();
+    client_.reset();
+    if (!IsRetryable(last.code())) return last;
+  }
+  return absl::Status(last.code(),
+                      absl::StrCat("gave up after ", failover_.max_attempts,
+                                   " attempts to (re)open the session: ", last.message()));
+}
+
+absl::Status ResumingSession::Send(uint64_t sequence, const motion::Frame& frame) {
+  return Send(wire::FrameToProto(sequence, frame));
+}
+
+absl::Status ResumingSession::Send(v1::Frame proto) {
+  {
+    absl::MutexLock lock(&mutex_);
+    kept_.push_back(proto);
+  }
+  absl::Status sent = session_ ? session_->Send(proto) : absl::UnavailableError("no stream");
+  // A stream that ended without error before Close is broken too.
+  if (sent.ok()) return sent;
+  if (!IsRetryable(sent.code()) && sent.code() != absl::StatusCode::kFailedPrecondition) {
+    return sent;
+  }
+  // Reconnect resends every kept frame, this one included.
+  return Reconnect(sent, /*advance_first=*/true);
+}
+
+absl::Status ResumingSession::Close() {
+  for (int round = 0; round < failover_.max_attempts; ++round) {
+    const absl::Status closed = session_ ? session_->Close() : absl::UnavailableError("no stream");
+    bool done = false;
+    {
+      absl::MutexLock lock(&mutex_);
+      done = summary_seen_;
+    }
+    if (closed.ok() && done) return closed;
+    if (!closed.ok() && !IsRetryable(closed.code())) return closed;
+    if (absl::Status reopened =
+            Reconnect(closed.ok() ? absl::UnavailableError("no summary") : closed,
+                      /*advance_first=*/true);
+        !reopened.ok()) {
+      return reopened;
+    }
+  }
+  return absl::UnavailableError("the session could not be closed cleanly");
+}
+
+int ResumingSession::reconnects() const { return reconnects_; }
+
+std::string ResumingSession::server() const {
+  absl::MutexLock lock(&mutex_);
+  return current_server_;
+}
+
+size_t ResumingSession::kept_frames() const {
+  absl::MutexLock lock(&mutex_);
+  return kept_.size();
+}
+
+}  // namespace mocap::client

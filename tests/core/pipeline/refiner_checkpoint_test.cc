@@ -1,0 +1,278 @@
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/motion/motion.h"
+#include "core/noise/noise_model.h"
+#include "core/pipeline/refiner.h"
+#include "core/skeleton/builtin.h"
+#include "core/synth/walk.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/testing/eigen_matchers.h"
+
+namespace mocap::pipeline {
+namespace {
+
+using ::mocap::testing::IsOk;
+using ::mocap::testing::StatusIs;
+
+// A 2 s noisy synthetic walk at 30 Hz with a few joints lost, so the
+// missing-joint, coasting and calibration paths all run before and after
+// the checkpoint.
+motion::Recording MakeTake(const std::string& skeleton) {
+  synth::WalkOptions walk;
+  walk.skeleton = skeleton;
+  walk.duration_s = 2.0;
+  walk.rate_hz = 30.0;
+  walk.seed = 5;
+  noise::NoiseOptions noise;
+  noise.model = noise::NoiseModel::kAwgn;
+  motion::Recording take = *noise::Corrupt(*synth::Walk(walk), noise, 5);
+  for (size_t k = 10; k < take.frames.size(); k += 13) take.frames[k].confidence[1] = 0.0;
+  return take;
+}
+
+Options OptionsFor(const std::string& name, const motion::Recording& take, int lag_ms) {
+  Options options = DefaultOptions(*ParseMethodName(name));
+  options.nominal_rate_hz = take.nominal_rate_hz;
+  options.lag_ms = lag_ms;
+  if (options.bone_lengths == BoneLengthSource::kGiven) {
+    const Eigen::VectorXd lengths = motion::BoneLengths(take.skeleton, take.frames[0].positions_m);
+    options.reference_bone_lengths_m.assign(lengths.data(), lengths.data() + lengths.size());
+  }
+  return options;
+}
+
+// Bitwise equality of doubles (NaN equals NaN with the same bits).
+bool SameBits(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return a.rows() == b.rows() && a.cols() == b.cols() &&
+         std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
+}
+
+void ExpectIdentical(const RefinedFrame& a, const RefinedFrame& b, const std::string& where) {
+  EXPECT_EQ(a.sequence, b.sequence) << where;
+  EXPECT_EQ(a.capture_time_us, b.capture_time_us) << where;
+  EXPECT_TRUE(SameBits(a.positions_m, b.positions_m)) << where;
+  EXPECT_TRUE(SameBits(a.position_sigma_m, b.position_sigma_m)) << where;
+  EXPECT_TRUE(SameBits(a.bone_lengths_m, b.bone_lengths_m)) << where;
+  EXPECT_TRUE(SameBits(a.angles_deg, b.angles_deg)) << where;
+  EXPECT_EQ(a.report.missing_joints, b.report.missing_joints) << where;
+  EXPECT_EQ(a.report.coasting_joints, b.report.coasting_joints) << where;
+  EXPECT_EQ(a.report.censored_axes, b.report.censored_axes) << where;
+  EXPECT_EQ(a.report.optimiser_generations, b.report.optimiser_generations) << where;
+  EXPECT_EQ(a.report.optimiser_evaluations, b.report.optimiser_evaluations) << where;
+  EXPECT_EQ(std::memcmp(&a.report.bone_error_m, &b.report.bone_error_m, sizeof(double)), 0)
+      << where;
+}
+
+// Runs the take uninterrupted, and again with the refiner serialised and
+// restored (into a fresh value) after frame `cut`; the outputs must agree bit
+// for bit, Flush included.
+void ExpectResumeIsSeamless(const motion::Recording& take, const Options& options, size_t cut,
+                            const std::string& where) {
+  absl::StatusOr<Refiner> whole = Refiner::Create(take.skeleton, options);
+  ASSERT_THAT(whole, IsOk()) << where;
+  std::vector<RefinedFrame> expected;
+  for (size_t k = 0; k < take.frames.size(); ++k) {
+    ASSERT_THAT(whole->Push(100 + k, take.frames[k], expected), IsOk()) << where;
+  }
+  whole->Flush(expected);
+
+  std::vector<RefinedFrame> actual;
+  std::string checkpoint;
+  {
+    absl::StatusOr<Refiner> first = Refiner::Create(take.skeleton, options);
+    ASSERT_THAT(first, IsOk()) << where;
+    for (size_t k = 0; k < cut; ++k) {
+      ASSERT_THAT(first->Push(100 + k, take.frames[k], actual), IsOk()) << where;
+    }
+    checkpoint = first->SerializeState();
+  }  // the first refiner is gone: only the bytes carry the session on
+  absl::StatusOr<Refiner> resumed = Refiner::Restore(take.skeleton, options, checkpoint);
+  ASSERT_THAT(resumed, IsOk()) << where;
+  EXPECT_EQ(resumed->frames_pushed(), static_cast<int64_t>(cut)) << where;
+  for (size_t k = cut; k < take.frames.size(); ++k) {
+    ASSERT_THAT(resumed->Push(100 + k, take.frames[k], actual), IsOk()) << where;
+  }
+  resumed->Flush(actual);
+  ASSERT_EQ(actual.size(), expected.size()) << where;
+  for (size_t i = 0; i < expected.size(); ++i) {
+    ExpectIdentical(actual[i], expected[i], where + " output " + std::to_string(i));
+  }
+}
+
+TEST(RefinerCheckpoint, ResumedRefinerContinuesBitIdenticallyForEveryMethod) {
+  const motion::Recording take = MakeTake("lower6");
+  for (const std::string& name : MethodNames()) {
+    const Method method = ParseMethodName(name)->method;
+    std::vector<int> lags = {0};
+    if (SupportsLag(method)) lags.push_back(200);  // 6 frames at 30 Hz
+    for (int lag_ms : lags) {
+      // Cut before the bone-length calibration window (30 frames) is full,
+      // and after it.
+      for (size_t cut : {size_t{3}, size_t{17}, size_t{41}}) {
+        ExpectResumeIsSeamless(
+            take, OptionsFor(name, take, lag_ms), cut,
+            name + " lag " + std::to_string(lag_ms) + " cut " + std::to_string(cut));
+      }
+    }
+  }
+}
+
+TEST(RefinerCheckpoint, ResumesAFreshRefinerAndOneOnTheFullSkeleton) {
+  const motion::Recording take = MakeTake("cmu21");
+  ExpectResumeIsSeamless(take, OptionsFor("default", take, 0), 0, "cmu21 default cut 0");
+  ExpectResumeIsSeamless(take, OptionsFor("tkf_g-de_tkf", take, 0), 35, "cmu21 tkf_g-de cut 35");
+}
+
+TEST(RefinerCheckpoint, CheckpointOfAResumedRefinerIsTheSameBytes) {
+  const motion::Recording take = MakeTake("lower6");
+  const Options options = OptionsFor("default", take, 200);
+  absl::StatusOr<Refiner> refiner = Refiner::Create(take.skeleton, options);
+  std::vector<RefinedFrame> out;
+  for (size_t k = 0; k < 20; ++k) ASSERT_THAT(refiner->Push(k + 1, take.frames[k], out), IsOk());
+  const std::string bytes = refiner->SerializeState();
+  absl::StatusOr<Refiner> resumed = Refiner::Restore(take.skeleton, options, bytes);
+  ASSERT_THAT(resumed, IsOk());
+  EXPECT_EQ(resumed->SerializeState(), bytes);
+}
+
+// A checkpoint with lag state and a calibrated bone-length estimator.
+struct Sample {
+  motion::Recording take;
+  Options options;
+  std::string bytes;
+};
+
+Sample MakeSample() {
+  Sample sample{MakeTake("lower6"), {}, {}};
+  sample.options = OptionsFor("default", sample.take, 200);
+  absl::StatusOr<Refiner> refiner = Refiner::Create(sample.take.skeleton, sample.options);
+  std::vector<RefinedFrame> out;
+  for (size_t k = 0; k < 40; ++k) (void)refiner->Push(k + 1, sample.take.frames[k], out);
+  sample.bytes = refiner->SerializeState();
+  return sample;
+}
+
+TEST(RefinerCheckpoint, EverySingleByteCorruptionIsRefused) {
+  const Sample sample = MakeSample();
+  ASSERT_THAT(Refiner::Restore(sample.take.skeleton, sample.options, sample.bytes), IsOk());
+  for (size_t i = 0; i < sample.bytes.size(); ++i) {
+    // Two corruptions per byte: one bit (which bit varies with i) and all bits.
+    for (unsigned mask : {1u << (i % 8), 0xFFu}) {
+      std::string corrupted = sample.bytes;
+      corrupted[i] = static_cast<char>(static_cast<unsigned char>(corrupted[i]) ^ mask);
+      ASSERT_THAT(Refiner::Restore(sample.take.skeleton, sample.options, corrupted),
+                  StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_))
+          << "byte " << i << " of " << sample.bytes.size() << " mask " << mask;
+    }
+  }
+}
+
+TEST(RefinerCheckpoint, TruncatedOrExtendedCheckpointsAreRefused) {
+  const Sample sample = MakeSample();
+  for (size_t size = 0; size < sample.bytes.size(); size += 1 + size / 8) {
+    EXPECT_THAT(
+        Refiner::Restore(sample.take.skeleton, sample.options, sample.bytes.substr(0, size)),
+        StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_))
+        << size;
+  }
+  EXPECT_THAT(Refiner::Restore(sample.take.skeleton, sample.options, sample.bytes + '\0'),
+              StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_));
+  EXPECT_THAT(Refiner::Restore(sample.take.skeleton, sample.options, ""),
+              StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_));
+}
+
+TEST(RefinerCheckpoint, ForeignCheckpointsAreRefused) {
+  const Sample sample = MakeSample();
+  auto refused = [&](const skeleton::Skeleton& skeleton, const Options& options) {
+    return Refiner::Restore(skeleton, options, sample.bytes).status().code() ==
+           absl::StatusCode::kInvalidArgument;
+  };
+  const skeleton::Skeleton cmu21 = *skeleton::BuiltIn("cmu21");
+  EXPECT_TRUE(refused(cmu21, OptionsFor("default", sample.take, 200)));
+  EXPECT_TRUE(refused(sample.take.skeleton, OptionsFor("tkf", sample.take, 200)));
+  EXPECT_TRUE(refused(sample.take.skeleton, OptionsFor("default", sample.take, 0)));
+  Options other = sample.options;
+  other.seed += 1;
+  EXPECT_TRUE(refused(sample.take.skeleton, other));
+  other = sample.options;
+  other.filter.model.process_noise *= 2.0;
+  EXPECT_TRUE(refused(sample.take.skeleton, other));
+  other = sample.options;
+  other.projection.max_iterations += 1;
+  EXPECT_TRUE(refused(sample.take.skeleton, other));
+  other = sample.options;
+  other.bone_estimator.window_frames += 1;
+  EXPECT_TRUE(refused(sample.take.skeleton, other));
+  // The control: the session's own set-up accepts it.
+  EXPECT_FALSE(refused(sample.take.skeleton, sample.options));
+}
+
+// FNV-1a-64 written out again here from its definition (offset basis
+// 0xcbf29ce484222325, prime 0x100000001b3), to forge valid checksums.
+uint64_t Fnv1a(const std::string& bytes) {
+  uint64_t hash = 0xcbf29ce484222325ULL;
+  for (char c : bytes) {
+    hash ^= static_cast<unsigned char>(c);
+    hash *= 0x100000001b3ULL;
+  }
+  return hash;
+}
+
+std::string Reseal(std::string bytes) {
+  bytes.resize(bytes.size() - 8);
+  const uint64_t hash = Fnv1a(bytes);
+  for (int i = 0; i < 8; ++i) bytes.push_back(static_cast<char>((hash >> (8 * i)) & 0xFF));
+  return bytes;
+}
+
+TEST(RefinerCheckpoint, TooNewAndForgedCheckpointsAreRefusedEvenWithAValidChecksum) {
+  const Sample sample = MakeSample();
+  // Resealing the untouched bytes reproduces them: the test's FNV is the format's.
+  ASSERT_EQ(Reseal(sample.bytes), sample.bytes);
+  std::string newer = sample.bytes;
+  newer[4] = static_cast<char>(newer[4] + 1);  // u32 version after "MRRS"
+  EXPECT_THAT(Refiner::Restore(sample.take.skeleton, sample.options, Reseal(newer)),
+              StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("version")));
+  std::string binding = sample.bytes;
+  binding[8] = static_cast<char>(binding[8] ^ 1);  // u64 binding
+  EXPECT_THAT(Refiner::Restore(sample.take.skeleton, sample.options, Reseal(binding)),
+              StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("another")));
+  // The payload starts with the bank's joint count (u32 at byte 20): 6 joints.
+  std::string forged = sample.bytes;
+  ASSERT_EQ(forged[20], 6);
+  forged[20] = 7;
+  EXPECT_THAT(Refiner::Restore(sample.take.skeleton, sample.options, Reseal(forged)),
+              StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("malformed")));
+  // Joint 0's velocity-window slot (after 2 flags, 3 axes of 6 doubles, 2
+  // bands of 3 doubles and the window count) set to a slot that does not exist.
+  forged = sample.bytes;
+  const size_t next_slot = 20 + 4 + 2 + 3 * 6 * 8 + 2 * (4 + 3 * 8) + 4;
+  forged[next_slot + 3] = 0x7F;
+  EXPECT_THAT(Refiner::Restore(sample.take.skeleton, sample.options, Reseal(forged)),
+              StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_));
+  // Each byte anywhere replaced by random garbage, resealed: refused or, if
+  // accepted, still runs (no crash, no out-of-range access under ASan).
+  std::mt19937_64 rng(11);
+  for (int trial = 0; trial < 300; ++trial) {
+    std::string garbage = sample.bytes;
+    const size_t at = 20 + rng() % (garbage.size() - 28);
+    garbage[at] = static_cast<char>(rng() & 0xFF);
+    absl::StatusOr<Refiner> restored =
+        Refiner::Restore(sample.take.skeleton, sample.options, Reseal(garbage));
+    if (!restored.ok()) continue;
+    std::vector<RefinedFrame> out;
+    for (size_t k = 40; k < 50; ++k) {
+      EXPECT_THAT(restored->Push(k + 1, sample.take.frames[k], out), IsOk());
+    }
+    restored->Flush(out);
+  }
+}
+
+}  // namespace
+}  // namespace mocap::pipeline
