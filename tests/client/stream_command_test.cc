@@ -69,10 +69,10 @@ TEST(StreamCommand, EqualRunsWriteByteIdenticalFilesAndReportTheErrors) {
 TEST(StreamCommand, ServerErrorsGetClearMessages) {
   const std::string dir = ::testing::TempDir();
   // Nobody listens on port 1.
-  EXPECT_EQ(
-      RunCli("stream --server 127.0.0.1:1 --connect_timeout_s 0.3 --input synthetic:1 --quiet",
-             dir + "/stream_down.out"),
-      1);
+  EXPECT_EQ(RunCli("stream --server 127.0.0.1:1 --connect_timeout_s 0.3 --max_reconnects 1 --input "
+                   "synthetic:1 --quiet",
+                   dir + "/stream_down.out"),
+            1);
   EXPECT_THAT(ReadAll(dir + "/stream_down.out.err"), HasSubstr("cannot connect"));
   absl::StatusOr<std::unique_ptr<TestServer>> server = TestServer::Start({});
   ASSERT_TRUE(server.ok());
