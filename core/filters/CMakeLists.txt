@@ -11,7 +11,8 @@ set(MOCAP_FILTERS_SOURCES
   rts_smoother.cc
   fixed_lag_smoother.cc
   one_euro_filter.cc
-  butterworth_filter.cc)
+  butterworth_filter.cc
+  output_recording.cc)
 mocap_core_library(filters
   SOURCES ${MOCAP_FILTERS_SOURCES}
   HEADERS
@@ -26,6 +27,7 @@ mocap_core_library(filters
     fixed_lag_smoother.h
     one_euro_filter.h
     butterworth_filter.h
+    output_recording.h
   DEPS mocap::motion Eigen3::Eigen absl::status absl::statusor absl::strings)
 # The allocation test compiles these sources again with EIGEN_RUNTIME_NO_MALLOC.
 list(TRANSFORM MOCAP_FILTERS_SOURCES PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/")

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/filters/output_recording.h"
 
 namespace mocap::filters {
 namespace {
@@ -111,24 +112,8 @@ absl::StatusOr<motion::Recording> ButterworthFiltFiltRecording(
   absl::StatusOr<ButterworthFilter> filter = ButterworthFilter::Create(rate_hz, options);
   if (!filter.ok()) return filter.status();
 
-  motion::Recording out;
-  out.skeleton = recording.skeleton;
-  out.nominal_rate_hz = recording.nominal_rate_hz;
-  out.source = recording.source + " | butterworth";
-  out.frames.reserve(recording.frames.size());
-  for (const motion::Frame& frame : recording.frames) {
-    if (frame.positions_m.cols() != joint_count ||
-        (frame.confidence.size() != 0 && frame.confidence.size() != joint_count)) {
-      return absl::InvalidArgumentError(absl::StrCat("frame at ", frame.capture_time_us,
-                                                     " us does not have ", joint_count, " joints"));
-    }
-    motion::Frame result;
-    result.capture_time_us = frame.capture_time_us;
-    result.positions_m =
-        motion::Positions::Constant(3, joint_count, std::numeric_limits<double>::quiet_NaN());
-    result.confidence = Eigen::VectorXd::Zero(joint_count);
-    out.frames.push_back(std::move(result));
-  }
+  absl::StatusOr<motion::Recording> out = OutputRecording(recording, "butterworth");
+  if (!out.ok()) return out.status();
 
   std::vector<Eigen::Index> valid;
   Eigen::VectorXd channel(frame_count);
@@ -161,9 +146,9 @@ absl::StatusOr<motion::Recording> ButterworthFiltFiltRecording(
         }
       }
       const Eigen::VectorXd smooth = filter->FiltFilt(channel);
-      for (Eigen::Index k = 0; k < frame_count; ++k) out.frames[k].positions_m(i, j) = smooth[k];
+      for (Eigen::Index k = 0; k < frame_count; ++k) out->frames[k].positions_m(i, j) = smooth[k];
     }
-    for (Eigen::Index k = 0; k < frame_count; ++k) out.frames[k].confidence[j] = 1.0;
+    for (Eigen::Index k = 0; k < frame_count; ++k) out->frames[k].confidence[j] = 1.0;
   }
   return out;
 }

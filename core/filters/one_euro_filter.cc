@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/filters/output_recording.h"
 
 namespace mocap::filters {
 namespace {
@@ -63,21 +64,11 @@ absl::StatusOr<motion::Recording> OneEuroFilterRecording(const motion::Recording
   if (!filter.ok()) return filter.status();
   const int joint_count = recording.skeleton.joint_count();
   std::vector<OneEuroFilter::State> states(static_cast<size_t>(joint_count) * 3);
-  motion::Recording out;
-  out.skeleton = recording.skeleton;
-  out.nominal_rate_hz = recording.nominal_rate_hz;
-  out.source = recording.source + " | one_euro";
-  out.frames.reserve(recording.frames.size());
-  for (const motion::Frame& frame : recording.frames) {
-    if (frame.positions_m.cols() != joint_count ||
-        (frame.confidence.size() != 0 && frame.confidence.size() != joint_count)) {
-      return absl::InvalidArgumentError(absl::StrCat("frame at ", frame.capture_time_us,
-                                                     " us does not have ", joint_count, " joints"));
-    }
-    motion::Frame result;
-    result.capture_time_us = frame.capture_time_us;
-    result.positions_m.resize(3, joint_count);
-    result.confidence = Eigen::VectorXd::Zero(joint_count);
+  absl::StatusOr<motion::Recording> out = OutputRecording(recording, "one_euro");
+  if (!out.ok()) return out.status();
+  for (size_t k = 0; k < recording.frames.size(); ++k) {
+    const motion::Frame& frame = recording.frames[k];
+    motion::Frame& result = out->frames[k];
     for (int j = 0; j < joint_count; ++j) {
       const bool valid = (frame.confidence.size() == 0 || frame.confidence[j] > 0.0) &&
                          frame.positions_m.col(j).allFinite();
@@ -93,7 +84,6 @@ absl::StatusOr<motion::Recording> OneEuroFilterRecording(const motion::Recording
       }
       result.confidence[j] = states[static_cast<size_t>(j) * 3].initialized ? 1.0 : 0.0;
     }
-    out.frames.push_back(std::move(result));
   }
   return out;
 }

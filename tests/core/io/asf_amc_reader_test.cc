@@ -401,11 +401,7 @@ TEST(AsfAmcOptions, ValidateRejectsBadRateAndDecimation) {
 
 // kTinyAsf with `from` replaced by `to`.
 std::string TinyAsfWith(const std::string& from, const std::string& to) {
-  std::string text = kTinyAsf;
-  const size_t at = text.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) text.replace(at, from.size(), to);
-  return text;
+  return ReplacedOnce(kTinyAsf, from, to);
 }
 
 TEST(AsfReader, RejectsBadInputNamingFileAndLine) {
@@ -447,11 +443,7 @@ TEST(AsfReader, RejectsBadInputNamingFileAndLine) {
 
 // kTinyAmc with `from` replaced by `to`.
 std::string TinyAmcWith(const std::string& from, const std::string& to) {
-  std::string text = kTinyAmc;
-  const size_t at = text.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) text.replace(at, from.size(), to);
-  return text;
+  return ReplacedOnce(kTinyAmc, from, to);
 }
 
 TEST(AmcReader, RejectsBadInputNamingFileAndLine) {

@@ -216,11 +216,7 @@ TEST(BvhOptions, ValidateRejectsBadValues) {
 
 // kThreeJointChain with `from` replaced by `to`.
 std::string ChainWith(const std::string& from, const std::string& to) {
-  std::string text = kThreeJointChain;
-  const size_t at = text.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) text.replace(at, from.size(), to);
-  return text;
+  return ReplacedOnce(kThreeJointChain, from, to);
 }
 
 TEST(BvhReader, RejectsBadInputNamingFileAndLine) {

@@ -4,6 +4,7 @@
 // removed when the process ends.
 //
 //   std::string path = WriteTempFile("chain.bvh", "HIERARCHY\nROOT A\n...");
+//   std::string bad = ReplacedOnce(kChain, "Frames: 2", "Frames: 1");  // a broken variant
 #ifndef MOCAP_TESTS_CORE_IO_TEMP_FILE_H_
 #define MOCAP_TESTS_CORE_IO_TEMP_FILE_H_
 
@@ -40,6 +41,15 @@ inline std::string WriteTempFile(const std::string& name, const std::string& con
   const std::string path = TempPath(name);
   std::ofstream(path, std::ios::binary | std::ios::trunc) << contents;
   return path;
+}
+
+// `text` with the first `from` replaced by `to`; a test failure when `from`
+// is not there (the variant would silently equal the original).
+inline std::string ReplacedOnce(std::string text, const std::string& from, const std::string& to) {
+  const size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
 }
 
 }  // namespace mocap::io
