@@ -26,10 +26,7 @@ absl::Status Write(const std::string& path, const motion::Recording& recording) 
       absl::StrCat("output ", path, ": expected a .csv or .trc file"));
 }
 
-int Fail(const absl::Status& status) {
-  std::fprintf(stderr, "mocap-refine convert: %s\n", std::string(status.message()).c_str());
-  return status.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
-}
+int Fail(const absl::Status& status) { return ReportFailure("convert", status); }
 
 }  // namespace
 
@@ -38,10 +35,7 @@ int RunConvert(int argc, char** argv) {
                 "Loads a recording, optionally decimates it and adds noise, and writes it.");
   flags.Add("input", "SPEC",
             "recording spec: FILE.bvh, FILE.csv, FILE.tsv, A.asf+M.amc, synthetic[:S]");
-  flags.Add("rate", "HZ", "decimate to this rate (0: native)", "0");
-  flags.Add("noise", "MODEL", "awgn | dmocap | none", "none");
-  flags.Add("sigma", "M", "AWGN standard deviation per axis, metres", "0.07");
-  flags.Add("seed", "N", "noise seed", "1");
+  AddNoiseFlags(flags, "none", "noise seed");
   flags.Add("output", "FILE", "the (noisy) recording, .csv or .trc");
   flags.Add("truth_output", "FILE", "the clean recording, .csv or .trc");
   if (absl::Status parsed = flags.Parse(argc, argv); !parsed.ok()) return Fail(parsed);
@@ -54,19 +48,7 @@ int RunConvert(int argc, char** argv) {
   }
   EvalSetup setup;
   setup.inputs = {*flags.Get("input")};
-  absl::StatusOr<std::optional<double>> rate = flags.GetDouble("rate");
-  absl::StatusOr<std::optional<double>> sigma = flags.GetDouble("sigma");
-  absl::StatusOr<std::optional<int64_t>> seed = flags.GetInt("seed");
-  for (const absl::Status& s : {rate.status(), sigma.status(), seed.status()}) {
-    if (!s.ok()) return Fail(s);
-  }
-  setup.rate_hz = rate->value_or(0.0);
-  absl::StatusOr<noise::NoiseModel> model = noise::ParseNoiseModel(*flags.Get("noise"));
-  if (!model.ok()) return Fail(model.status());
-  setup.noise.model = *model;
-  setup.noise.awgn.sigma_m = sigma->value_or(0.07);
-  setup.seed = static_cast<uint64_t>(seed->value_or(1));
-  if (absl::Status valid = setup.noise.Validate(); !valid.ok()) return Fail(valid);
+  if (absl::Status read = ReadNoiseFlags(flags, setup); !read.ok()) return Fail(read);
 
   absl::StatusOr<std::vector<EvalCase>> cases = PrepareCases(setup);
   if (!cases.ok()) return Fail(cases.status());

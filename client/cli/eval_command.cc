@@ -105,10 +105,7 @@ std::string ResultsJson(const FlagSet& flags, const EvalSetup& setup,
   return json.Take();
 }
 
-int Fail(const absl::Status& status) {
-  std::fprintf(stderr, "mocap-refine eval: %s\n", std::string(status.message()).c_str());
-  return status.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
-}
+int Fail(const absl::Status& status) { return ReportFailure("eval", status); }
 
 }  // namespace
 
@@ -119,10 +116,7 @@ int RunEval(int argc, char** argv) {
   flags.Add(
       "input", "SPEC",
       "recording spec (repeatable): FILE.bvh, FILE.csv, FILE.tsv, A.asf+M.amc, synthetic[:S]");
-  flags.Add("rate", "HZ", "decimate to this rate, e.g. 120 -> 30 (0: native)", "0");
-  flags.Add("noise", "MODEL", "awgn | dmocap | none", "awgn");
-  flags.Add("sigma", "M", "AWGN standard deviation per axis, metres", "0.07");
-  flags.Add("seed", "N", "noise seed (case i uses N + i)", "1");
+  AddNoiseFlags(flags, "awgn", "noise seed (case i uses N + i)");
   flags.Add("methods", "LIST", "comma-separated method names", kDefaultMethods);
   flags.Add("lag_ms", "N", "fixed-lag smoothing for the methods that support it", "0");
   flags.Add("params", "FILE", "method parameters written by `mocap-refine tune`");
@@ -137,20 +131,9 @@ int RunEval(int argc, char** argv) {
   EvalSetup setup;
   setup.inputs = flags.All("input");
   if (setup.inputs.empty()) return Fail(absl::InvalidArgumentError("--input is required"));
-  absl::StatusOr<std::optional<double>> rate = flags.GetDouble("rate");
-  absl::StatusOr<std::optional<double>> sigma = flags.GetDouble("sigma");
-  absl::StatusOr<std::optional<int64_t>> seed = flags.GetInt("seed");
+  if (absl::Status read = ReadNoiseFlags(flags, setup); !read.ok()) return Fail(read);
   absl::StatusOr<std::optional<int64_t>> lag = flags.GetInt("lag_ms");
-  for (const absl::Status& s : {rate.status(), sigma.status(), seed.status(), lag.status()}) {
-    if (!s.ok()) return Fail(s);
-  }
-  setup.rate_hz = rate->value_or(0.0);
-  absl::StatusOr<noise::NoiseModel> model = noise::ParseNoiseModel(*flags.Get("noise"));
-  if (!model.ok()) return Fail(model.status());
-  setup.noise.model = *model;
-  setup.noise.awgn.sigma_m = sigma->value_or(0.07);
-  setup.seed = static_cast<uint64_t>(seed->value_or(1));
-  if (absl::Status valid = setup.noise.Validate(); !valid.ok()) return Fail(valid);
+  if (!lag.ok()) return Fail(lag.status());
   const int lag_ms = static_cast<int>(lag->value_or(0));
 
   Params params;

@@ -98,6 +98,29 @@ std::vector<std::string> EvalMethodNames() {
   return names;
 }
 
+void AddNoiseFlags(FlagSet& flags, const std::string& default_noise, const std::string& seed_help) {
+  flags.Add("rate", "HZ", "decimate to this rate, e.g. 120 -> 30 (0: native)", "0");
+  flags.Add("noise", "MODEL", "awgn | dmocap | none", default_noise);
+  flags.Add("sigma", "M", "AWGN standard deviation per axis, metres", "0.07");
+  flags.Add("seed", "N", seed_help, "1");
+}
+
+absl::Status ReadNoiseFlags(const FlagSet& flags, EvalSetup& setup) {
+  absl::StatusOr<std::optional<double>> rate = flags.GetDouble("rate");
+  absl::StatusOr<std::optional<double>> sigma = flags.GetDouble("sigma");
+  absl::StatusOr<std::optional<int64_t>> seed = flags.GetInt("seed");
+  for (const absl::Status& s : {rate.status(), sigma.status(), seed.status()}) {
+    if (!s.ok()) return s;
+  }
+  absl::StatusOr<noise::NoiseModel> model = noise::ParseNoiseModel(*flags.Get("noise"));
+  if (!model.ok()) return model.status();
+  setup.rate_hz = rate->value_or(0.0);
+  setup.noise.model = *model;
+  setup.noise.awgn.sigma_m = sigma->value_or(0.07);
+  setup.seed = static_cast<uint64_t>(seed->value_or(1));
+  return setup.noise.Validate();
+}
+
 absl::StatusOr<std::vector<EvalCase>> PrepareCases(const EvalSetup& setup) {
   std::vector<EvalCase> cases;
   for (size_t i = 0; i < setup.inputs.size(); ++i) {

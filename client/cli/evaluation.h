@@ -14,6 +14,7 @@
 
 #include "Eigen/Core"
 #include "absl/status/statusor.h"
+#include "client/cli/flags.h"
 #include "client/cli/params.h"
 #include "core/motion/motion.h"
 #include "core/noise/noise_model.h"
@@ -27,6 +28,14 @@ struct EvalSetup {
   noise::NoiseOptions noise;        // model and its options
   uint64_t seed = 1;                // case i uses seed + i for its noise
 };
+
+// The flags that turn clean recordings into an EvalSetup's inputs: --rate,
+// --noise (default `default_noise`), --sigma and --seed (`seed_help`). --input
+// is each command's own (one file for convert, repeatable for eval and tune).
+void AddNoiseFlags(FlagSet& flags, const std::string& default_noise, const std::string& seed_help);
+// Reads those flags into setup.rate_hz, setup.noise and setup.seed;
+// INVALID_ARGUMENT naming the flag or the bad noise option.
+absl::Status ReadNoiseFlags(const FlagSet& flags, EvalSetup& setup);
 
 // One recording: its truth and the input the methods see.
 struct EvalCase {

@@ -1,6 +1,7 @@
 #include "client/cli/flags.h"
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <utility>
 
@@ -117,6 +118,12 @@ absl::StatusOr<std::optional<int64_t>> FlagSet::GetInt(const std::string& name) 
         absl::StrCat(command_, ": --", name, " expects an integer, got '", *text, "'"));
   }
   return std::optional<int64_t>(value);
+}
+
+int ReportFailure(const std::string& command, const absl::Status& status) {
+  std::fprintf(stderr, "mocap-refine %s: %s\n", command.c_str(),
+               std::string(status.message()).c_str());
+  return status.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
 }
 
 }  // namespace mocap::cli

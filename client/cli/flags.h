@@ -67,6 +67,10 @@ class FlagSet final {
   bool help_requested_ = false;
 };
 
+// Prints "mocap-refine <command>: <message>" on stderr and returns the exit
+// code: 2 for a bad argument (INVALID_ARGUMENT), 1 for anything else.
+int ReportFailure(const std::string& command, const absl::Status& status);
+
 }  // namespace mocap::cli
 
 #endif  // MOCAP_CLIENT_CLI_FLAGS_H_

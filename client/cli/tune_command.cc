@@ -57,20 +57,14 @@ double CurrentValue(const std::string& method, const std::string& key, const Par
   return 1.0;
 }
 
-int Fail(const absl::Status& status) {
-  std::fprintf(stderr, "mocap-refine tune: %s\n", std::string(status.message()).c_str());
-  return status.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
-}
+int Fail(const absl::Status& status) { return ReportFailure("tune", status); }
 
 }  // namespace
 
 int RunTune(int argc, char** argv) {
   FlagSet flags("tune", "Searches method parameters on the clips named; writes a --params file.");
   flags.Add("input", "SPEC", "recording spec to tune on (repeatable)");
-  flags.Add("rate", "HZ", "decimate to this rate (0: native)", "0");
-  flags.Add("noise", "MODEL", "awgn | dmocap | none", "awgn");
-  flags.Add("sigma", "M", "AWGN standard deviation per axis, metres", "0.07");
-  flags.Add("seed", "N", "noise seed", "1");
+  AddNoiseFlags(flags, "awgn", "noise seed (case i uses N + i)");
   flags.Add("methods", "LIST", "comma-separated methods to tune",
             "kf,tkf,one_euro,rts,butterworth,default,offline");
   flags.Add("lag_ms", "N", "fixed lag for the methods that support it", "0");
@@ -85,21 +79,12 @@ int RunTune(int argc, char** argv) {
   if (!flags.Has("output")) return Fail(absl::InvalidArgumentError("--output is required"));
   EvalSetup setup;
   setup.inputs = flags.All("input");
-  absl::StatusOr<std::optional<double>> rate = flags.GetDouble("rate");
-  absl::StatusOr<std::optional<double>> sigma = flags.GetDouble("sigma");
-  absl::StatusOr<std::optional<int64_t>> seed = flags.GetInt("seed");
+  if (absl::Status read = ReadNoiseFlags(flags, setup); !read.ok()) return Fail(read);
   absl::StatusOr<std::optional<int64_t>> lag = flags.GetInt("lag_ms");
   absl::StatusOr<std::optional<int64_t>> rounds = flags.GetInt("rounds");
-  for (const absl::Status& s :
-       {rate.status(), sigma.status(), seed.status(), lag.status(), rounds.status()}) {
+  for (const absl::Status& s : {lag.status(), rounds.status()}) {
     if (!s.ok()) return Fail(s);
   }
-  setup.rate_hz = rate->value_or(0.0);
-  absl::StatusOr<noise::NoiseModel> model = noise::ParseNoiseModel(*flags.Get("noise"));
-  if (!model.ok()) return Fail(model.status());
-  setup.noise.model = *model;
-  setup.noise.awgn.sigma_m = sigma->value_or(0.07);
-  setup.seed = static_cast<uint64_t>(seed->value_or(1));
   Params params;
   if (std::optional<std::string> file = flags.Get("params")) {
     absl::StatusOr<Params> read = Params::ReadFile(*file);
