@@ -28,12 +28,22 @@ else()
   message(STATUS "kubectl or python3 not found: deploy_manifests not registered")
 endif()
 
+if(MOCAP_PYTHON3)
+  # Envoy is not in Debian: its bootstrap config (prod overlay) is checked against a schema of
+  # the v1.28 API fields it uses, its references, and the stream properties of issue 7.
+  add_test(NAME deploy_envoy_config
+    COMMAND "${MOCAP_PYTHON3}" "${CMAKE_CURRENT_SOURCE_DIR}/check_envoy_config.py"
+            --repo "${PROJECT_SOURCE_DIR}" --self_test)
+  set_tests_properties(deploy_envoy_config PROPERTIES LABELS deploy TIMEOUT 60)
+endif()
+
 if(MOCAP_BUILD_SERVICE)
   # Builds the image from the source tree, runs it, streams to it with this build's client.
-  # Cold (no cached base or layers) it takes minutes: see docs/deploy.md.
+  # Cold (no cached base or layers) it takes minutes, reusing the host's ccache and .deb files:
+  # docs/deploy.md "What a run costs". The timeout bounds a cold run whose compile misses.
   add_test(NAME deploy_container_smoke
     COMMAND "${PROJECT_SOURCE_DIR}/docker/smoke-test")
   set_tests_properties(deploy_container_smoke PROPERTIES
-    LABELS "deploy;container" TIMEOUT 3600 RUN_SERIAL TRUE
+    LABELS "deploy;container" TIMEOUT 2400 RUN_SERIAL TRUE
     ENVIRONMENT "MOCAP_BUILD_DIR=${PROJECT_BINARY_DIR}")
 endif()
