@@ -34,7 +34,11 @@ const std::vector<std::string>& Params::Keys() {
                                                                 "projection_tolerance_m",
                                                                 "projection_fast_iterations",
                                                                 "projection_accept_violation_m",
-                                                                "bone_debias_fraction"};
+                                                                "bone_debias_fraction",
+                                                                "bone_prior_weight",
+                                                                "bone_symmetry_weight",
+                                                                "bone_prior_sigma_m",
+                                                                "bone_gate_m"};
   return *kKeys;
 }
 
@@ -66,6 +70,14 @@ absl::Status ApplyParam(const std::string& key, double value, pipeline::Options&
     options.one_euro.derivative_cutoff_hz = value;
   } else if (key == "projection_feedback") {
     options.projection_feedback = value != 0.0;
+  } else if (key == "bone_prior_weight") {
+    options.bone_estimator.prior_weight = value;
+  } else if (key == "bone_symmetry_weight") {
+    options.bone_estimator.symmetry_weight = value;
+  } else if (key == "bone_prior_sigma_m") {
+    options.bone_estimator.prior_sample_sigma_m = value;
+  } else if (key == "bone_gate_m") {
+    options.bone_estimator.gate_m = value;
   } else if (key == "bone_debias_fraction") {
     options.bone_debias_fraction = value;
   } else if (key == "debias_bone_lengths") {

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_replace.h"
 
 namespace mocap::optimise {
 namespace {
@@ -20,7 +21,54 @@ double MedianInPlace(double* values, int n) {
   return 0.5 * (lower + *middle);
 }
 
+// (E4) The mean share r_m of each cmu21 bone in the summed bone length, from
+// the true lengths of the tuning subjects 02 (02_02), 07 (07_01) and 16
+// (16_24) of ../shared/data/cmu/asfamc: each subject's lengths divided by
+// their sum, the three averaged, left and right averaged. Never the evaluated
+// clips' own proportions (docs/methods.md, "Tuning").
+struct BoneRatio {
+  const char* bone;
+  double ratio;
+};
+constexpr BoneRatio kCmuTuningRatios[] = {
+    {"Hips-LeftUpLeg", 0.03533},
+    {"LeftUpLeg-LeftLeg", 0.10105},
+    {"LeftLeg-LeftFoot", 0.10355},
+    {"LeftFoot-LeftToeBase", 0.03053},
+    {"Hips-RightUpLeg", 0.03533},
+    {"RightUpLeg-RightLeg", 0.10105},
+    {"RightLeg-RightFoot", 0.10355},
+    {"RightFoot-RightToeBase", 0.03053},
+    {"Hips-Spine", 0.02997},
+    {"Spine-Spine1", 0.02985},
+    {"Spine1-Neck1", 0.02180},
+    {"Neck1-Head", 0.02210},
+    {"Spine1-LeftArm", 0.04840},
+    {"LeftArm-LeftForeArm", 0.07104},
+    {"LeftForeArm-LeftHand", 0.04874},
+    {"LeftHand-LeftHandIndex1", 0.00951},
+    {"Spine1-RightArm", 0.04840},
+    {"RightArm-RightForeArm", 0.07104},
+    {"RightForeArm-RightHand", 0.04874},
+    {"RightHand-RightHandIndex1", 0.00951},
+};
+
 }  // namespace
+
+std::vector<double> BoneLengthEstimator::BuiltInBoneRatios(const skeleton::Skeleton& skeleton) {
+  std::vector<double> ratios(skeleton.bone_count(), std::numeric_limits<double>::quiet_NaN());
+  bool any = false;
+  for (int m = 0; m < skeleton.bone_count(); ++m) {
+    for (const BoneRatio& entry : kCmuTuningRatios) {
+      if (skeleton.bones()[m].name == entry.bone) {
+        ratios[m] = entry.ratio;
+        any = true;
+      }
+    }
+  }
+  if (!any) ratios.clear();
+  return ratios;
+}
 
 absl::Status BoneLengthEstimator::Options::Validate() const {
   if (window_frames < 1) {
@@ -37,6 +85,18 @@ absl::Status BoneLengthEstimator::Options::Validate() const {
   if (!(tracking_step_m > 0.0 && std::isfinite(tracking_step_m))) {
     return absl::InvalidArgumentError(
         absl::StrCat("tracking_step_m must be finite and > 0, got ", tracking_step_m));
+  }
+  if (!(prior_weight >= 0.0 && std::isfinite(prior_weight))) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("prior_weight must be finite and >= 0, got ", prior_weight));
+  }
+  if (!(symmetry_weight >= 0.0 && std::isfinite(symmetry_weight))) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("symmetry_weight must be finite and >= 0, got ", symmetry_weight));
+  }
+  if (!(prior_sample_sigma_m > 0.0 && std::isfinite(prior_sample_sigma_m))) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("prior_sample_sigma_m must be finite and > 0, got ", prior_sample_sigma_m));
   }
   return absl::OkStatus();
 }
@@ -72,10 +132,104 @@ BoneLengthEstimator::BoneLengthEstimator(const skeleton::Skeleton& skeleton, con
       sum_squared_m2_(Eigen::VectorXd::Zero(skeleton.bone_count())),
       sum_count_(skeleton.bone_count(), 0),
       scratch_(Eigen::VectorXd::Zero(window)),
-      present_(skeleton.joint_count(), 0) {
+      present_(skeleton.joint_count(), 0),
+      ratio_(Eigen::VectorXd::Constant(skeleton.bone_count(),
+                                       std::numeric_limits<double>::quiet_NaN())),
+      twin_(skeleton.bone_count(), -1) {
   for (const skeleton::Bone& bone : skeleton.bones()) {
     parent_.push_back(bone.parent);
     child_.push_back(bone.child);
+  }
+  bool has_ratio = false, has_twin = false;
+  if (options.prior_weight > 0.0) {
+    const std::vector<double> ratios = BuiltInBoneRatios(skeleton);
+    for (size_t m = 0; m < ratios.size(); ++m) ratio_[m] = ratios[m];
+    has_ratio = !ratios.empty();
+  }
+  if (options.symmetry_weight > 0.0) {
+    for (int m = 0; m < skeleton.bone_count(); ++m) {
+      const std::string& name = skeleton.bones()[m].name;
+      if (name.find("Left") == std::string::npos && name.find("Right") == std::string::npos) {
+        continue;
+      }
+      const std::string twin = absl::StrReplaceAll(name, {{"Left", "Right"}, {"Right", "Left"}});
+      for (int other = 0; other < skeleton.bone_count(); ++other) {
+        if (other != m && skeleton.bones()[other].name == twin) {
+          twin_[m] = other;
+          has_twin = true;
+        }
+      }
+    }
+  }
+  uses_prior_ = has_ratio || has_twin;
+}
+
+double BoneLengthEstimator::PriorSamples(double prior_m2, double weight) const {
+  if (!(prior_m2 > 0.0) || weight <= 0.0) return 0.0;
+  const double v = 2.0 * options_.prior_sample_sigma_m * options_.prior_sample_sigma_m;
+  const double relative = v / prior_m2;
+  return weight * (relative + 1.5 * relative * relative);  // ν of (E4)
+}
+
+void BoneLengthEstimator::AddPriorBone(int bone, double squared_m2) {
+  if (count_[bone] >= window_frames() && std::isfinite(lengths_m_[bone]) &&
+      std::abs(std::sqrt(std::max(squared_m2, 0.0)) - lengths_m_[bone]) > options_.gate_m) {
+    return;  // (E3) gate
+  }
+  sum_squared_m2_[bone] += squared_m2;
+  ++sum_count_[bone];
+  if (count_[bone] < window_frames() && ++count_[bone] == window_frames()) ++calibrated_bones_;
+}
+
+void BoneLengthEstimator::UpdatePrior() {
+  const int bones = bone_count();
+  // (E4a) one scale from every bone with a ratio and samples.
+  double numerator = 0.0, denominator = 0.0;
+  for (int m = 0; m < bones; ++m) {
+    if (!std::isfinite(ratio_[m]) || sum_count_[m] == 0) continue;
+    numerator += sum_squared_m2_[m];
+    denominator += static_cast<double>(sum_count_[m]) * ratio_[m] * ratio_[m];
+  }
+  const double scale_m2 = denominator > 0.0 ? std::max(numerator / denominator, 0.0) : 0.0;
+  const double weight = options_.prior_weight;
+  for (int m = 0; m < bones; ++m) {
+    const double n = static_cast<double>(sum_count_[m]);
+    // (E4b) Π_m and its weight ν_m (0 without a ratio or a scale).
+    const double prior_m2 = std::isfinite(ratio_[m]) ? scale_m2 * ratio_[m] * ratio_[m] : 0.0;
+    const double nu = PriorSamples(prior_m2, weight);
+    const int twin = twin_[m];
+    double estimate_m2 = std::numeric_limits<double>::quiet_NaN();
+    if (twin < 0) {
+      if (n + nu > 0.0) estimate_m2 = (sum_squared_m2_[m] + nu * prior_m2) / (n + nu);  // (E4c)
+    } else {
+      // (E4d) the pair mean μ from the pair's prior and both bones' data.
+      const double twin_n = static_cast<double>(sum_count_[twin]);
+      const double twin_prior_m2 =
+          std::isfinite(ratio_[twin]) ? scale_m2 * ratio_[twin] * ratio_[twin] : 0.0;
+      const double pair_prior_m2 = 0.5 * (prior_m2 + twin_prior_m2);
+      const double pair_nu = 0.5 * (nu + PriorSamples(twin_prior_m2, weight));
+      // Without a prior, ν'_m is judged at the pair's pooled mean square.
+      const double pooled_m2 =
+          n + twin_n > 0.0 ? (sum_squared_m2_[m] + sum_squared_m2_[twin]) / (n + twin_n) : 0.0;
+      const double sym =
+          PriorSamples(pair_prior_m2 > 0.0 ? pair_prior_m2 : pooled_m2, options_.symmetry_weight);
+      double mu_numerator = pair_nu * pair_prior_m2, mu_denominator = pair_nu;
+      for (int b : {m, twin}) {
+        const double nb = static_cast<double>(sum_count_[b]);
+        if (nb == 0.0) continue;
+        const double w = nb * sym / (nb + sym);
+        mu_numerator += w * sum_squared_m2_[b] / nb;
+        mu_denominator += w;
+      }
+      if (mu_denominator > 0.0) {
+        const double mu_m2 = mu_numerator / mu_denominator;
+        estimate_m2 = (sum_squared_m2_[m] + sym * mu_m2) / (n + sym);  // (E4e)
+      } else if (n > 0.0) {
+        estimate_m2 = sum_squared_m2_[m] / n;
+      }
+    }
+    lengths_m_[m] = std::isfinite(estimate_m2) ? std::sqrt(std::max(estimate_m2, 0.0))
+                                               : std::numeric_limits<double>::quiet_NaN();
   }
 }
 
@@ -116,6 +270,10 @@ absl::Status BoneLengthEstimator::ImportState(const State& state) {
 }
 
 void BoneLengthEstimator::AddBone(int bone, double squared_m2) {
+  if (uses_prior_) {
+    AddPriorBone(bone, squared_m2);
+    return;
+  }
   const double length_m = std::sqrt(std::max(squared_m2, 0.0));
   const int window = window_frames();
   if (count_[bone] < window) {
@@ -150,6 +308,7 @@ void BoneLengthEstimator::Add(const motion::Positions& positions_m) {
     if (!difference.allFinite()) continue;  // a joint of this bone is missing
     AddBone(m, difference.squaredNorm());
   }
+  if (uses_prior_) UpdatePrior();
 }
 
 void BoneLengthEstimator::Add(const motion::Positions& positions_m,
@@ -163,6 +322,7 @@ void BoneLengthEstimator::Add(const motion::Positions& positions_m,
         bias_scale * (covariances_m2[parent_[m]].trace() + covariances_m2[child_[m]].trace());
     AddBone(m, difference.squaredNorm() - bias_m2);
   }
+  if (uses_prior_) UpdatePrior();
 }
 
 void BoneLengthEstimator::Add(const motion::Frame& frame) {
@@ -177,6 +337,7 @@ void BoneLengthEstimator::Add(const motion::Frame& frame) {
     AddBone(m,
             (frame.positions_m.col(parent_[m]) - frame.positions_m.col(child_[m])).squaredNorm());
   }
+  if (uses_prior_) UpdatePrior();
 }
 
 }  // namespace mocap::optimise

@@ -22,6 +22,29 @@
 //
 // which keeps converging for as long as the session lasts.
 //
+// A whole-skeleton prior (E4) gives every bone a length from the first frame
+// on. With r_m a bone's share of the body's summed bone length (a table of
+// proportions; BuiltInBoneRatios), S_m = Σ_k s_m(k) and n_m the sample count,
+//
+//   (E4a) ŝ² = Σ_m S_m / Σ_m n_m r_m²        one overall scale from every bone at once
+//   (E4b) Π_m = ŝ² r_m²                       the prior squared length
+//   (E4c) L̄_m² = (S_m + ν_m Π_m) / (n_m + ν_m)
+//
+// is the posterior mean of L_m² when the prior has relative SD τ and a sample
+// the variance of a squared length, 4L²v + 6v² (v = 2σ_s² per coordinate for
+// two joints of error SD σ_s), counted c times for its correlation in time:
+// ν_m = (c/τ²)(v/Π_m + 1.5 v²/Π_m²) samples, prior_weight = c/τ². Short bones,
+// whose samples are mostly noise, lean on the prior; long ones leave it within
+// a few dozen frames. With symmetry_weight > 0, a left bone and its right twin
+// (the same name with "Left" and "Right" swapped) share a pair mean μ:
+//
+//   (E4d) w_m = n_m ν'_m / (n_m + ν'_m),  μ = (ν_p Π + Σ_pair w_m S_m/n_m) / (ν_p + Σ_pair w_m)
+//   (E4e) L̄_m² = (S_m + ν'_m μ) / (n_m + ν'_m)
+//
+// ν'_m the same expression with symmetry_weight in place of prior_weight (the
+// asymmetry's τ much smaller than the prior's) and ν_p the pair's prior weight
+// (the mean of the two ν_m). Samples are gated (E3) once a bone has N of them.
+//
 // Noise biases lengths upwards: for joint estimates x_a + e_a, x_b + e_b with
 // independent errors of covariances P_a, P_b, E‖x_a + e_a − x_b − e_b‖² =
 // L² + tr(P_a + P_b). Add with covariances therefore uses the debiased squared
@@ -63,6 +86,14 @@ class BoneLengthEstimator final {
     AfterCalibration after_calibration = AfterCalibration::kFreeze;
     double tracking_step_m = 1e-4;  // δ > 0, metres per frame for kTrackMedian (3 mm/s at 30 Hz)
     double gate_m = 0.1;            // > 0, metres: kRunningMean ignores samples this far from L̄_m
+    // (E4) The whole-skeleton prior, on skeletons with a table (BuiltInBoneRatios);
+    // it replaces the calibration median and after_calibration by the gated running
+    // mean shrunk towards the prior. c/τ² ≥ 0, samples per unit of the noise
+    // ratio above; 0: no prior.
+    double prior_weight = 0.0;
+    // (E4d-e) ≥ 0, the same for left/right pooling (c/τ_sym²); 0: none.
+    double symmetry_weight = 0.0;
+    double prior_sample_sigma_m = 0.07;  // σ_s > 0, metres: a joint's per-coordinate error
 
     // INVALID_ARGUMENT naming the first bad field.
     absl::Status Validate() const;
@@ -86,6 +117,15 @@ class BoneLengthEstimator final {
            double bias_scale = 1.0);
   // Back to the state right after Create.
   void Reset();
+
+  // (E4) The table of proportions r_m for a skeleton, in its bone order: the
+  // mean share of each bone in the summed bone length of the CMU tuning
+  // subjects 02, 07 and 16 (ASF skeletons of ../shared/data, as cmu21, each
+  // subject once, left and right averaged). NaN for a bone the table does not
+  // know (matched by bone name); empty when it knows none of them.
+  static std::vector<double> BuiltInBoneRatios(const skeleton::Skeleton& skeleton);
+  // Whether (E4) runs: a prior or symmetry weight and a table or twins.
+  bool uses_prior() const { return uses_prior_; }
 
   int bone_count() const { return static_cast<int>(parent_.size()); }
   int window_frames() const { return static_cast<int>(window_m_.rows()); }
@@ -117,6 +157,11 @@ class BoneLengthEstimator final {
 
   // One sample of bone m: its (debiased) squared length, m².
   void AddBone(int bone, double squared_m2);
+  // (E4) One sample of bone m in prior mode, then UpdatePrior once per frame.
+  void AddPriorBone(int bone, double squared_m2);
+  void UpdatePrior();
+  // ν of (E4) for a prior squared length Π and a weight λ.
+  double PriorSamples(double prior_m2, double weight) const;
 
   Options options_;
   int joint_count_ = 0;
@@ -130,6 +175,9 @@ class BoneLengthEstimator final {
   Eigen::VectorXd scratch_;         // N, the median's working copy
   std::vector<char> present_;       // per joint, for the frame being added
   int calibrated_bones_ = 0;
+  bool uses_prior_ = false;
+  Eigen::VectorXd ratio_;  // (E4) r_m, NaN for bones without one
+  std::vector<int> twin_;  // (E4d) the bone's left/right twin, −1 if none
 };
 
 }  // namespace mocap::optimise

@@ -163,12 +163,22 @@ Options DefaultOptions(MethodChoice choice) {
     // Ours: lengths from debiased squared lengths, a running mean that keeps
     // improving for the whole session.
     options.debias_bone_lengths = true;
-    // Chosen on the tuning clips as the best mean reduction over AWGN and
-    // dmocap (0.5: 41.1/44.3%, 0.6: 42.1/43.7%, 0.7: 42.9/42.4%, 1.0: 42.1/35.2%).
-    options.bone_debias_fraction = 0.6;
-    // A 10-frame calibration median, then the running mean: projection from
-    // the first third of a second (tuning clips: 5 → 44.9/52.1 %,
-    // 10 → 44.6/55.0 %, 20 → 43.4/54.3 %, AWGN/dmocap).
+    // Chosen on the tuning clips with the prior below as the best mean
+    // reduction over AWGN and dmocap that keeps both bone RMSEs lowest
+    // (0.6: 49.5/62.0 %, 0.7: 50.2/61.7 %, 0.8: 50.8/61.2 %, 1.0: 51.2/59.0 %;
+    // bone RMSE 0.97/1.38, 0.87/1.60, 0.90/1.84, 1.22/2.43 cm).
+    options.bone_debias_fraction = 0.7;
+    // The whole-skeleton prior (bone_length_estimator.h, E4): lengths from the
+    // first frame on, one scale from every bone, each bone shrunk towards its
+    // share of it while it has few samples, left and right pooled. Tuning
+    // clips, bone RMSE AWGN/dmocap: no prior 3.42/5.04 cm; prior weight 300:
+    // 0.99/1.60, 1000: 0.97/1.38, 3000: 0.98/1.29 (symmetry 3000, f = 0.6);
+    // symmetry 0 / 3000 / 10000 at 1000: 0.99 / 0.97 / 0.97 cm AWGN.
+    options.bone_estimator.prior_weight = 1000.0;
+    options.bone_estimator.symmetry_weight = 3000.0;
+    options.bone_estimator.prior_sample_sigma_m = 0.07;
+    // Samples are gated (±gate_m) once a bone has 10 of them; the running mean
+    // keeps converging for the whole session.
     options.bone_estimator.window_frames = 10;
     options.bone_estimator.after_calibration =
         optimise::BoneLengthEstimator::AfterCalibration::kRunningMean;

@@ -114,7 +114,7 @@ struct Options {
   // The fraction of the covariance trace subtracted: the filter's P assumes
   // the measurement σ, which overstates the error of sensors whose noise is
   // mostly slow bias (the dmocap model), and the projection fed back makes the
-  // estimates better than P says; `default` uses 0.6 (docs/methods.md).
+  // estimates better than P says; `default` uses 0.7 (docs/methods.md).
   double bone_debias_fraction = 1.0;
   // The filter `default` (and `offline`) runs; the paper's rows fix theirs.
   filters::FilterMethod default_filter = filters::FilterMethod::kTobit;

@@ -204,6 +204,9 @@ void BindOptions(const Options& o, Writer& w) {
   w.I32(static_cast<int32_t>(b.after_calibration));
   w.F64(b.tracking_step_m);
   w.F64(b.gate_m);
+  w.F64(b.prior_weight);
+  w.F64(b.symmetry_weight);
+  w.F64(b.prior_sample_sigma_m);
 
   const optimise::DifferentialEvolution::Options& e = o.evolution;
   w.I32(e.population_size);

@@ -239,5 +239,175 @@ TEST(BoneLengthEstimator, CreateRejectsBadOptions) {
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("tracking_step_m")));
 }
 
+// --- (E4) the whole-skeleton prior -------------------------------------------
+
+class BoneLengthEstimatorPriorOnCmu21 : public ::testing::Test {
+ protected:
+  skeleton::Skeleton cmu21_ = *skeleton::BuiltIn("cmu21");
+  std::vector<double> ratios_ = BoneLengthEstimator::BuiltInBoneRatios(cmu21_);
+
+  BoneLengthEstimator Make(const Options& options) {
+    absl::StatusOr<BoneLengthEstimator> estimator = BoneLengthEstimator::Create(cmu21_, options);
+    EXPECT_TRUE(estimator.ok()) << estimator.status();
+    return *std::move(estimator);
+  }
+  // ν of (E4), written out here: λ (v/Π + 1.5 v²/Π²), v = 2σ_s².
+  static double Nu(double prior_m2, double weight, double sigma_m) {
+    const double v = 2.0 * sigma_m * sigma_m;
+    return weight * (v / prior_m2 + 1.5 * (v / prior_m2) * (v / prior_m2));
+  }
+};
+
+TEST_F(BoneLengthEstimatorPriorOnCmu21, TableCoversCmu21SumsToOneAndIsSymmetric) {
+  ASSERT_EQ(static_cast<int>(ratios_.size()), cmu21_.bone_count());
+  double sum = 0.0;
+  for (int m = 0; m < cmu21_.bone_count(); ++m) {
+    ASSERT_TRUE(std::isfinite(ratios_[m])) << cmu21_.bones()[m].name;
+    sum += ratios_[m];
+  }
+  // Shares of the summed length, rounded to 5 decimals in the table.
+  EXPECT_NEAR(sum, 1.0, 1e-4);
+  // cmu21 lists the left leg (bones 1-3) and the right leg (5-7) alike.
+  for (int m : {1, 2, 3}) EXPECT_EQ(ratios_[m], ratios_[m + 4]) << cmu21_.bones()[m].name;
+  // A skeleton whose bone names the table does not know gets no table.
+  EXPECT_TRUE(BoneLengthEstimator::BuiltInBoneRatios(*skeleton::BuiltIn("kinect_v2")).empty());
+}
+
+TEST_F(BoneLengthEstimatorPriorOnCmu21, GivesLengthsFromTheFirstFrame) {
+  // A body with exactly the table's proportions, 4.2 m of bones in all: one
+  // noiseless frame gives the scale (E4a), and prior and data agree, so (E4c)
+  // and (E4e) return the true lengths at once.
+  Eigen::VectorXd true_m(cmu21_.bone_count());
+  for (int m = 0; m < cmu21_.bone_count(); ++m) true_m[m] = 4.2 * ratios_[m];
+  Options options;
+  options.prior_weight = 1000.0;
+  options.symmetry_weight = 3000.0;
+  BoneLengthEstimator estimator = Make(options);
+  EXPECT_TRUE(estimator.uses_prior());
+  EXPECT_TRUE(estimator.lengths_m().array().isNaN().all());
+  std::mt19937_64 rng(11);
+  estimator.Add(PoseWithLengths(cmu21_, true_m, rng));
+  EXPECT_TRUE(MatricesNear(estimator.lengths_m(), true_m, 1e-12));
+  EXPECT_FALSE(estimator.ready());  // gating starts once every bone has N samples
+}
+
+TEST_F(BoneLengthEstimatorPriorOnCmu21, ShrinksEachBoneTowardsTheScaledPriorAsE4cSays) {
+  // Lengths off the table's proportions; without symmetry each bone is (E4c)
+  // of its own samples, recomputed here from the definition.
+  Eigen::VectorXd true_m(cmu21_.bone_count());
+  for (int m = 0; m < cmu21_.bone_count(); ++m) true_m[m] = 4.0 * ratios_[m] * (1.0 + 0.01 * m);
+  Options options;
+  options.prior_weight = 500.0;
+  options.prior_sample_sigma_m = 0.05;
+  BoneLengthEstimator estimator = Make(options);
+  std::mt19937_64 rng(12);
+  const int frames = 7;
+  for (int k = 0; k < frames; ++k) estimator.Add(PoseWithLengths(cmu21_, true_m, rng));
+  Eigen::VectorXd share(cmu21_.bone_count());
+  double numerator = 0.0, denominator = 0.0;  // (E4a) with n_m = 7 for every bone
+  for (int m = 0; m < cmu21_.bone_count(); ++m) {
+    numerator += frames * true_m[m] * true_m[m];
+    denominator += frames * ratios_[m] * ratios_[m];
+  }
+  for (int m = 0; m < cmu21_.bone_count(); ++m) {
+    const double prior_m2 = numerator / denominator * ratios_[m] * ratios_[m];
+    const double nu = Nu(prior_m2, 500.0, 0.05);
+    const double expected =
+        std::sqrt((frames * true_m[m] * true_m[m] + nu * prior_m2) / (frames + nu));
+    EXPECT_NEAR(estimator.lengths_m()[m], expected, 1e-12) << cmu21_.bones()[m].name;
+    // The data's share (L̄² − Π)/(L² − Π) is n/(n + ν): in (0, 1), and larger
+    // for a long bone (the thigh, 1) than for a short one (the left hand, 15).
+    share[m] = (estimator.lengths_m()[m] * estimator.lengths_m()[m] - prior_m2) /
+               (true_m[m] * true_m[m] - prior_m2);
+    EXPECT_GT(share[m], 0.0);
+    EXPECT_LT(share[m], 1.0);
+  }
+  EXPECT_GT(share[1], share[15]);
+}
+
+TEST_F(BoneLengthEstimatorPriorOnCmu21, SymmetryPoolsTwinsAsE4deSays) {
+  // Symmetry only (no table): a left thigh of 0.40 m and a right one of 0.43 m.
+  // Each bone is (E4e) around the pair mean (E4d), recomputed here; with many
+  // samples each keeps its own length, with a huge weight both take the pooled one.
+  Eigen::VectorXd true_m = Eigen::VectorXd::Constant(cmu21_.bone_count(), 0.2);
+  true_m[1] = 0.40;  // LeftUpLeg-LeftLeg
+  true_m[5] = 0.43;  // RightUpLeg-RightLeg
+  ASSERT_EQ(cmu21_.bones()[1].name, "LeftUpLeg-LeftLeg");
+  ASSERT_EQ(cmu21_.bones()[5].name, "RightUpLeg-RightLeg");
+  std::mt19937_64 rng(13);
+  for (double weight : {50.0, 1e9}) {
+    Options options;
+    options.symmetry_weight = weight;
+    BoneLengthEstimator estimator = Make(options);
+    const int frames = 5;
+    for (int k = 0; k < frames; ++k) estimator.Add(PoseWithLengths(cmu21_, true_m, rng));
+    const double pooled_m2 = 0.5 * (0.40 * 0.40 + 0.43 * 0.43);
+    const double nu = Nu(pooled_m2, weight, 0.07);
+    const double w = frames * nu / (frames + nu);
+    const double mu_m2 = (w * 0.40 * 0.40 + w * 0.43 * 0.43) / (2.0 * w);
+    for (auto [m, length] : {std::pair{1, 0.40}, std::pair{5, 0.43}}) {
+      const double expected = std::sqrt((frames * length * length + nu * mu_m2) / (frames + nu));
+      EXPECT_NEAR(estimator.lengths_m()[m], expected, 1e-12) << "weight " << weight;
+    }
+    if (weight > 1e6) {
+      EXPECT_NEAR(estimator.lengths_m()[1], std::sqrt(pooled_m2), 1e-6);
+    }
+    EXPECT_NEAR(estimator.lengths_m()[8], 0.2, 1e-12);  // Hips-Spine has no twin
+  }
+}
+
+TEST_F(BoneLengthEstimatorPriorOnCmu21, NoisyLengthsConvergeAndTheStateResumes) {
+  // Noisy samples (1 cm, and outliers of 30 cm that the gate drops once a bone
+  // has N samples): after 400 frames every bone is within 1 cm of the truth, and
+  // an estimator resumed from the exported state halfway ends bit-identical.
+  Eigen::VectorXd true_m(cmu21_.bone_count());
+  for (int m = 0; m < cmu21_.bone_count(); ++m) true_m[m] = 4.0 * ratios_[m] * (1.0 + 0.005 * m);
+  Options options;
+  options.prior_weight = 1000.0;
+  options.symmetry_weight = 3000.0;
+  options.window_frames = 10;
+  BoneLengthEstimator estimator = Make(options);
+  BoneLengthEstimator resumed = Make(options);
+  std::mt19937_64 rng(14);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int k = 0; k < 400; ++k) {
+    Eigen::VectorXd lengths = true_m;
+    for (int m = 0; m < lengths.size(); ++m) {
+      lengths[m] += noise(rng) + (k >= 10 && unit(rng) < 0.1 ? 0.3 : 0.0);
+    }
+    const motion::Positions pose = PoseWithLengths(cmu21_, lengths, rng);
+    estimator.Add(pose);
+    if (k == 200) {
+      ASSERT_TRUE(resumed.ImportState(estimator.ExportState()).ok());
+    }
+    if (k > 200) resumed.Add(pose);
+  }
+  EXPECT_TRUE(estimator.ready());
+  EXPECT_TRUE(MatricesNear(estimator.lengths_m(), true_m, 0.01));
+  EXPECT_TRUE(MatricesNear(resumed.lengths_m(), estimator.lengths_m(), 0.0));
+}
+
+TEST(BoneLengthEstimator, CreateRejectsBadPriorOptions) {
+  const skeleton::Skeleton cmu21 = *skeleton::BuiltIn("cmu21");
+  Options options;
+  options.prior_weight = -1.0;
+  EXPECT_THAT(BoneLengthEstimator::Create(cmu21, options),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("prior_weight")));
+  options = {};
+  options.symmetry_weight = std::numeric_limits<double>::infinity();
+  EXPECT_THAT(BoneLengthEstimator::Create(cmu21, options),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("symmetry_weight")));
+  options = {};
+  options.prior_sample_sigma_m = 0.0;
+  EXPECT_THAT(BoneLengthEstimator::Create(cmu21, options),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("prior_sample_sigma_m")));
+  // Without a weight, or on a skeleton with neither a table nor twins, no prior runs.
+  EXPECT_FALSE(BoneLengthEstimator::Create(cmu21, Options{})->uses_prior());
+  options = {};
+  options.prior_weight = 10.0;
+  EXPECT_FALSE(BoneLengthEstimator::Create(*skeleton::BuiltIn("kinect_v2"), options)->uses_prior());
+}
+
 }  // namespace
 }  // namespace mocap::optimise

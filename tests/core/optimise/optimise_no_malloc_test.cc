@@ -178,5 +178,27 @@ TEST_F(OptimiseOnCmu21, BoneLengthEstimatorAddAllocatesNothing) {
   EXPECT_TRUE(estimator.ready());
 }
 
+// The path `default` runs: gated running mean of debiased samples with the
+// anthropometric prior and the left/right pooling (E3, E4) switched on.
+TEST_F(OptimiseOnCmu21, BoneLengthEstimatorWithPriorAndCovariancesAllocatesNothing) {
+  BoneLengthEstimator::Options options;
+  options.window_frames = 10;
+  options.after_calibration = BoneLengthEstimator::AfterCalibration::kRunningMean;
+  options.prior_weight = 1000.0;
+  options.symmetry_weight = 3000.0;
+  BoneLengthEstimator estimator = *BoneLengthEstimator::Create(cmu21_, options);
+  ASSERT_TRUE(estimator.uses_prior());
+  std::vector<motion::Positions> poses;
+  for (int k = 0; k < 40; ++k) poses.push_back(testing::AddNoise(truth_, 0.01, rng_));
+  const std::vector<Eigen::Matrix3d> covariances(cmu21_.joint_count(),
+                                                 Eigen::Matrix3d::Identity() * 1e-4);
+  {
+    NoAllocationScope guard;
+    for (const motion::Positions& pose : poses) estimator.Add(pose, covariances, 0.7);
+  }
+  EXPECT_EQ(allocations, 0);
+  EXPECT_TRUE(estimator.ready());
+}
+
 }  // namespace
 }  // namespace mocap::optimise

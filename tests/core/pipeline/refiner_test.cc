@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "core/io/recording_spec.h"
 #include "core/metrics/bone_length_errors.h"
 #include "core/metrics/position_errors.h"
 #include "core/noise/noise_model.h"
@@ -13,6 +14,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/testing/eigen_matchers.h"
+#include "tests/testing/shared_data.h"
 
 namespace mocap::pipeline {
 namespace {
@@ -195,6 +197,58 @@ TEST(Refiner, GivenBoneLengthsAreRestoredByTheProjection) {
   for (const RefinedFrame& frame : *out) {
     ASSERT_TRUE(MatricesNear(frame.bone_lengths_m, truth, 1e-6));
   }
+}
+
+TEST(Refiner, DefaultProjectsFromTheFirstFrame) {
+  // The whole-skeleton prior (bone_length_estimator.h, E4) gives `default`
+  // lengths from frame 1 on, so frame 1 is projected onto them already (the
+  // fast path accepts up to 5 cm of violation; bone_error_m is the mean
+  // |L_m − L̄_m| of the output against those lengths).
+  Take take = MakeTake("cmu21", 21);
+  const Options options = OptionsFor("default", take.noisy);
+  ASSERT_GT(options.bone_estimator.prior_weight, 0.0);
+  absl::StatusOr<Refiner> refiner = Refiner::Create(take.noisy.skeleton, options);
+  ASSERT_THAT(refiner, IsOk());
+  std::vector<RefinedFrame> out;
+  ASSERT_THAT(refiner->Push(0, take.noisy.frames[0], out), IsOk());
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_GT(out[0].report.optimiser_generations, 0);  // the projection ran on frame 1
+  EXPECT_LT(out[0].report.bone_error_m, 0.05);
+  // Without the prior nothing is known on frame 1: no projection.
+  Options without_prior = options;
+  without_prior.bone_estimator.prior_weight = 0.0;
+  without_prior.bone_estimator.symmetry_weight = 0.0;
+  refiner = Refiner::Create(take.noisy.skeleton, without_prior);
+  ASSERT_THAT(refiner, IsOk());
+  out.clear();
+  ASSERT_THAT(refiner->Push(0, take.noisy.frames[0], out), IsOk());
+  EXPECT_EQ(out[0].report.optimiser_generations, 0);
+}
+
+TEST(Refiner, ThePriorLowersTheBoneErrorOfARealSubjectNotInItsTable) {
+  // CMU subject 09 (09_06, a run) is not one of the subjects the table of
+  // proportions comes from (02, 07, 16). At 30 Hz with AWGN σ = 7 cm, `default`
+  // with the prior has a lower bone-length RMSE than without it, and below the
+  // 1.5 cm of issue 4 (docs/benchmarks.md measures 1.0 cm on this clip).
+  MOCAP_REQUIRE_SHARED_DATA(asf, "cmu/asfamc/09-run.asf");
+  MOCAP_REQUIRE_SHARED_DATA(amc, "cmu/asfamc/09_06-run.amc");
+  absl::StatusOr<motion::Recording> native = io::LoadRecording(asf + "+" + amc);
+  ASSERT_THAT(native, IsOk());
+  const int factor = static_cast<int>(std::lround(native->nominal_rate_hz / 30.0));
+  const motion::Recording clean = motion::Decimate(*native, factor);
+  noise::NoiseOptions noise;
+  noise.model = noise::NoiseModel::kAwgn;
+  const motion::Recording noisy = *noise::Corrupt(clean, noise, 5);
+  const Options with_prior = OptionsFor("default", noisy);
+  Options without_prior = with_prior;
+  without_prior.bone_estimator.prior_weight = 0.0;
+  without_prior.bone_estimator.symmetry_weight = 0.0;
+  absl::StatusOr<std::vector<RefinedFrame>> prior = RefineRecording(noisy, with_prior);
+  absl::StatusOr<std::vector<RefinedFrame>> none = RefineRecording(noisy, without_prior);
+  ASSERT_THAT(prior, IsOk());
+  ASSERT_THAT(none, IsOk());
+  EXPECT_LT(BoneRmse(*prior, clean), BoneRmse(*none, clean));
+  EXPECT_LT(BoneRmse(*prior, clean), 0.015);
 }
 
 // TKF_U-DE is left out: the paper's objective has no data term, so its best
