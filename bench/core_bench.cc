@@ -167,6 +167,43 @@ BENCHMARK(BM_RefinerPaperDe)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(10);
 
+// A streaming DE method (cmu21) at its DefaultOptions except NP and the
+// generation cap: the per-frame cost of candidate defaults, with the mean
+// generations DE ran per frame (the stall test stays on).
+void BM_RefinerDeSettings(benchmark::State& state) {
+  const char* const kDeMethods[] = {"tkf_g-de_tkf", "tkf+de_tkf", "tkf_u-de_tkf"};
+  const std::string name = kDeMethods[state.range(0)];
+  const motion::Recording noisy = NoisyWalk("cmu21", 30.0, 10.0);
+  pipeline::Options options = pipeline::DefaultOptions(OrDie(pipeline::ParseMethodName(name)));
+  options.evolution.population_size = static_cast<int>(state.range(1));
+  options.evolution.max_generations = static_cast<int>(state.range(2));
+  pipeline::Refiner refiner = OrDie(pipeline::Refiner::Create(noisy.skeleton, options));
+  Looper looper(noisy);
+  std::vector<pipeline::RefinedFrame> out;
+  out.reserve(4);
+  for (int k = 0; k < kWarmupFrames; ++k) {
+    out.clear();
+    OkOrDie(refiner.Push(looper.count() + 1, looper.Next(), out));
+  }
+  int64_t generations = 0;
+  int64_t frames = 0;
+  for (auto _ : state) {
+    out.clear();
+    OkOrDie(refiner.Push(looper.count() + 1, looper.Next(), out));
+    for (const pipeline::RefinedFrame& frame : out)
+      generations += frame.report.optimiser_generations;
+    frames += static_cast<int64_t>(out.size());
+  }
+  state.counters["generations_per_frame"] =
+      static_cast<double>(generations) / static_cast<double>(std::max<int64_t>(1, frames));
+  state.SetLabel(name + " NP=" + std::to_string(state.range(1)) +
+                 " G<=" + std::to_string(state.range(2)));
+}
+BENCHMARK(BM_RefinerDeSettings)
+    ->ArgsProduct({{0, 1, 2}, {50}, {200}})
+    ->ArgsProduct({{0, 1, 2}, {12}, {40, 60}})
+    ->Unit(benchmark::kMicrosecond);
+
 // DE alone on the bone objective S (eq. 23) of one cmu21 frame, population
 // uniform in a ±5 cm box around the noisy frame: NP and generations as given.
 void BM_DifferentialEvolution(benchmark::State& state) {

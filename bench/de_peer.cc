@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <random>
 #include <string>
 
@@ -73,6 +74,7 @@ int Run(int argc, char** argv) {
   std::string frames_json;
   std::string best_json;
   double seconds = 0.0;
+  double cpu_seconds = 0.0;  // process CPU time: less sensitive than wall time to a loaded machine
   int evaluations = 0;
   for (int k = 0; k < frames; ++k) {
     const Eigen::Map<const Eigen::VectorXd> center(noisy.frames[k].positions_m.data(),
@@ -81,9 +83,11 @@ int Run(int argc, char** argv) {
     const Eigen::VectorXd upper = center.array() + box_m;
     if (!de->SetBounds(lower, upper).ok()) return 1;
     const auto start = std::chrono::steady_clock::now();
+    const std::clock_t cpu_start = std::clock();
     de->InitialiseUniform(lower, upper, rng);
     const optimise::DifferentialEvolution::Summary& summary = de->Run(*objective, rng);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    cpu_seconds += static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
     evaluations = summary.evaluations;
     frames_json += k == 0 ? "[" : ", [";
     for (int d = 0; d < objective->dimension(); ++d) {
@@ -112,11 +116,12 @@ int Run(int argc, char** argv) {
   std::printf(
       "{\"skeleton\": \"cmu21\", \"dimension\": %d, \"population\": %d, \"generations\": %d, "
       "\"box_m\": %.17g, \"bones\": [%s], \"reference_m\": [%s], \"frames\": [%s], "
-      "\"ours\": {\"seconds_per_frame\": %.9g, \"evaluations_per_frame\": %d, "
+      "\"ours\": {\"seconds_per_frame\": %.9g, \"cpu_seconds_per_frame\": %.9g, "
+      "\"evaluations_per_frame\": %d, "
       "\"best_objective_m\": [%s]}}\n",
       objective->dimension(), population, generations, box_m, bones_json.c_str(),
-      reference_json.c_str(), frames_json.c_str(), seconds / frames, evaluations,
-      best_json.c_str());
+      reference_json.c_str(), frames_json.c_str(), seconds / frames, cpu_seconds / frames,
+      evaluations, best_json.c_str());
   return 0;
 }
 

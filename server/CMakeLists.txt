@@ -16,7 +16,7 @@ add_library(mocap_server_base STATIC
 add_library(mocap::server_base ALIAS mocap_server_base)
 target_include_directories(mocap_server_base PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(mocap_server_base PUBLIC
-  mocap::proto prometheus-cpp::core
+  mocap::proto mocap::io prometheus-cpp::core
   absl::status absl::statusor absl::strings absl::str_format absl::synchronization absl::time)
 mocap_set_warnings(mocap_server_base)
 

@@ -6,42 +6,13 @@
 #include "absl/strings/str_format.h"
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
+#include "core/io/json_string.h"
 
 namespace mocap::server {
 
-void AppendJsonString(absl::string_view s, std::string& out) {
-  out.push_back('"');
-  for (char c : s) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          absl::StrAppendFormat(&out, "\\u%04x", static_cast<unsigned char>(c));
-        } else {
-          out.push_back(c);  // UTF-8 passes through unchanged
-        }
-    }
-  }
-  out.push_back('"');
-}
-
 void LogValue::AppendJson(std::string& out) const {
   if (const auto* text = std::get_if<std::string>(&value_)) {
-    AppendJsonString(*text, out);
+    io::AppendJsonString(*text, out);
   } else if (const auto* integer = std::get_if<int64_t>(&value_)) {
     absl::StrAppend(&out, *integer);
   } else if (const auto* real = std::get_if<double>(&value_)) {
@@ -63,18 +34,18 @@ std::string JsonLogger::Format(absl::string_view time, absl::string_view level,
                                absl::string_view event, absl::string_view session_id,
                                std::initializer_list<LogField> fields) {
   std::string line = "{\"time\":";
-  AppendJsonString(time, line);
+  io::AppendJsonString(time, line);
   line += ",\"level\":";
-  AppendJsonString(level, line);
+  io::AppendJsonString(level, line);
   line += ",\"event\":";
-  AppendJsonString(event, line);
+  io::AppendJsonString(event, line);
   if (!session_id.empty()) {
     line += ",\"session\":";
-    AppendJsonString(session_id, line);
+    io::AppendJsonString(session_id, line);
   }
   for (const LogField& field : fields) {
     line.push_back(',');
-    AppendJsonString(field.first, line);
+    io::AppendJsonString(field.first, line);
     line.push_back(':');
     field.second.AppendJson(line);
   }

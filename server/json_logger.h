@@ -82,9 +82,6 @@ class JsonLogger final {
   absl::Mutex mutex_;
 };
 
-// Appends s as a JSON string literal (quotes included).
-void AppendJsonString(absl::string_view s, std::string& out);
-
 }  // namespace mocap::server
 
 #endif  // MOCAP_SERVER_JSON_LOGGER_H_

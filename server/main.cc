@@ -10,6 +10,7 @@
 #include "absl/flags/flag.h"
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
+#include "absl/synchronization/mutex.h"
 #include "server/json_logger.h"
 #include "server/refiner_server.h"
 
@@ -17,6 +18,9 @@ ABSL_FLAG(std::string, listen, "127.0.0.1:50051", "HOST:PORT to serve on (port 0
 ABSL_FLAG(std::string, health_listen, "",
           "HOST:PORT of an extra plaintext port for grpc.health.v1 probes; empty = none");
 ABSL_FLAG(int, workers, 0, "refinement worker threads; 0 = one per core");
+ABSL_FLAG(bool, inline_cheap_sessions, true,
+          "refine a cheap session's frames (no DE) on the gRPC thread that read them; false = "
+          "every frame on the workers");
 ABSL_FLAG(int, max_sessions, 256, "open sessions; beyond it new streams get RESOURCE_EXHAUSTED");
 ABSL_FLAG(int, inbox_frames, 64, "frames buffered per session before the server stops reading");
 ABSL_FLAG(int, outbox_messages, 64, "responses buffered per session before its worker pauses");
@@ -41,6 +45,10 @@ int main(int argc, char** argv) {
   absl::SetProgramUsageMessage(
       "mocap-refine-server [flags]: refines depth-sensor motion capture streamed over gRPC");
   absl::ParseCommandLine(argc, argv);
+  // Debian's absl checks every Mutex acquisition for lock-order cycles
+  // (GraphCycles, ~2 % of the server's CPU under load); the lock order is
+  // fixed by design (session_stream.h, refiner_service.cc), so skip it.
+  absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
 
   // Block the stop signals before any thread exists, so every thread
   // inherits the mask and only sigwait below sees them.
@@ -55,6 +63,7 @@ int main(int argc, char** argv) {
   options.listen_address = absl::GetFlag(FLAGS_listen);
   options.health_listen_address = absl::GetFlag(FLAGS_health_listen);
   options.workers = absl::GetFlag(FLAGS_workers);
+  options.inline_cheap_sessions = absl::GetFlag(FLAGS_inline_cheap_sessions);
   options.max_sessions = absl::GetFlag(FLAGS_max_sessions);
   options.inbox_capacity = absl::GetFlag(FLAGS_inbox_frames);
   options.outbox_capacity = absl::GetFlag(FLAGS_outbox_messages);

@@ -83,6 +83,7 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
   service_options.max_sessions = options.max_sessions;
   service_options.inbox_capacity = options.inbox_capacity;
   service_options.outbox_capacity = options.outbox_capacity;
+  service_options.run_cheap_inline = options.inline_cheap_sessions;
   service_options.defaults.method = *pipeline::ParseMethodName(options.default_method);
   service_options.defaults.checkpoint_interval_frames = options.checkpoint_interval_frames;
   service_options.limits.max_abs_coordinate_m = options.max_abs_coordinate_m;
@@ -158,6 +159,7 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
                 {"health_port", server->health_port_},
                 {"metrics_port", server->metrics_port_},
                 {"workers", server->pool_.thread_count()},
+                {"inline_cheap_sessions", options.inline_cheap_sessions},
                 {"max_sessions", options.max_sessions},
                 {"tls", tls},
                 {"mutual_tls", !options.tls_client_ca_file.empty()},

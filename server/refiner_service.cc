@@ -177,6 +177,7 @@ grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* RefinerService::
   options.session_id = session_id;
   options.inbox_capacity = options_.inbox_capacity;
   options.outbox_capacity = options_.outbox_capacity;
+  options.run_cheap_inline = options_.run_cheap_inline;
   return new SessionReactor(this, std::move(options), std::move(session_options), context->peer());
 }
 

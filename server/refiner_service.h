@@ -5,8 +5,9 @@
 //   TLS configured and the call came in on the plaintext health port -> UNAUTHENTICATED
 //   draining                                  -> UNAVAILABLE
 //   --max_sessions sessions already open      -> RESOURCE_EXHAUSTED
-// An admitted stream becomes a SessionStream on the worker pool; the reactor
-// only forwards reactions to it (no refinement in a reaction).
+// An admitted stream becomes a SessionStream; the reactor forwards reactions
+// to it. A cheap session (no DE) is refined in the reaction that read its
+// frame, an expensive one on the worker pool (the rule: session_stream.h).
 // DescribeSkeletons answers from the built-in tables (same admission checks
 // except the session limit).
 //
@@ -44,6 +45,7 @@ struct ServiceOptions {
   int max_sessions = 256;                    // open sessions; one more -> RESOURCE_EXHAUSTED
   int inbox_capacity = 64;                   // frames per session read and not yet refined
   int outbox_capacity = 64;                  // responses per session produced and not yet written
+  bool run_cheap_inline = true;              // SessionStream::Options::run_cheap_inline
   wire::OpenDefaults defaults;               // method for METHOD_UNSPECIFIED, checkpoint interval
   wire::FrameLimits limits;                  // absurd-coordinate bound
   std::optional<TokenAuthenticator> tokens;  // nullopt: no bearer tokens required

@@ -89,6 +89,10 @@ absl::Status Session::Open(const v1::SessionOpen& open, std::vector<v1::RefineRe
   skeleton_name_ = config->skeleton.name();
   method_name_ = method_name;
   checkpoint_interval_frames_ = config->checkpoint_interval_frames;
+  const pipeline::Method method = config->options.method;
+  cheap_ = method != pipeline::Method::kTobitPlusDe &&
+           method != pipeline::Method::kTobitUniformDe &&
+           method != pipeline::Method::kTobitGaussianDe;
   *out.emplace_back().mutable_opened() =
       wire::DescribeSession(*config, options_.session_id, options_.inbox_capacity);
   return absl::OkStatus();

@@ -71,6 +71,9 @@ class Session final : public SessionHandler {
   const std::string& method_name() const { return method_name_; }
   const std::string& skeleton_name() const { return skeleton_name_; }
   const v1::SessionSummary& summary() const override { return summary_; }
+  // Open with a method without differential evolution (a DE frame costs
+  // milliseconds; every other method tens of microseconds).
+  bool cheap() const override { return cheap_; }
 
  private:
   absl::Status Open(const v1::SessionOpen& open, std::vector<v1::RefineResponse>& out);
@@ -93,6 +96,7 @@ class Session final : public SessionHandler {
   std::string method_name_;
   std::string skeleton_name_;
   uint32_t checkpoint_interval_frames_ = 0;
+  bool cheap_ = false;
   std::optional<uint64_t> last_sequence_;
   std::optional<int64_t> last_capture_time_us_;
   uint32_t frames_since_checkpoint_ = 0;

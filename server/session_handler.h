@@ -35,6 +35,10 @@ class SessionHandler {
   // The server drains: a final checkpoint (nothing if there is no state yet).
   virtual void AppendCheckpoint(std::vector<v1::RefineResponse>& out) = 0;
   virtual const v1::SessionSummary& summary() const = 0;
+  // Whether each message costs little (tens of µs, no optimiser), so the
+  // stream may handle it on the gRPC thread that read it instead of handing
+  // it to the worker pool. Asked after every message; false by default.
+  virtual bool cheap() const { return false; }
 };
 
 }  // namespace mocap::server

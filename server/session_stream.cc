@@ -12,6 +12,7 @@ SessionStream::SessionStream(Options options, std::unique_ptr<SessionHandler> ha
     : inbox_capacity_(options.inbox_capacity > 0 ? options.inbox_capacity : 1),
       outbox_capacity_(options.outbox_capacity > 0 ? options.outbox_capacity : 1),
       max_messages_per_run_(options.max_messages_per_run > 0 ? options.max_messages_per_run : 1),
+      run_cheap_inline_(options.run_cheap_inline),
       session_id_(std::move(options.session_id)),
       transport_(transport),
       pool_(pool),
@@ -29,50 +30,56 @@ bool SessionStream::finished() const {
 }
 
 void SessionStream::OnReadDone(bool ok) {
-  absl::MutexLock lock(&mutex_);
-  reading_ = false;
-  if (!ok) {
-    // Half-close by the client, or the stream broke (OnCancel says which).
-    read_closed_ = true;
-    if (!broken_ && !end_status_.has_value()) ScheduleLocked();
-    MaybeFinishLocked();
-    return;
+  bool run_here = false;
+  {
+    absl::MutexLock lock(&mutex_);
+    reading_ = false;
+    if (!ok) {
+      // Half-close by the client, or the stream broke (OnCancel says which).
+      read_closed_ = true;
+      if (!broken_ && !end_status_.has_value()) run_here = ScheduleLocked(/*may_run_here=*/true);
+      MaybeFinishLocked();
+    } else if (broken_ || end_status_.has_value()) {
+      read_buffer_.Clear();  // the stream is ending; the client resends after a resume
+      MaybeFinishLocked();
+    } else {
+      inbox_.push_back({std::move(read_buffer_), absl::Now()});
+      read_buffer_.Clear();
+      if (hooks_.on_inbox_change) hooks_.on_inbox_change(+1);
+      MaybeReadLocked();
+      run_here = ScheduleLocked(/*may_run_here=*/true);
+    }
   }
-  if (broken_ || end_status_.has_value()) {
-    read_buffer_.Clear();  // the stream is ending; the client resends after a resume
-    MaybeFinishLocked();
-    return;
-  }
-  inbox_.push_back({std::move(read_buffer_), absl::Now()});
-  read_buffer_.Clear();
-  if (hooks_.on_inbox_change) hooks_.on_inbox_change(+1);
-  MaybeReadLocked();
-  ScheduleLocked();
+  if (run_here) Run();
 }
 
 void SessionStream::OnWriteDone(bool ok) {
-  absl::MutexLock lock(&mutex_);
-  writing_ = false;
-  if (!ok) {
-    // The client is gone; nothing more can be delivered.
-    broken_ = true;
-    SetEndLocked(absl::CancelledError("the stream broke while writing a response"));
-    MaybeFinishLocked();
-    return;
-  }
-  if (!outbox_.empty()) {
-    const Outbound& done = outbox_.front();
-    if (done.response.has_result() && hooks_.on_result_written) {
-      hooks_.on_result_written(absl::Now() - done.read_time);
+  bool run_here = false;
+  {
+    absl::MutexLock lock(&mutex_);
+    writing_ = false;
+    if (!ok) {
+      // The client is gone; nothing more can be delivered.
+      broken_ = true;
+      SetEndLocked(absl::CancelledError("the stream broke while writing a response"));
+      MaybeFinishLocked();
+      return;
     }
-    outbox_.pop_front();
+    if (!outbox_.empty()) {
+      const Outbound& done = outbox_.front();
+      if (done.response.has_result() && hooks_.on_result_written) {
+        hooks_.on_result_written(absl::Now() - done.read_time);
+      }
+      outbox_.pop_front();
+    }
+    if (paused_for_outbox_ && static_cast<int>(outbox_.size()) < outbox_capacity_) {
+      paused_for_outbox_ = false;
+      run_here = ScheduleLocked(/*may_run_here=*/true);
+    }
+    MaybeWriteLocked();
+    MaybeFinishLocked();
   }
-  if (paused_for_outbox_ && static_cast<int>(outbox_.size()) < outbox_capacity_) {
-    paused_for_outbox_ = false;
-    ScheduleLocked();
-  }
-  MaybeWriteLocked();
-  MaybeFinishLocked();
+  if (run_here) Run();
 }
 
 void SessionStream::OnCancel() {
@@ -162,6 +169,7 @@ void SessionStream::Run() {
 
     absl::MutexLock lock(&mutex_);
     summary_ = handler_->summary();
+    cheap_ = handler_->cheap();
     if (broken_) {
       scheduled_ = false;
       return;
@@ -179,15 +187,17 @@ void SessionStream::Run() {
   }
 }
 
-void SessionStream::ScheduleLocked() {
-  if (scheduled_ || finished_) return;
+bool SessionStream::ScheduleLocked(bool may_run_here) {
+  if (scheduled_ || finished_) return false;
   scheduled_ = true;
+  if (may_run_here && run_cheap_inline_ && cheap_) return true;  // the caller runs it
   auto self = shared_from_this();
   if (!pool_->Submit([self] { self->Run(); })) {
     scheduled_ = false;
     SetEndLocked(absl::UnavailableError("the server is shutting down"));
     MaybeFinishLocked();
   }
+  return false;
 }
 
 void SessionStream::MaybeReadLocked() {

@@ -1,22 +1,34 @@
-// SessionStream: one stream's flow between the gRPC reactor and the worker
-// pool, with a bounded inbox and a bounded outbox. No gRPC in here: the
-// reactor implements StreamTransport, so the flow is tested with a fake.
+// SessionStream: one stream's flow between the gRPC reactor and the session,
+// with a bounded inbox and a bounded outbox. No gRPC in here: the reactor
+// implements StreamTransport, so the flow is tested with a fake.
 //
-//   reactor OnReadDone ──► inbox (≤ inbox_capacity) ──► worker: Session ──► outbox
+//   reactor OnReadDone ──► inbox (≤ inbox_capacity) ──► Run: Session ──► outbox
 //        ▲  StartRead only while the inbox has room        (≤ outbox_capacity)
 //        └──────────── flow control pushes back ──────────────┘      │
 //   reactor OnWriteDone ◄── one StartWrite at a time from the head ──┘
 //
+// Where Run happens (the rule): when `run_cheap_inline` is set, the session
+// says its messages are cheap (SessionHandler::cheap: no optimiser, tens of
+// µs) and no Run is in progress, the reaction that made work (a read, a
+// write that unpaused a full outbox, the half-close) runs it right there,
+// on gRPC's callback thread: no hand-off to the pool, no wake-up, and the
+// result's StartWrite leaves from the thread that read the frame. Such a run
+// handles at most max_messages_per_run messages before it moves to the pool,
+// so a gRPC thread is never held for more than a few hundred µs. Expensive
+// sessions (DE: milliseconds per frame), the SessionOpen (the method is not
+// known before it), drains and every continuation go to the WorkerPool, so
+// heavy work never blocks gRPC's threads.
+//
 // Rules it keeps (gRPC callback API): at most one read and one write in
 // flight; Finish exactly once, never with a write in flight, and nothing
-// after it; reactions only move messages and flags (the Session runs in
-// Run() on the pool, one Run at a time per stream, so a session's messages
-// are handled in order). A full inbox stops reading; a full outbox pauses the
-// worker until writes drain it. Nothing is dropped, except on cancellation.
+// after it; one Run at a time per stream, so a session's messages are
+// handled in order. A full inbox stops reading; a full outbox pauses the
+// session until writes drain it. Nothing is dropped, except on cancellation.
 //
 // Every call into the transport is made with the stream's mutex held; the
 // callback API never runs a reaction inline from a Start call, and the
-// transport must not call back into the stream synchronously.
+// transport must not call back into the stream synchronously. Run never
+// holds the mutex while the handler works.
 //
 //   auto stream = std::make_shared<SessionStream>(options, std::make_unique<Session>(...),
 //                                                 transport, pool, hooks);
@@ -76,7 +88,10 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
     std::string session_id;         // for logs
     int inbox_capacity = 64;        // frames read and not yet handled
     int outbox_capacity = 64;       // responses produced and not yet written
-    int max_messages_per_run = 16;  // then the worker yields to other sessions
+    int max_messages_per_run = 16;  // then the run yields (to the pool) for other sessions
+    // Handle a cheap session's messages on the reaction thread that produced
+    // them (see the rule above); false: every message goes to the pool.
+    bool run_cheap_inline = false;
   };
 
   // Not copyable or movable: the transport and the pool point at it.
@@ -119,7 +134,10 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
 
   // The worker's step loop; one Run at a time per stream.
   void Run();
-  void ScheduleLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  // Arranges a Run unless one is queued or running. With may_run_here, a
+  // cheap session's Run is left to the caller (returns true: call Run()
+  // after releasing the mutex); otherwise it goes to the pool.
+  bool ScheduleLocked(bool may_run_here = false) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
   void MaybeReadLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
   void MaybeWriteLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
   void MaybeFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
@@ -129,6 +147,7 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
   const int inbox_capacity_;
   const int outbox_capacity_;
   const int max_messages_per_run_;
+  const bool run_cheap_inline_;
   const std::string session_id_;
   StreamTransport* const transport_;
   WorkerPool* const pool_;
@@ -152,6 +171,7 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
   bool broken_ ABSL_GUARDED_BY(mutex_) = false;             // cancelled or a write failed
   bool finished_ ABSL_GUARDED_BY(mutex_) = false;           // Finish called
   bool paused_for_outbox_ ABSL_GUARDED_BY(mutex_) = false;  // Run stopped on a full outbox
+  bool cheap_ ABSL_GUARDED_BY(mutex_) = false;              // handler_->cheap() after the last step
   std::optional<absl::Status> end_status_ ABSL_GUARDED_BY(mutex_);
   v1::SessionSummary summary_ ABSL_GUARDED_BY(mutex_);  // copied from handler_ after each step
 };

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "absl/strings/str_format.h"
+#include "core/io/json_string.h"
 
 namespace mocap::cli {
 
@@ -45,14 +46,15 @@ JsonWriter& JsonWriter::EndArray() {
 
 JsonWriter& JsonWriter::Key(const std::string& key) {
   Separate();
-  text_ += Escape(key) + ": ";
+  io::AppendJsonString(key, text_);
+  text_ += ": ";
   after_key_ = true;
   return *this;
 }
 
 JsonWriter& JsonWriter::String(const std::string& value) {
   Separate();
-  text_ += Escape(value);
+  io::AppendJsonString(value, text_);
   return *this;
 }
 
@@ -72,36 +74,6 @@ JsonWriter& JsonWriter::Bool(bool value) {
   Separate();
   text_ += value ? "true" : "false";
   return *this;
-}
-
-std::string JsonWriter::Escape(const std::string& value) {
-  std::string out = "\"";
-  for (const char c : value) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          out += absl::StrFormat("\\u%04x", static_cast<int>(c));
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out + "\"";
 }
 
 }  // namespace mocap::cli

@@ -26,8 +26,6 @@ class JsonWriter final {
   JsonWriter& Bool(bool value);
   std::string Take() { return std::move(text_); }
 
-  static std::string Escape(const std::string& value);
-
  private:
   void Separate();
   std::string text_;

@@ -12,9 +12,13 @@
 // time offset. The load is open-loop: a frame's latency runs from its intended
 // send time (not from when a busy sender got to it, so a slow server cannot
 // hide behind a slow client) to the arrival of its result, matched by
-// sequence number. A few sender threads pace every session; results arrive on
-// the client library's reader threads. Bounded: at most kMaxSessions
-// sessions, kMaxDurationS seconds, loopback servers only.
+// sequence number. Sessions are client::CallbackSession (gRPC's callback
+// API): a few sender threads pace every session and results arrive on gRPC's
+// callback threads, so N sessions need no thread each. A session whose stream
+// breaks (server killed or draining) reconnects to the same or the next
+// server of --server a,b,... with backoff, resumes from its last checkpoint
+// and resends the frames after it; each sequence is counted once. Bounded: at
+// most kMaxSessions sessions, kMaxDurationS seconds, loopback servers only.
 #include <sys/types.h>
 #include <unistd.h>
 
@@ -28,6 +32,7 @@
 #include <memory>
 #include <optional>
 #include <queue>
+#include <random>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -44,8 +49,11 @@
 #include "client/cli/flags.h"
 #include "client/cli/json_writer.h"
 #include "client/cli/streaming_flags.h"
+#include "client/lib/callback_session.h"
 #include "client/lib/refiner_client.h"
+#include "client/lib/resuming_session.h"
 #include "core/skeleton/builtin.h"
+#include "proto/wire/session_config.h"
 
 namespace mocap::cli {
 namespace {
@@ -114,24 +122,75 @@ struct LoadConfig {
   int sessions = 10;
   double ramp_s = 2.0;
   double duration_s = 10.0;
-  int sender_threads = 8;
+  int sender_threads = 4;
   int64_t server_pid = 0;  // 0: no server CPU/RSS
   bool progress = true;
+  int max_reconnects = 20;  // attempts per break, cycling through the servers
 };
 
-// One simulated station. The sender thread owns `session` and `next_sequence`;
-// the reader thread appends to the samples; both are read after Close.
+// The servers of --server a,b,...: `connections` channels (TCP connections)
+// each, connected on first use (a server that is down at the start may come
+// up later). Stations spread over the connections as stations of a clinic
+// would (each its own); one connection for hundreds of sessions would make
+// its single HTTP/2 transport the bottleneck.
+class Servers {
+ public:
+  Servers(client::ConnectionOptions connection, std::vector<std::string> addresses, int connections)
+      : connection_(std::move(connection)),
+        addresses_(std::move(addresses)),
+        connections_(std::max(1, connections)) {
+    clients_.resize(addresses_.size() * static_cast<size_t>(connections_));
+  }
+  size_t size() const { return addresses_.size(); }
+  // The channel `slot` (taken modulo the connection count) to server `index`,
+  // connecting if needed (connect_timeout_s).
+  absl::StatusOr<client::RefinerClient*> Get(size_t index, int slot, double connect_timeout_s) {
+    const size_t at =
+        index * static_cast<size_t>(connections_) + static_cast<size_t>(slot % connections_);
+    absl::MutexLock lock(&mutex_);
+    if (clients_[at] == nullptr) {
+      client::ConnectionOptions options = connection_;
+      options.server = addresses_[index];
+      options.connect_timeout_s = connect_timeout_s;
+      options.own_connection = true;
+      absl::StatusOr<std::unique_ptr<client::RefinerClient>> connected =
+          client::RefinerClient::Connect(options);
+      if (!connected.ok()) return connected.status();
+      clients_[at] = *std::move(connected);
+    }
+    return clients_[at].get();
+  }
+
+ private:
+  const client::ConnectionOptions connection_;
+  const std::vector<std::string> addresses_;
+  const int connections_;
+  absl::Mutex mutex_;
+  std::vector<std::unique_ptr<client::RefinerClient>> clients_ ABSL_GUARDED_BY(mutex_);
+};
+
+// One simulated station. Its sender thread (and, at the end, the closing
+// thread) owns the session, next_sequence and the reconnects; the session's
+// callback (gRPC's threads, one response at a time, never while a session is
+// replaced: a new one opens only after the old one ended) owns the samples,
+// `delivered` and the checkpoint; both are read after Close.
 struct Station {
   int index = 0;
   int offset = 0;  // first frame index
   Clock::time_point start;
-  std::unique_ptr<client::ClientSession> session;
+  std::unique_ptr<client::CallbackSession> session;
+  size_t server_index = 0;
   uint64_t next_sequence = 1;
   bool open = false;
   bool done = false;
-  std::vector<float> latency_ms;     // reader thread
-  std::vector<float> processing_us;  // reader thread
-  int64_t unexpected = 0;            // reader thread: results for sequences never sent
+  int reconnects = 0;
+  std::mt19937_64 jitter;            // backoff jitter, seeded per station
+  std::vector<float> latency_ms;     // callback
+  std::vector<float> processing_us;  // callback
+  int64_t unexpected = 0;            // callback: results for sequences never sent
+  uint64_t delivered = 0;            // callback: highest result sequence counted
+  std::string checkpoint;            // callback: the last Checkpoint.state
+  uint64_t checkpoint_sequence = 0;  // callback: its last_sequence
   std::atomic<int64_t> sent{0};
   std::atomic<uint64_t> sent_bound{1};  // one above the last sequence sent
   std::atomic<int64_t> received{0};
@@ -181,6 +240,7 @@ struct LoadResult {
   int64_t received = 0;
   int64_t lost = 0;
   int64_t unexpected = 0;
+  int reconnects = 0;
   double throughput_fps = 0.0;
   double offered_fps = 0.0;           // what the stations meant to send
   std::vector<double> latency_ms;     // sorted
@@ -188,19 +248,165 @@ struct LoadResult {
   std::map<std::string, int> status_codes;
   std::optional<double> server_cpu_percent;
   std::optional<double> server_rss_mb;
+  std::optional<double> client_cpu_percent;  // this process, same window as the server's
 
   double LatencyP(double p) const { return Percentile(latency_ms, p); }
 };
 
-LoadResult RunLoad(client::RefinerClient& refiner, const client::SessionOptions& options,
+// Opens, resumes and feeds the stations' sessions.
+class StationDriver {
+ public:
+  StationDriver(Servers& servers, const client::SessionOptions& options, const Replay& replay,
+                const LoadConfig& config)
+      : servers_(servers),
+        open_(wire::SessionOpenToProto(options.skeleton, options.refiner,
+                                       options.checkpoint_interval_frames)),
+        replay_(replay),
+        config_(config) {}
+
+  // A fresh session for the station (first open): one try on its server.
+  absl::Status OpenFirst(Station& station) {
+    absl::StatusOr<client::RefinerClient*> client =
+        servers_.Get(station.server_index, station.index, /*connect_timeout_s=*/10.0);
+    if (!client.ok()) return client.status();
+    return OpenOn(station, **client, open_);
+  }
+
+  // After a break: reconnects (same server, then the next ones) with bounded
+  // exponential backoff and jitter, opens with the last checkpoint and
+  // resends the frames after it. The server ignores what the checkpoint
+  // holds; the callback counts each sequence once.
+  absl::Status Resume(Station& station, const absl::Status& why) {
+    absl::Status last = why;
+    for (int attempt = 0; attempt < config_.max_reconnects; ++attempt) {
+      if (attempt > 0) {
+        const double wait_s =
+            std::min(1.0, 0.05 * std::pow(2.0, attempt - 1)) *
+            (1.0 - 0.5 * std::uniform_real_distribution<double>(0.0, 1.0)(station.jitter));
+        std::this_thread::sleep_for(std::chrono::duration<double>(wait_s));
+        station.server_index = (station.server_index + 1) % servers_.size();
+      }
+      station.session.reset();  // the old stream has ended: no callback runs any more
+      absl::StatusOr<client::RefinerClient*> client =
+          servers_.Get(station.server_index, station.index, /*connect_timeout_s=*/1.0);
+      if (!client.ok()) {
+        last = client.status();
+        continue;
+      }
+      v1::SessionOpen open = open_;
+      if (!station.checkpoint.empty()) open.set_resume_checkpoint(station.checkpoint);
+      last = OpenOn(station, **client, open);
+      if (!last.ok()) {
+        if (!client::IsRetryable(last.code())) return last;
+        continue;
+      }
+      // Resend what the checkpoint does not hold.
+      motion::Frame scratch;
+      bool resent = true;
+      for (uint64_t sequence = station.checkpoint_sequence + 1; sequence < station.next_sequence;
+           ++sequence) {
+        replay_.Fill(station.offset, sequence, scratch);
+        last = station.session->Send(sequence, scratch);
+        if (!last.ok()) {
+          resent = false;
+          break;
+        }
+      }
+      if (!resent) continue;
+      ++station.reconnects;
+      return absl::OkStatus();
+    }
+    return last;
+  }
+
+  // Sends the station's next frame, resuming first if its stream ended.
+  absl::Status SendNext(Station& station, motion::Frame& scratch) {
+    if (station.session->ended()) {
+      const absl::Status ended = station.session->final_status();
+      if (!client::IsRetryable(ended.code())) {
+        return ended.ok() ? absl::InternalError("the server ended the session early") : ended;
+      }
+      if (absl::Status resumed = Resume(station, ended); !resumed.ok()) return resumed;
+    }
+    replay_.Fill(station.offset, station.next_sequence, scratch);
+    // Before the send: its result may arrive before Send returns.
+    station.sent_bound.store(station.next_sequence + 1, std::memory_order_release);
+    absl::Status sent = station.session->Send(station.next_sequence, scratch);
+    if (!sent.ok() && client::IsRetryable(sent.code())) {
+      // Resume resends every kept frame below next_sequence; this one follows.
+      sent = Resume(station, sent);
+      if (sent.ok()) sent = station.session->Send(station.next_sequence, scratch);
+    }
+    return sent;
+  }
+
+  // Closes, resuming and closing again when the stream broke before its end.
+  absl::Status Close(Station& station) {
+    absl::Status status = station.session->Close();
+    for (int round = 0; round < config_.max_reconnects && client::IsRetryable(status.code());
+         ++round) {
+      if (absl::Status resumed = Resume(station, status); !resumed.ok()) return resumed;
+      status = station.session->Close();
+    }
+    return status;
+  }
+
+ private:
+  absl::Status OpenOn(Station& station, client::RefinerClient& client,
+                      const v1::SessionOpen& open) {
+    Station* s = &station;
+    const Replay* replay = &replay_;
+    client::CallbackSession::Options options;
+    options.open_timeout_s = 10.0;
+    absl::StatusOr<std::unique_ptr<client::CallbackSession>> session =
+        client::CallbackSession::Open(
+            client, open,
+            [s, replay](const v1::RefineResponse& response) {
+              if (response.has_checkpoint()) {
+                s->checkpoint = response.checkpoint().state();
+                s->checkpoint_sequence = response.checkpoint().last_sequence();
+                return;
+              }
+              if (!response.has_result()) return;
+              const Clock::time_point now = Clock::now();
+              const uint64_t sequence = response.result().sequence();
+              if (sequence < 1 || sequence >= s->sent_bound.load(std::memory_order_acquire)) {
+                ++s->unexpected;
+                return;
+              }
+              if (sequence <= s->delivered) return;  // re-sent after a resume: counted once
+              s->delivered = sequence;
+              const Clock::time_point intended =
+                  s->start + std::chrono::microseconds(replay->OffsetUs(s->offset, sequence));
+              s->latency_ms.push_back(static_cast<float>(
+                  std::chrono::duration<double, std::milli>(now - intended).count()));
+              s->processing_us.push_back(
+                  static_cast<float>(response.result().timing().processing_us()));
+              s->received.fetch_add(1, std::memory_order_relaxed);
+            },
+            options);
+    if (!session.ok()) return session.status();
+    station.session = *std::move(session);
+    return absl::OkStatus();
+  }
+
+  Servers& servers_;
+  const v1::SessionOpen open_;
+  const Replay& replay_;
+  const LoadConfig& config_;
+};
+
+LoadResult RunLoad(Servers& servers, const client::SessionOptions& options,
                    const motion::Recording& recording, const LoadConfig& config) {
   const Replay replay(recording);
+  StationDriver driver(servers, options, replay, config);
   std::vector<std::unique_ptr<Station>> stations;
   for (int i = 0; i < config.sessions; ++i) {
     auto station = std::make_unique<Station>();
     station->index = i;
     station->offset = static_cast<int>(static_cast<int64_t>(i) * replay.frame_count() /
                                        std::max(1, config.sessions));
+    station->jitter.seed(options.refiner.seed * 1000003u + static_cast<uint64_t>(i));
     const int64_t expected = static_cast<int64_t>(
         (config.duration_s + config.ramp_s) * std::max(1.0, recording.nominal_rate_hz) + 16);
     station->latency_ms.reserve(static_cast<size_t>(expected));
@@ -219,6 +425,8 @@ LoadResult RunLoad(client::RefinerClient& refiner, const client::SessionOptions&
                     config.ramp_s * station->index / std::max(1, config.sessions)));
   }
 
+  // Sends never wait for the network (CallbackSession queues them), so a few
+  // threads pace every session; results arrive on gRPC's callback threads.
   auto sender = [&](int thread_index) {
     // Min-heap of (due time, station); a station is due to open or to send.
     using Due = std::pair<Clock::time_point, Station*>;
@@ -237,40 +445,17 @@ LoadResult RunLoad(client::RefinerClient& refiner, const client::SessionOptions&
       }
       std::this_thread::sleep_until(due);
       if (!station->open) {
-        Station* s = station;
-        absl::StatusOr<std::unique_ptr<client::ClientSession>> session =
-            refiner.Open(options, [s, &replay](const v1::RefineResponse& response) {
-              if (!response.has_result()) return;
-              const Clock::time_point now = Clock::now();
-              const uint64_t sequence = response.result().sequence();
-              if (sequence < 1 || sequence >= s->sent_bound.load(std::memory_order_acquire)) {
-                ++s->unexpected;
-                return;
-              }
-              const Clock::time_point intended =
-                  s->start + std::chrono::microseconds(replay.OffsetUs(s->offset, sequence));
-              s->latency_ms.push_back(static_cast<float>(
-                  std::chrono::duration<double, std::milli>(now - intended).count()));
-              s->processing_us.push_back(
-                  static_cast<float>(response.result().timing().processing_us()));
-              s->received.fetch_add(1, std::memory_order_relaxed);
-            });
-        if (!session.ok()) {
-          station->status = session.status();
+        if (absl::Status opened = driver.OpenFirst(*station); !opened.ok()) {
+          station->status = opened;
           station->done = true;
           continue;
         }
-        station->session = std::move(*session);
         station->open = true;
         // The station's clock starts once the server has answered: the
         // opening round trip is not charged to its first frame.
         station->start = Clock::now();
       }
-      replay.Fill(station->offset, station->next_sequence, scratch);
-      // Before the send: its result may arrive before Send returns.
-      station->sent_bound.store(station->next_sequence + 1, std::memory_order_release);
-      const absl::Status sent = station->session->Send(station->next_sequence, scratch);
-      if (!sent.ok()) {
+      if (absl::Status sent = driver.SendNext(*station, scratch); !sent.ok()) {
         station->status = sent;
         station->done = true;
         continue;
@@ -284,15 +469,12 @@ LoadResult RunLoad(client::RefinerClient& refiner, const client::SessionOptions&
   };
 
   std::optional<ProcessSample> before;
-  std::atomic<bool> sampled{false};
-  std::thread sampler;
-  if (config.server_pid > 0) {
-    sampler = std::thread([&] {
-      std::this_thread::sleep_until(measured_from);
-      before = SampleProcess(config.server_pid);
-      sampled.store(true);
-    });
-  }
+  std::optional<ProcessSample> client_before;
+  std::thread sampler([&] {
+    std::this_thread::sleep_until(measured_from);
+    client_before = SampleProcess(getpid());
+    if (config.server_pid > 0) before = SampleProcess(config.server_pid);
+  });
   std::thread progress;
   std::atomic<bool> finished{false};
   if (config.progress) {
@@ -318,13 +500,12 @@ LoadResult RunLoad(client::RefinerClient& refiner, const client::SessionOptions&
   for (int t = 0; t < config.sender_threads; ++t) senders.emplace_back(sender, t);
   for (std::thread& t : senders) t.join();
   std::optional<ProcessSample> after;
-  if (config.server_pid > 0) {
-    sampler.join();
-    after = SampleProcess(config.server_pid);
-  }
+  sampler.join();
+  const std::optional<ProcessSample> client_after = SampleProcess(getpid());
+  if (config.server_pid > 0) after = SampleProcess(config.server_pid);
   // Close every session: the server sends the remaining results first.
   for (auto& station : stations) {
-    if (station->open) station->status = station->session->Close();
+    if (station->open && !station->done) station->status = driver.Close(*station);
   }
   Clock::time_point last_result = Clock::now();
   finished.store(true);
@@ -342,14 +523,15 @@ LoadResult RunLoad(client::RefinerClient& refiner, const client::SessionOptions&
       ++result.rejected;
     }
     ++result.status_codes[absl::StatusCodeToString(station->status.code())];
+    station->session.reset();  // every callback has run
     result.sent += station->sent.load();
     result.received += station->received.load();
     result.unexpected += station->unexpected;
+    result.reconnects += station->reconnects;
     result.latency_ms.insert(result.latency_ms.end(), station->latency_ms.begin(),
                              station->latency_ms.end());
     result.processing_us.insert(result.processing_us.end(), station->processing_us.begin(),
                                 station->processing_us.end());
-    station->session.reset();
   }
   result.lost = result.sent - result.received;
   std::sort(result.latency_ms.begin(), result.latency_ms.end());
@@ -362,6 +544,11 @@ LoadResult RunLoad(client::RefinerClient& refiner, const client::SessionOptions&
                                 std::chrono::duration<double>(after->at - before->at).count();
     result.server_rss_mb = after->rss_mb;
   }
+  if (client_before && client_after && client_after->at > client_before->at) {
+    result.client_cpu_percent =
+        100.0 * (client_after->cpu_s - client_before->cpu_s) /
+        std::chrono::duration<double>(client_after->at - client_before->at).count();
+  }
   return result;
 }
 
@@ -370,9 +557,8 @@ void PrintResult(const LoadResult& r) {
   std::printf("  %-26s %lld sent, %lld received, %lld lost\n", "frames",
               static_cast<long long>(r.sent), static_cast<long long>(r.received),
               static_cast<long long>(r.lost));
-  std::printf("  %-26s p50 %.2f  p90 %.2f  p99 %.2f  p99.9 %.2f  max %.2f\n", "latency (ms)",
-              r.LatencyP(50), r.LatencyP(90), r.LatencyP(99), r.LatencyP(99.9),
-              r.latency_ms.empty() ? std::nan("") : r.latency_ms.back());
+  if (r.reconnects > 0) std::printf("  %-26s %d\n", "resumed after a break", r.reconnects);
+  std::printf("  %-26s %s\n", "latency (ms)", LatencyLine(r.latency_ms).c_str());
   std::printf("  %-26s p50 %.0f  p99 %.0f\n", "server processing (us)",
               Percentile(r.processing_us, 50), Percentile(r.processing_us, 99));
   std::printf("  %-26s %.1f frames/s\n", "throughput", r.throughput_fps);
@@ -382,6 +568,9 @@ void PrintResult(const LoadResult& r) {
   if (r.server_cpu_percent) {
     std::printf("  %-26s CPU %.0f%% (100%% = one core), RSS %.1f MB\n", "server",
                 *r.server_cpu_percent, *r.server_rss_mb);
+  }
+  if (r.client_cpu_percent) {
+    std::printf("  %-26s CPU %.0f%% (this load client)\n", "client", *r.client_cpu_percent);
   }
 }
 
@@ -396,13 +585,9 @@ void ResultJson(JsonWriter& json, const LoadResult& r) {
   json.Key("frames_received").Number(static_cast<double>(r.received));
   json.Key("frames_lost").Number(static_cast<double>(r.lost));
   json.Key("frames_unexpected").Number(static_cast<double>(r.unexpected));
-  json.Key("latency_ms").BeginObject();
-  json.Key("p50").Number(r.LatencyP(50));
-  json.Key("p90").Number(r.LatencyP(90));
-  json.Key("p99").Number(r.LatencyP(99));
-  json.Key("p999").Number(r.LatencyP(99.9));
-  json.Key("max").Number(r.latency_ms.empty() ? std::nan("") : r.latency_ms.back());
-  json.EndObject();
+  json.Key("reconnects").Number(r.reconnects);
+  json.Key("latency_ms");
+  LatencyJson(json, r.latency_ms);
   json.Key("throughput_fps").Number(r.throughput_fps);
   json.Key("offered_fps").Number(r.offered_fps);
   json.Key("server_processing_us").BeginObject();
@@ -416,6 +601,8 @@ void ResultJson(JsonWriter& json, const LoadResult& r) {
   optional_number(r.server_cpu_percent);
   json.Key("server_rss_mb");
   optional_number(r.server_rss_mb);
+  json.Key("client_cpu_percent");
+  optional_number(r.client_cpu_percent);
 }
 
 // A step of --find_max passes when every session was admitted and ended OK,
@@ -429,6 +616,9 @@ bool Sustainable(const LoadResult& r, double p99_ms) {
 }  // namespace
 
 int RunLoadtest(int argc, char** argv) {
+  // As in the server: absl's lock-order checking (on in Debian's build) costs
+  // ~3 % of this client's CPU under load, and the lock order here is fixed.
+  absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   FlagSet flags("loadtest",
                 "Many simulated capture stations against one local mocap-refine-server.");
   AddConnectionFlags(flags);
@@ -441,7 +631,10 @@ int RunLoadtest(int argc, char** argv) {
   flags.Add("sessions", "N", "concurrent sessions (with --find_max: the first step)", "10");
   flags.Add("ramp_s", "S", "open the sessions evenly over this long", "2");
   flags.Add("duration_s", "S", "then run all of them this long", "10");
-  flags.Add("sender_threads", "N", "threads pacing the sessions' sends (each Send blocks)", "8");
+  flags.Add("sender_threads", "N", "threads pacing the sessions' sends (sends do not block)", "4");
+  flags.Add("connections", "N", "TCP connections per server the sessions spread over", "64");
+  flags.Add("max_reconnects", "N", "attempts to resume a broken session, cycling the servers",
+            "20");
   flags.Add("server_pid", "PID", "the local server's process: CPU and RSS from /proc");
   flags.AddSwitch("find_max", "step the session count up to the largest sustainable one");
   flags.Add("p99_ms", "MS", "--find_max: the p99 latency bound", "10");
@@ -462,16 +655,26 @@ int RunLoadtest(int argc, char** argv) {
   absl::StatusOr<std::optional<int64_t>> pid = flags.GetInt("server_pid");
   absl::StatusOr<std::optional<double>> p99_ms = flags.GetDouble("p99_ms");
   absl::StatusOr<std::optional<int64_t>> max_sessions = flags.GetInt("max_sessions");
+  absl::StatusOr<std::optional<int64_t>> max_reconnects = flags.GetInt("max_reconnects");
+  absl::StatusOr<std::optional<int64_t>> connections = flags.GetInt("connections");
   for (const absl::Status& s :
        {rate.status(), seed.status(), sessions.status(), ramp.status(), duration.status(),
-        threads.status(), pid.status(), p99_ms.status(), max_sessions.status()}) {
+        threads.status(), pid.status(), p99_ms.status(), max_sessions.status(),
+        max_reconnects.status(), connections.status()}) {
     if (!s.ok()) return Fail(s);
   }
   LoadConfig config;
   config.sessions = static_cast<int>(sessions->value_or(10));
   config.ramp_s = ramp->value_or(2.0);
   config.duration_s = duration->value_or(10.0);
-  config.sender_threads = static_cast<int>(threads->value_or(8));
+  config.sender_threads = static_cast<int>(threads->value_or(4));
+  config.max_reconnects = static_cast<int>(max_reconnects->value_or(20));
+  if (connections->value_or(64) < 1 || connections->value_or(64) > 1024) {
+    return Fail(absl::InvalidArgumentError("--connections: must be in [1, 1024]"));
+  }
+  if (config.max_reconnects < 1 || config.max_reconnects > 1000) {
+    return Fail(absl::InvalidArgumentError("--max_reconnects: must be in [1, 1000]"));
+  }
   config.server_pid = pid->value_or(0);
   config.progress = !flags.Switch("quiet");
   const int max_count = static_cast<int>(max_sessions->value_or(2000));
@@ -493,8 +696,10 @@ int RunLoadtest(int argc, char** argv) {
   if (!method.ok()) return Fail(method.status());
   absl::StatusOr<client::ConnectionOptions> connection = ConnectionFromFlags(flags);
   if (!connection.ok()) return Fail(connection.status());
-  if (absl::Status loopback = CheckLoopback(connection->server); !loopback.ok()) {
-    return Fail(loopback);
+  const std::vector<std::string> addresses = client::SplitServers(connection->server);
+  if (addresses.empty()) return Fail(absl::InvalidArgumentError("--server: no server given"));
+  for (const std::string& address : addresses) {
+    if (absl::Status loopback = CheckLoopback(address); !loopback.ok()) return Fail(loopback);
   }
 
   EvalSetup setup;
@@ -512,9 +717,13 @@ int RunLoadtest(int argc, char** argv) {
   }
   const client::SessionOptions options = SessionOptionsFor(input, *method, setup.seed, 0);
 
-  absl::StatusOr<std::unique_ptr<client::RefinerClient>> refiner =
-      client::RefinerClient::Connect(*connection);
-  if (!refiner.ok()) return Fail(refiner.status());
+  // Sessions start on the first server; the others take over after a break.
+  Servers servers(*connection, addresses, static_cast<int>(connections->value_or(64)));
+  if (absl::StatusOr<client::RefinerClient*> first =
+          servers.Get(0, 0, connection->connect_timeout_s);
+      !first.ok()) {
+    return Fail(first.status());
+  }
 
   std::printf("loadtest of %s: %s (%s, %d frames, %.6g Hz), method %s\n",
               connection->server.c_str(), input.spec.c_str(), recording.skeleton.name().c_str(),
@@ -531,7 +740,7 @@ int RunLoadtest(int argc, char** argv) {
   json.Key("duration_s").Number(config.duration_s);
 
   if (!flags.Switch("find_max")) {
-    const LoadResult result = RunLoad(**refiner, options, recording, config);
+    const LoadResult result = RunLoad(servers, options, recording, config);
     std::printf("%d sessions, ramp %.3g s, then %.3g s:\n", config.sessions, config.ramp_s,
                 config.duration_s);
     PrintResult(result);
@@ -548,7 +757,7 @@ int RunLoadtest(int argc, char** argv) {
     while (true) {
       LoadConfig step = config;
       step.sessions = count;
-      const LoadResult result = RunLoad(**refiner, options, recording, step);
+      const LoadResult result = RunLoad(servers, options, recording, step);
       const bool ok = Sustainable(result, bound_ms);
       steps.emplace_back(count, ok);
       std::printf("step: %d sessions: %s (p99 %.2f ms, lost %lld, rejected %d)\n", count,

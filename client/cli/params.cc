@@ -22,6 +22,8 @@ const std::vector<std::string>& Params::Keys() {
                                                                 "bone_window_frames",
                                                                 "population_size",
                                                                 "max_generations",
+                                                                "stall_generations",
+                                                                "stall_tolerance",
                                                                 "scale_factor",
                                                                 "crossover_rate",
                                                                 "min_cutoff_hz",
@@ -58,6 +60,10 @@ absl::Status ApplyParam(const std::string& key, double value, pipeline::Options&
     options.evolution.population_size = static_cast<int>(std::lround(value));
   } else if (key == "max_generations") {
     options.evolution.max_generations = static_cast<int>(std::lround(value));
+  } else if (key == "stall_generations") {
+    options.evolution.stall_generations = static_cast<int>(std::lround(value));
+  } else if (key == "stall_tolerance") {
+    options.evolution.stall_tolerance = value;
   } else if (key == "scale_factor") {
     options.evolution.scale_factor = value;
   } else if (key == "crossover_rate") {

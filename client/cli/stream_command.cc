@@ -353,9 +353,7 @@ int RunStream(int argc, char** argv) {
                   collected.summary ? collected.summary->missing_joint_frames() : 0));
   std::printf("  %s, %.1f frames/s\n", paced ? "paced by the capture times" : "as fast as possible",
               elapsed_s > 0 ? frame_count / elapsed_s : 0.0);
-  std::printf("  latency (intended send -> result) ms: p50 %.2f  p90 %.2f  p99 %.2f  max %.2f\n",
-              Percentile(latency_ms, 50), Percentile(latency_ms, 90), Percentile(latency_ms, 99),
-              latency_ms.back());
+  std::printf("  latency (intended send -> result) ms: %s\n", LatencyLine(latency_ms).c_str());
   if (truth_known) {
     std::printf("\n  %-24s %10s %10s\n", "against the truth", "raw", "refined");
     auto row = [](const char* name, double raw, double refined, double scale) {

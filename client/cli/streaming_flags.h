@@ -1,7 +1,8 @@
 // What the subcommands that talk to mocap-refine-server (stream, loadtest)
 // share: the connection flags (server, token, TLS, timeout) and how they
 // become client::ConnectionOptions, the SessionOptions for a recording and a
-// method, and the nearest-rank percentile of a sorted sample.
+// method, the nearest-rank percentile of a sorted sample and the latency
+// summary they print.
 //
 //   FlagSet flags("stream", "...");
 //   AddConnectionFlags(flags);
@@ -17,6 +18,7 @@
 #include "absl/status/statusor.h"
 #include "client/cli/evaluation.h"
 #include "client/cli/flags.h"
+#include "client/cli/json_writer.h"
 #include "client/lib/refiner_client.h"
 #include "core/pipeline/refiner.h"
 
@@ -40,6 +42,12 @@ client::SessionOptions SessionOptionsFor(const EvalCase& input,
 
 // Nearest-rank percentile (p in [0, 100]) of an ascending sample; NaN if empty.
 double Percentile(const std::vector<double>& sorted, double p);
+
+// The latency summary both subcommands print, of an ascending sample in ms:
+// "p50 1.23  p90 ...  p99 ...  p99.9 ...  max ...".
+std::string LatencyLine(const std::vector<double>& sorted_ms);
+// The same as a JSON object {"p50", "p90", "p99", "p999", "max"} (NaN -> null).
+void LatencyJson(JsonWriter& json, const std::vector<double>& sorted_ms);
 
 }  // namespace mocap::cli
 

@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "grpc/grpc.h"
 #include "grpcpp/create_channel.h"
 #include "grpcpp/security/credentials.h"
 #include "grpcpp/support/channel_arguments.h"
@@ -73,6 +74,7 @@ absl::StatusOr<std::unique_ptr<RefinerClient>> RefinerClient::Connect(
   if (absl::Status valid = options.Validate(); !valid.ok()) return valid;
   std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
   grpc::ChannelArguments arguments;
+  if (options.own_connection) arguments.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
   if (!options.tls_ca_file.empty()) {
     grpc::SslCredentialsOptions ssl;
     absl::StatusOr<std::string> ca = ReadFile(options.tls_ca_file, "tls_ca");
@@ -180,11 +182,16 @@ ClientSession::~ClientSession() {
   if (reader_.joinable()) reader_.join();
 }
 
-absl::Status ClientSession::Describe(const grpc::Status& status, absl::string_view what) const {
+absl::Status SessionError(absl::string_view server, const grpc::Status& status,
+                          absl::string_view what) {
   const absl::Status error = wire::FromGrpcStatus(status);
-  return absl::Status(error.code(), absl::StrCat("server ", server_, ": ", what, ": ",
+  return absl::Status(error.code(), absl::StrCat("server ", server, ": ", what, ": ",
                                                  absl::StatusCodeToString(error.code()), ": ",
                                                  error.message(), Hint(error.code())));
+}
+
+absl::Status ClientSession::Describe(const grpc::Status& status, absl::string_view what) const {
+  return SessionError(server_, status, what);
 }
 
 void ClientSession::ReadLoop() {

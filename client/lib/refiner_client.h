@@ -16,8 +16,10 @@
 //   (*session)->Send(/*sequence=*/1, frame);      // ... for every frame
 //   absl::Status status = (*session)->Close();
 //
-// Reconnect and resume after a broken stream are not here yet (the failover
-// issue); Checkpoint messages reach the callback like results.
+// Checkpoint messages reach the callback like results; ResumingSession
+// (resuming_session.h) reconnects and resumes after a broken stream, and
+// CallbackSession (callback_session.h) runs many sessions without a thread
+// each.
 #ifndef MOCAP_CLIENT_LIB_REFINER_CLIENT_H_
 #define MOCAP_CLIENT_LIB_REFINER_CLIENT_H_
 
@@ -54,6 +56,9 @@ struct ConnectionOptions {
   // host in `server` (e.g. "localhost" when connecting to 127.0.0.1).
   std::string tls_server_name;
   double connect_timeout_s = 10.0;  // Connect fails with UNAVAILABLE after this long, seconds
+  // A TCP connection of this client's own. false: gRPC shares one connection
+  // among every client of the process with the same server and options.
+  bool own_connection = false;
 
   // INVALID_ARGUMENT naming the field.
   absl::Status Validate() const;
@@ -74,6 +79,12 @@ struct SessionOptions {
 using ResponseCallback = std::function<void(const v1::RefineResponse& response)>;
 
 class ClientSession;
+class CallbackSession;
+
+// The error for a stream that failed: names the server, what failed and the
+// code, with a hint for the codes an operator can act on.
+absl::Status SessionError(absl::string_view server, const grpc::Status& status,
+                          absl::string_view what);
 
 class RefinerClient final {
  public:
@@ -100,6 +111,7 @@ class RefinerClient final {
   const std::string& server() const { return options_.server; }
 
  private:
+  friend class CallbackSession;  // opens its stream on stub_
   RefinerClient(ConnectionOptions options, std::shared_ptr<grpc::Channel> channel);
   void PrepareContext(grpc::ClientContext& context) const;
 

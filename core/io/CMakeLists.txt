@@ -5,6 +5,7 @@ mocap_core_library(io
     bvh_reader.cc
     csv.cc
     fixed_format.cc
+    json_string.cc
     kinect_tsv_reader.cc
     median_rate.cc
     mot_writer.cc
@@ -17,6 +18,7 @@ mocap_core_library(io
     bvh_reader.h
     csv.h
     fixed_format.h
+    json_string.h
     kinect_tsv_reader.h
     median_rate.h
     mot_writer.h

@@ -34,6 +34,7 @@ BoneObjective::BoneObjective(const skeleton::Skeleton& skeleton, const Options& 
     parent_.push_back(bone.parent);
     child_.push_back(bone.child);
   }
+  terms_.resize(parent_.size());  // sized once: SetReferenceLengths never allocates
 }
 
 absl::Status BoneObjective::SetReferenceLengths(
@@ -49,6 +50,11 @@ absl::Status BoneObjective::SetReferenceLengths(
     }
   }
   reference_m_ = lengths_m;
+  term_count_ = 0;
+  for (int m = 0; m < bone_count(); ++m) {
+    if (!std::isnan(lengths_m[m]))
+      terms_[term_count_++] = {3 * parent_[m], 3 * child_[m], lengths_m[m]};
+  }
   return absl::OkStatus();
 }
 
@@ -80,15 +86,39 @@ void BoneObjective::ClearDataTerm() {
   data_joint_count_ = 0;
 }
 
+namespace {
+
+// ‖x_a − x_b‖² of a term, the candidate's coordinates at x.
+inline double SquaredLength(const double* x, int a3, int b3) {
+  const double dx = x[a3] - x[b3];
+  const double dy = x[a3 + 1] - x[b3 + 1];
+  const double dz = x[a3 + 2] - x[b3 + 2];
+  return dx * dx + dy * dy + dz * dz;
+}
+
+}  // namespace
+
 double BoneObjective::BoneDeviation(const Eigen::Ref<const Eigen::VectorXd>& candidate) const {
+  // The hot loop of DE: only the constrained bones (terms_), two square roots
+  // at a time (one SIMD instruction), summed in bone order.
+  const double* x = candidate.data();
+  const Term* term = terms_.data();
+  const int count = term_count_;
   double sum_m = 0.0;
-  for (int m = 0; m < bone_count(); ++m) {
-    const double reference = reference_m_[m];
-    if (std::isnan(reference)) continue;
-    const double length =
-        (candidate.segment<3>(3 * parent_[m]) - candidate.segment<3>(3 * child_[m]))
-            .norm();                        // (19)
-    sum_m += std::abs(length - reference);  // (23)
+  int m = 0;
+  for (; m + 1 < count; m += 2) {
+    const Term& first = term[m];
+    const Term& second = term[m + 1];
+    const Eigen::Array2d length =  // (19) L_m = ‖x_a − x_b‖
+        Eigen::Array2d(SquaredLength(x, first.parent_offset, first.child_offset),
+                       SquaredLength(x, second.parent_offset, second.child_offset))
+            .sqrt();
+    sum_m += std::abs(length[0] - first.reference_m);  // (23)
+    sum_m += std::abs(length[1] - second.reference_m);
+  }
+  if (m < count) {
+    sum_m += std::abs(std::sqrt(SquaredLength(x, term[m].parent_offset, term[m].child_offset)) -
+                      term[m].reference_m);
   }
   return sum_m;
 }

@@ -15,7 +15,16 @@
 // Generations are "deferred" as in Storn's reference code: every trial of a
 // generation is built from the previous generation, then all replace at once.
 // Draws are made from the engine's raw output (no <random> distributions), so
-// a seed gives the same run with any standard library; U_j uses 32 bits.
+// a seed gives the same run with any standard library, and each spends as few
+// engine outputs as its distribution allows (one output costs more than the
+// work done with it): r1, r2, r3 (uniform over the ordered triples of
+// distinct members ≠ i, no rejection) and j_rand from one output by a batched
+// multiply-shift; the crossover of each block of 64 components as K ~
+// Binomial(64, 1 − CR) parent components (CDF against one output) at
+// positions drawn by Floyd's subset sampling, i.e. exactly independent
+// Bernoulli(CR) components (to double precision) from about two outputs; a
+// bounds redraw from a 32-bit half. The trial is built without a branch per
+// component, and only mutant components outside the box are repaired.
 // The population size, F and CR are fixed (no dithering, no adaptation).
 // The minimised objective f is any callable; the paper maximises the fitness
 // FV = 1/(S + 1) (eq. 24), which is strictly decreasing in S ≥ 0, so
@@ -39,6 +48,7 @@
 #ifndef MOCAP_CORE_OPTIMISE_DIFFERENTIAL_EVOLUTION_H_
 #define MOCAP_CORE_OPTIMISE_DIFFERENTIAL_EVOLUTION_H_
 
+#include <cstdint>
 #include <limits>
 #include <random>
 
@@ -135,9 +145,6 @@ class DifferentialEvolution final {
  private:
   DifferentialEvolution(int dimension, const Options& options);
 
-  // Replaces trial component j that left the box (bounds_handling).
-  double Repair(int j, double trial, double parent, std::mt19937_64& rng) const;
-
   Options options_;
   Eigen::MatrixXd population_;    // D × NP, current generation
   Eigen::MatrixXd next_;          // D × NP, the generation being built
@@ -146,6 +153,9 @@ class DifferentialEvolution final {
   Eigen::VectorXd lower_;         // D, box for bounds_handling
   Eigen::VectorXd upper_;         // D
   Eigen::VectorXd best_history_;  // G_stall + 1, ring buffer of the best objective per generation
+  // P(K ≤ k)·2^64, K ~ Binomial(width, 1 − CR) parent components in a block
+  // of the crossover: [0] blocks of min(D, 64), [1] the last block (D mod 64).
+  uint64_t keep_cdf_[2][65] = {};
   Summary summary_;
 };
 

@@ -151,10 +151,14 @@ Options DefaultOptions(MethodChoice choice) {
     default:
       break;
   }
-  // DE at the budget of algorithms.md §3.4 (NP = 50, up to 200 generations),
-  // stopping after 20 generations without improvement (eq. 25 read as §3.4).
-  options.evolution.population_size = 50;
-  options.evolution.max_generations = 200;
+  // DE tuned on the tune clips (docs/benchmarks.md "Core, per frame"): NP = 12
+  // and at most 60 generations per frame are as accurate as the budget of
+  // algorithms.md §3.4 (NP = 50, 200 generations) for these warm-started
+  // streaming searches, at a fifth of the cost; --params population_size = 50,
+  // max_generations = 200 restores that budget. Stop after 20 generations
+  // without improvement (eq. 25 read as §3.4).
+  options.evolution.population_size = 12;
+  options.evolution.max_generations = 60;
   options.evolution.stall_generations = 20;
   options.evolution.stall_tolerance = 1e-5;
   options.evolution.scale_factor = 0.5;

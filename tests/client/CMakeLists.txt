@@ -1,5 +1,5 @@
 mocap_test(client_test
-  SOURCES refiner_client_test.cc
+  SOURCES refiner_client_test.cc callback_session_test.cc
   DEPS mocap::client mocap_server_test_support
   LABELS service)
 
@@ -23,3 +23,10 @@ mocap_test(resuming_session_test
   SOURCES resuming_session_test.cc
   DEPS mocap::client mocap_server_test_support
   LABELS service)
+
+mocap_test(offline_commands_test
+  SOURCES offline_commands_test.cc
+  DEPS mocap::io)
+target_compile_definitions(offline_commands_test PRIVATE
+  MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
+add_dependencies(offline_commands_test mocap-refine)

@@ -11,11 +11,15 @@
 #include <regex>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/server/test_server.h"
+#include "tests/testing/command_line.h"
 
 #ifndef MOCAP_CLI_BINARY
 #error "MOCAP_CLI_BINARY must name the mocap-refine executable"
@@ -25,20 +29,6 @@ namespace mocap::testing {
 namespace {
 
 using ::testing::HasSubstr;
-
-std::string ReadAll(const std::string& path) {
-  std::ifstream file(path, std::ios::binary);
-  std::ostringstream contents;
-  contents << file.rdbuf();
-  return contents.str();
-}
-
-int RunCli(const std::string& args, const std::string& out_path) {
-  const std::string command =
-      absl::StrCat(MOCAP_CLI_BINARY, " ", args, " >", out_path, " 2>", out_path, ".err");
-  const int status = std::system(command.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 // The number after "key": (the first occurrence), if any.
 std::optional<double> NumberAt(const std::string& json, const std::string& key) {
@@ -59,8 +49,8 @@ TEST(LoadtestCommand, FewSessionsReportEveryKeyAndLoseNothing) {
                                 getpid(), " --json ", json_path),
                    dir + "/loadtest.out"),
             0)
-      << ReadAll(dir + "/loadtest.out.err");
-  const std::string json = ReadAll(json_path);
+      << ReadWholeFile(dir + "/loadtest.out.err");
+  const std::string json = ReadWholeFile(json_path);
   for (const char* key :
        {"sessions_admitted", "sessions_rejected", "frames_sent", "frames_received", "frames_lost",
         "latency_ms", "p50", "p90", "p99", "p999", "max", "throughput_fps", "server_processing_us",
@@ -82,7 +72,7 @@ TEST(LoadtestCommand, FewSessionsReportEveryKeyAndLoseNothing) {
   const std::optional<double> rss = NumberAt(json, "server_rss_mb");
   ASSERT_TRUE(rss.has_value());
   EXPECT_GT(*rss, 0.0);
-  EXPECT_THAT(ReadAll(dir + "/loadtest.out"), HasSubstr("latency (ms)"));
+  EXPECT_THAT(ReadWholeFile(dir + "/loadtest.out"), HasSubstr("latency (ms)"));
 }
 
 TEST(LoadtestCommand, CountsSessionsTheServerRefuses) {
@@ -98,18 +88,56 @@ TEST(LoadtestCommand, CountsSessionsTheServerRefuses) {
                                 json_path),
                    dir + "/loadtest_refused.out"),
             0)
-      << ReadAll(dir + "/loadtest_refused.out.err");
-  const std::string json = ReadAll(json_path);
+      << ReadWholeFile(dir + "/loadtest_refused.out.err");
+  const std::string json = ReadWholeFile(json_path);
   EXPECT_EQ(NumberAt(json, "sessions_admitted"), 2.0);
   EXPECT_EQ(NumberAt(json, "sessions_rejected"), 2.0);
   EXPECT_EQ(NumberAt(json, "RESOURCE_EXHAUSTED"), 2.0);
   EXPECT_EQ(NumberAt(json, "frames_lost"), 0.0);
 }
 
+TEST(LoadtestCommand, SessionsResumeOnTheNextServerWhenTheFirstDrainsAndLoseNothing) {
+  absl::StatusOr<std::unique_ptr<TestServer>> first = TestServer::Start({});
+  ASSERT_TRUE(first.ok()) << first.status();
+  absl::StatusOr<std::unique_ptr<TestServer>> second = TestServer::Start({});
+  ASSERT_TRUE(second.ok()) << second.status();
+  const std::string dir = ::testing::TempDir();
+  const std::string json_path = dir + "/loadtest_failover.json";
+  int exit_code = -1;
+  std::thread run([&] {
+    exit_code =
+        RunCli(absl::StrCat("loadtest --server ", (*first)->address(), ",", (*second)->address(),
+                            " --input synthetic:4 --rate 30 --sessions 3 --ramp_s 0.2"
+                            " --duration_s 3 --method default --quiet --json ",
+                            json_path),
+               dir + "/loadtest_failover.out");
+  });
+  // Once the three sessions are open on the first server (state, up to 20 s),
+  // it drains: final checkpoints, UNAVAILABLE, stop.
+  const absl::Time deadline = absl::Now() + absl::Seconds(20);
+  while ((*first)->server().active_sessions() < 3 && absl::Now() < deadline) {
+    absl::SleepFor(absl::Milliseconds(5));
+  }
+  EXPECT_EQ((*first)->server().active_sessions(), 3);
+  absl::SleepFor(absl::Milliseconds(300));  // some frames flow first
+  (*first)->server().Drain();
+  run.join();
+  ASSERT_EQ(exit_code, 0) << ReadWholeFile(dir + "/loadtest_failover.out.err");
+  const std::string json = ReadWholeFile(json_path);
+  EXPECT_EQ(NumberAt(json, "sessions_admitted"), 3.0);
+  EXPECT_EQ(NumberAt(json, "frames_lost"), 0.0);
+  EXPECT_EQ(NumberAt(json, "frames_unexpected"), 0.0);
+  EXPECT_EQ(NumberAt(json, "OK"), 3.0);
+  const std::optional<double> reconnects = NumberAt(json, "reconnects");
+  ASSERT_TRUE(reconnects.has_value());
+  EXPECT_GE(*reconnects, 3.0);                          // each session resumed at least once
+  EXPECT_EQ((*second)->server().active_sessions(), 0);  // closed there
+}
+
 TEST(LoadtestCommand, RefusesServersOffThisMachineAndUnboundedRuns) {
   const std::string dir = ::testing::TempDir();
   EXPECT_EQ(RunCli("loadtest --server 192.0.2.1:50051 --quiet", dir + "/loadtest_remote.out"), 2);
-  EXPECT_THAT(ReadAll(dir + "/loadtest_remote.out.err"), HasSubstr("this machine"));
+  EXPECT_THAT(ReadWholeFile(dir + "/loadtest_remote.out.err"), HasSubstr("this machine"));
   EXPECT_EQ(RunCli("loadtest --sessions 100000 --quiet", dir + "/loadtest_many.out"), 2);
   EXPECT_EQ(RunCli("loadtest --duration_s 1e9 --quiet", dir + "/loadtest_long.out"), 2);
 }

@@ -12,6 +12,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/server/test_server.h"
+#include "tests/testing/command_line.h"
 
 #ifndef MOCAP_CLI_BINARY
 #error "MOCAP_CLI_BINARY must name the mocap-refine executable"
@@ -21,21 +22,6 @@ namespace mocap::testing {
 namespace {
 
 using ::testing::HasSubstr;
-
-std::string ReadAll(const std::string& path) {
-  std::ifstream file(path, std::ios::binary);
-  std::ostringstream contents;
-  contents << file.rdbuf();
-  return contents.str();
-}
-
-// Runs the command line; its exit code, stdout and stderr in files under dir.
-int RunCli(const std::string& args, const std::string& out_path) {
-  const std::string command =
-      absl::StrCat(MOCAP_CLI_BINARY, " ", args, " >", out_path, " 2>", out_path, ".err");
-  const int status = std::system(command.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 TEST(StreamCommand, EqualRunsWriteByteIdenticalFilesAndReportTheErrors) {
   absl::StatusOr<std::unique_ptr<TestServer>> server = TestServer::Start({});
@@ -49,19 +35,19 @@ TEST(StreamCommand, EqualRunsWriteByteIdenticalFilesAndReportTheErrors) {
                      dir, "/stream_", run, ".csv", " --angles_output ", dir, "/stream_angles_", run,
                      ".csv --json ", dir, "/stream_", run, ".json");
     ASSERT_EQ(RunCli(args, dir + "/stream_" + run + ".out"), 0)
-        << ReadAll(dir + "/stream_" + run + ".out.err");
+        << ReadWholeFile(dir + "/stream_" + run + ".out.err");
   }
   for (const std::string file : {"stream_%s.csv", "stream_angles_%s.csv", "stream_%s.json"}) {
-    const std::string a = ReadAll(dir + "/" + absl::StrReplaceAll(file, {{"%s", "a"}}));
-    const std::string b = ReadAll(dir + "/" + absl::StrReplaceAll(file, {{"%s", "b"}}));
+    const std::string a = ReadWholeFile(dir + "/" + absl::StrReplaceAll(file, {{"%s", "a"}}));
+    const std::string b = ReadWholeFile(dir + "/" + absl::StrReplaceAll(file, {{"%s", "b"}}));
     EXPECT_FALSE(a.empty()) << file;
     EXPECT_EQ(a, b) << file;
   }
-  const std::string printed = ReadAll(dir + "/stream_a.out");
+  const std::string printed = ReadWholeFile(dir + "/stream_a.out");
   EXPECT_THAT(printed, HasSubstr("streamed 60 frames"));  // 2 s at 30 Hz
   EXPECT_THAT(printed, HasSubstr("latency"));
   EXPECT_THAT(printed, HasSubstr("against the truth"));
-  const std::string json = ReadAll(dir + "/stream_a.json");
+  const std::string json = ReadWholeFile(dir + "/stream_a.json");
   EXPECT_THAT(json, HasSubstr("\"results\": 60"));
   EXPECT_THAT(json, HasSubstr("\"refined\""));
 }
@@ -73,7 +59,7 @@ TEST(StreamCommand, ServerErrorsGetClearMessages) {
                    "synthetic:1 --quiet",
                    dir + "/stream_down.out"),
             1);
-  EXPECT_THAT(ReadAll(dir + "/stream_down.out.err"), HasSubstr("cannot connect"));
+  EXPECT_THAT(ReadWholeFile(dir + "/stream_down.out.err"), HasSubstr("cannot connect"));
   absl::StatusOr<std::unique_ptr<TestServer>> server = TestServer::Start({});
   ASSERT_TRUE(server.ok());
   // A method that cannot smooth, asked to: the server refuses the session.
@@ -81,7 +67,7 @@ TEST(StreamCommand, ServerErrorsGetClearMessages) {
                                 " --input synthetic:1 --method raw --lag_ms 100 --quiet"),
                    dir + "/stream_refused.out"),
             2);
-  EXPECT_THAT(ReadAll(dir + "/stream_refused.out.err"), HasSubstr("INVALID_ARGUMENT"));
+  EXPECT_THAT(ReadWholeFile(dir + "/stream_refused.out.err"), HasSubstr("INVALID_ARGUMENT"));
 }
 
 }  // namespace

@@ -43,3 +43,14 @@ target_compile_definitions(failover_process_test PRIVATE
   MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>"
   MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
 add_dependencies(failover_process_test mocap-refine-server mocap-refine)
+
+# Faults with a real server process: killed and stalled clients, deadlines,
+# a connection cut by a TCP proxy (tcp_proxy.h).
+mocap_test(fault_process_test
+  SOURCES fault_process_test.cc tcp_proxy.cc tcp_proxy.h
+  DEPS mocap_server_test_support
+  LABELS service)
+target_compile_definitions(fault_process_test PRIVATE
+  MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>"
+  MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
+add_dependencies(fault_process_test mocap-refine-server mocap-refine)

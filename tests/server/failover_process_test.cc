@@ -25,6 +25,7 @@
 #include "proto/wire/frame_conversion.h"
 #include "proto/wire/session_config.h"
 #include "tests/server/test_server.h"
+#include "tests/testing/command_line.h"
 
 #ifndef MOCAP_SERVER_BINARY
 #error "MOCAP_SERVER_BINARY must name the mocap-refine-server executable"
@@ -35,13 +36,6 @@
 
 namespace mocap::testing {
 namespace {
-
-std::string ReadAll(const std::string& path) {
-  std::ifstream file(path, std::ios::binary);
-  std::ostringstream contents;
-  contents << file.rdbuf();
-  return contents.str();
-}
 
 // A child process running `binary args...`, stdout and stderr to log_path.
 class Child {
@@ -87,7 +81,7 @@ class Child {
     Signal(SIGKILL);
     Wait(absl::Seconds(10));
   }
-  std::string log() const { return ReadAll(log_path_); }
+  std::string log() const { return ReadWholeFile(log_path_); }
 
  private:
   std::string log_path_;
@@ -179,9 +173,9 @@ TEST(FailoverProcess, InterruptedStreamWritesTheUninterruptedRunsFiles) {
   // machine's speed (a fast client may be between servers); at least one does.
   EXPECT_THAT(cli.log(), ::testing::HasSubstr("time(s) from checkpoints"));
   for (const std::string suffix : {".csv", "_angles.csv"}) {
-    const std::string expected = ReadAll(dir + "/failover_ref" + suffix);
+    const std::string expected = ReadWholeFile(dir + "/failover_ref" + suffix);
     ASSERT_FALSE(expected.empty());
-    EXPECT_TRUE(ReadAll(dir + "/failover_cut" + suffix) == expected) << suffix;
+    EXPECT_TRUE(ReadWholeFile(dir + "/failover_cut" + suffix) == expected) << suffix;
   }
 }
 

@@ -31,9 +31,12 @@ TEST(JsonLogger, OmitsAnEmptySessionAndWritesNonFiniteAsNull) {
 }
 
 TEST(JsonLogger, EscapesQuotesBackslashesAndControlCharacters) {
-  std::string out;
-  AppendJsonString("a\"b\\c\nd\te\x01", out);
-  EXPECT_EQ(out, "\"a\\\"b\\\\c\\nd\\te\\u0001\"");
+  // The escaping is io::AppendJsonString's (RFC 8259 §7, tested in
+  // json_string_test); here: field values go through it.
+  const std::string line = JsonLogger::Format("t", "info", "x", "", {{"m", "a\"b\\c\nd\te\x01"}});
+  EXPECT_EQ(
+      line,
+      "{\"time\":\"t\",\"level\":\"info\",\"event\":\"x\",\"m\":\"a\\\"b\\\\c\\nd\\te\\u0001\"}");
 }
 
 TEST(JsonLogger, WritesOneLinePerEventWithAUtcTimestamp) {

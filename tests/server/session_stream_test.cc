@@ -5,6 +5,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -118,6 +119,8 @@ class EchoHandler final : public SessionHandler {
     absl::Notification open_gate;     // lets it go on
     uint64_t gate_sequence = 0;       // 0: no gate
     uint64_t fail_sequence = 0;       // 0: never fails
+    bool cheap = false;               // what SessionHandler::cheap says
+    std::vector<std::thread::id> threads ABSL_GUARDED_BY(mutex);  // of each handled frame
     int handled_count() {
       absl::MutexLock lock(&mutex);
       return static_cast<int>(handled.size());
@@ -136,6 +139,7 @@ class EchoHandler final : public SessionHandler {
     {
       absl::MutexLock lock(&control_->mutex);
       control_->handled.push_back(sequence);
+      control_->threads.push_back(std::this_thread::get_id());
     }
     if (outcome != nullptr) *outcome = FrameOutcome::kRefined;
     if (sequence == control_->fail_sequence) {
@@ -153,6 +157,7 @@ class EchoHandler final : public SessionHandler {
     out.emplace_back().mutable_checkpoint()->set_last_sequence(last_);
   }
   const v1::SessionSummary& summary() const override { return summary_; }
+  bool cheap() const override { return control_->cheap; }
 
  private:
   Control* const control_;
@@ -167,8 +172,11 @@ v1::RefineRequest FrameRequest(uint64_t sequence) {
 }
 
 struct Fixture {
-  explicit Fixture(int inbox_capacity = 8, int outbox_capacity = 8) : pool(2) {
+  explicit Fixture(int inbox_capacity = 8, int outbox_capacity = 8, bool run_inline = false)
+      : pool(2) {
+    control.cheap = run_inline;
     SessionStream::Options options;
+    options.run_cheap_inline = run_inline;
     options.session_id = "test";
     options.inbox_capacity = inbox_capacity;
     options.outbox_capacity = outbox_capacity;
@@ -232,8 +240,12 @@ std::vector<uint64_t> Range(uint64_t first, uint64_t last) {
   return out;
 }
 
-TEST(SessionStream, HandlesMessagesInOrderAndFinishesOkAfterTheLastWrite) {
-  Fixture f;
+// The flow guarantees hold whether a session runs on the pool (false) or in
+// the reaction that read its frame (true: a cheap session).
+class SessionStreamOnPoolAndInline : public testing::TestWithParam<bool> {};
+
+TEST_P(SessionStreamOnPoolAndInline, HandlesMessagesInOrderAndFinishesOkAfterTheLastWrite) {
+  Fixture f(8, 8, GetParam());
   for (uint64_t sequence = 1; sequence <= 40; ++sequence) f.Deliver(sequence);
   f.CloseAndFinish();
   const std::vector<v1::RefineResponse> written = f.transport.written();
@@ -268,8 +280,8 @@ TEST(SessionStream, AFullInboxStopsReadingUntilTheWorkerCatchesUp) {
   EXPECT_EQ(f.transport.violations(), 0);
 }
 
-TEST(SessionStream, AFullOutboxPausesTheWorkerAndThenTheReads) {
-  Fixture f(/*inbox_capacity=*/3, /*outbox_capacity=*/2);
+TEST_P(SessionStreamOnPoolAndInline, AFullOutboxPausesTheWorkerAndThenTheReads) {
+  Fixture f(/*inbox_capacity=*/3, /*outbox_capacity=*/2, GetParam());
   // No write completes: the worker stops after 2 responses (outbox full), the
   // inbox fills with 3 more frames, and then reading stops.
   uint64_t delivered = 0;
@@ -293,8 +305,8 @@ TEST(SessionStream, AFullOutboxPausesTheWorkerAndThenTheReads) {
   EXPECT_EQ(f.transport.violations(), 0);
 }
 
-TEST(SessionStream, AnErrorIsSentAfterTheResultsBeforeIt) {
-  Fixture f;
+TEST_P(SessionStreamOnPoolAndInline, AnErrorIsSentAfterTheResultsBeforeIt) {
+  Fixture f(8, 8, GetParam());
   f.control.fail_sequence = 3;
   for (uint64_t sequence = 1; sequence <= 6; ++sequence) {
     if (!f.WaitUntil([](const FakeTransport::State& s) { return s.read_pending || s.finished; }) ||
@@ -311,8 +323,8 @@ TEST(SessionStream, AnErrorIsSentAfterTheResultsBeforeIt) {
   EXPECT_EQ(f.transport.violations(), 0);
 }
 
-TEST(SessionStream, CancelWithAWriteInFlightFinishesWhenTheWriteReturns) {
-  Fixture f;
+TEST_P(SessionStreamOnPoolAndInline, CancelWithAWriteInFlightFinishesWhenTheWriteReturns) {
+  Fixture f(8, 8, GetParam());
   f.Deliver(1);
   ASSERT_TRUE(f.WaitUntil([](const FakeTransport::State& s) { return s.write_pending; },
                           /*complete_writes=*/false));
@@ -326,8 +338,8 @@ TEST(SessionStream, CancelWithAWriteInFlightFinishesWhenTheWriteReturns) {
   EXPECT_EQ(f.finish_hooks.load(), 1);
 }
 
-TEST(SessionStream, DrainSendsAFinalCheckpointThenUnavailable) {
-  Fixture f;
+TEST_P(SessionStreamOnPoolAndInline, DrainSendsAFinalCheckpointThenUnavailable) {
+  Fixture f(8, 8, GetParam());
   f.Deliver(1);
   f.Deliver(2);
   ASSERT_TRUE(f.WaitUntil([&f](const FakeTransport::State& s) {
@@ -340,6 +352,52 @@ TEST(SessionStream, DrainSendsAFinalCheckpointThenUnavailable) {
   ASSERT_TRUE(written.back().has_checkpoint());
   EXPECT_EQ(written.back().checkpoint().last_sequence(), 2u);
   EXPECT_EQ(f.transport.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(f.transport.violations(), 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(RunPlaces, SessionStreamOnPoolAndInline, testing::Bool(),
+                         [](const testing::TestParamInfo<bool>& info) {
+                           return info.param ? "Inline" : "Pool";
+                         });
+
+// Delivers frames 1..count one at a time, each after the previous result was
+// written, and returns the thread that handled each.
+std::vector<std::thread::id> HandleOneByOne(Fixture& f, int count) {
+  for (int k = 1; k <= count; ++k) {
+    f.Deliver(static_cast<uint64_t>(k));
+    EXPECT_TRUE(f.WaitUntil(
+        [k](const FakeTransport::State& s) { return s.writes_started == k && !s.write_pending; }));
+  }
+  f.CloseAndFinish();
+  absl::MutexLock lock(&f.control.mutex);
+  return f.control.threads;
+}
+
+TEST(SessionStream, ACheapSessionRunsOnTheThreadThatReadItsFrame) {
+  Fixture f(8, 8, /*run_inline=*/true);
+  const std::vector<std::thread::id> threads = HandleOneByOne(f, 10);
+  ASSERT_EQ(threads.size(), 10u);
+  // Frame 1 runs on the pool: whether a session is cheap is known only after
+  // its first message. Frame 2 may still find that run going. From frame 3
+  // on, each frame arrives with the stream idle and runs inside OnReadDone,
+  // i.e. on this thread (the fake's read completion).
+  EXPECT_NE(threads[0], std::this_thread::get_id());
+  for (size_t k = 2; k < threads.size(); ++k) {
+    EXPECT_EQ(threads[k], std::this_thread::get_id()) << "frame " << k + 1;
+  }
+  EXPECT_EQ(ResultSequences(f.transport.written()), Range(1, 10));
+  EXPECT_EQ(f.transport.violations(), 0);
+}
+
+TEST(SessionStream, AnExpensiveSessionAlwaysRunsOnThePool) {
+  Fixture f(8, 8, /*run_inline=*/true);
+  f.control.cheap = false;  // e.g. a DE method: milliseconds per frame
+  const std::vector<std::thread::id> threads = HandleOneByOne(f, 10);
+  ASSERT_EQ(threads.size(), 10u);
+  for (size_t k = 0; k < threads.size(); ++k) {
+    EXPECT_NE(threads[k], std::this_thread::get_id()) << "frame " << k + 1;
+  }
+  EXPECT_EQ(ResultSequences(f.transport.written()), Range(1, 10));
   EXPECT_EQ(f.transport.violations(), 0);
 }
 

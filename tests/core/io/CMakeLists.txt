@@ -4,6 +4,7 @@ mocap_test(io_test
     bvh_reader_test.cc
     csv_test.cc
     fixed_format_test.cc
+    json_string_test.cc
     kinect_tsv_reader_test.cc
     median_rate_test.cc
     mot_writer_test.cc

@@ -11,6 +11,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/core/io/temp_file.h"
+#include "tests/testing/command_line.h"
 #include "tests/testing/eigen_matchers.h"
 #include "tests/testing/shared_data.h"
 
@@ -19,15 +20,9 @@ namespace {
 
 using ::mocap::testing::IsOk;
 using ::mocap::testing::MatricesNear;
+using ::mocap::testing::ReadWholeFile;
 using ::mocap::testing::StatusIs;
 using ::testing::HasSubstr;
-
-std::string ReadAll(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
 
 // Two joints A -> B, two frames, values with at most 6 decimals.
 motion::Recording TwoJointTake() {
@@ -77,7 +72,7 @@ TEST(Csv, RoundTripIsExactAndTheSecondWriteByteIdentical) {
   EXPECT_DOUBLE_EQ(again->nominal_rate_hz, 50.0);
   const std::string second_path = TempPath("pair_again.csv");
   ASSERT_THAT(WriteCsv(second_path, *again), IsOk());
-  EXPECT_EQ(ReadAll(second_path), ReadAll(path));
+  EXPECT_EQ(ReadWholeFile(second_path), ReadWholeFile(path));
 }
 
 TEST(Csv, RoundTripsCmuMotionAndInfersCmu21) {
@@ -99,7 +94,7 @@ TEST(Csv, RoundTripsCmuMotionAndInfersCmu21) {
   // 120 Hz times in µs alternate 8333 and 8334 µs apart; the median is 8333 µs.
   EXPECT_NEAR(again->nominal_rate_hz, 1e6 / 8333.0, 1e-9);
   ASSERT_THAT(WriteCsv(TempPath("walk_again.csv"), *again), IsOk());
-  EXPECT_EQ(ReadAll(TempPath("walk_again.csv")), ReadAll(path));
+  EXPECT_EQ(ReadWholeFile(TempPath("walk_again.csv")), ReadWholeFile(path));
 }
 
 TEST(Csv, ReadsColumnsInAnyOrderWithoutConfidence) {
@@ -204,7 +199,7 @@ TEST(WriteTable, WritesTimeThenColumns) {
       WriteTable(path, {"left_knee_flexion", "right_knee_flexion"}, {0.0, 0.008333}, degrees),
       IsOk());
   // "%.6f" rounds 4e-7 to 0.000000; an undefined angle is "nan".
-  EXPECT_EQ(ReadAll(path),
+  EXPECT_EQ(ReadWholeFile(path),
             "time_s,left_knee_flexion,right_knee_flexion\n"
             "0.000000,12.500000,-3.000000\n"
             "0.008333,0.000000,nan\n");

@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <random>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "Eigen/Cholesky"
@@ -86,8 +89,12 @@ TEST(DifferentialEvolution, FindsTheRosenbrockMinimumInTwoToTenDimensions) {
 }
 
 TEST(DifferentialEvolution, IsDeterministicForASeed) {
-  auto run = [](uint64_t seed) {
-    DifferentialEvolution de = MakeDe(4, Options{});
+  // Ten generations: long enough to exercise every draw, short enough that
+  // two seeds have not yet converged to the same optimum.
+  Options options;
+  options.max_generations = 10;
+  auto run = [&options](uint64_t seed) {
+    DifferentialEvolution de = MakeDe(4, options);
     std::mt19937_64 rng(seed);
     de.InitialiseUniform(Eigen::VectorXd::Constant(4, -2.0), Eigen::VectorXd::Constant(4, 2.0),
                          rng);
@@ -101,6 +108,131 @@ TEST(DifferentialEvolution, IsDeterministicForASeed) {
   EXPECT_EQ(again.summary().best_objective, first.summary().best_objective);
   EXPECT_EQ(again.summary().generations, first.summary().generations);
   EXPECT_FALSE(MatricesNear(other.population(), first.population(), 1e-3));
+}
+
+// Every trial of `generations` generations of a population that never
+// changes (each trial costs 1 > 0, the members' cost), with its target: the
+// objective is called for targets 0..NP−1 in order within a generation.
+struct Trials {
+  Eigen::MatrixXd population;
+  std::vector<Eigen::VectorXd> trials;
+  std::vector<int> targets;
+};
+Trials RecordTrials(int dimension, const Options& options, int generations, uint64_t seed) {
+  Options fixed = options;
+  fixed.max_generations = generations;
+  fixed.stall_generations = 0;
+  DifferentialEvolution de = MakeDe(dimension, fixed);
+  std::mt19937_64 rng(seed);
+  de.InitialiseUniform(Eigen::VectorXd::Constant(dimension, -1.0),
+                       Eigen::VectorXd::Constant(dimension, 1.0), rng);
+  Trials out;
+  out.population = de.population();
+  const int np = de.population_size();
+  int calls = 0;
+  de.Run(
+      [&](const Eigen::Ref<const Eigen::VectorXd>& x) {
+        if (calls++ < np) return 0.0;  // the initial evaluation
+        out.trials.push_back(x);
+        out.targets.push_back((calls - np - 1) % np);
+        return 1.0;
+      },
+      rng);
+  return out;
+}
+
+TEST(DifferentialEvolution, CrossoverTakesEachComponentIndependentlyWithProbabilityCr) {
+  // Binomial crossover: u_j = v_j when U_j < CR or j = j_rand, so a component
+  // is the parent's with probability (1 − CR)(1 − 1/D), two components both
+  // with (1 − CR)²(1 − 2/D), and the number of parent components has mean
+  // (1 − CR)(D − 1) and variance (1 − CR)·CR·(D − 1) (Binomial(D − 1, 1 − CR)
+  // given j_rand). Checked within 5 standard errors of the sample estimates,
+  // for D = 10 and, across two 64-component blocks, D = 70, with CR = 0.9 and
+  // CR = 0.3 (the draw takes the smaller side of each block).
+  for (const auto& [dimension, cr] : {std::pair<int, double>{10, 0.9}, {70, 0.9}, {70, 0.3}}) {
+    Options options;
+    options.population_size = 8;
+    options.crossover_rate = cr;
+    const int generations = 2000;
+    const Trials t = RecordTrials(dimension, options, generations, 99);
+    const double n = static_cast<double>(t.trials.size());
+    ASSERT_EQ(t.trials.size(), static_cast<size_t>(8 * generations));
+    Eigen::VectorXd parent_share = Eigen::VectorXd::Zero(dimension);
+    double both_01 = 0.0, count_sum = 0.0, count_sq = 0.0;
+    for (size_t s = 0; s < t.trials.size(); ++s) {
+      const auto from_parent =
+          (t.trials[s].array() == t.population.col(t.targets[s]).array()).cast<double>();
+      parent_share += from_parent.matrix();
+      both_01 += from_parent[0] * from_parent[dimension - 1];
+      const double count = from_parent.sum();
+      count_sum += count;
+      count_sq += count * count;
+    }
+    const double q = 1.0 - cr;
+    const double d = dimension;
+    const double p1 = q * (1.0 - 1.0 / d);
+    const double p2 = q * q * (1.0 - 2.0 / d);
+    for (int j = 0; j < dimension; ++j) {
+      EXPECT_NEAR(parent_share[j] / n, p1, 5 * std::sqrt(p1 * (1 - p1) / n)) << "j = " << j;
+    }
+    EXPECT_NEAR(both_01 / n, p2, 5 * std::sqrt(p2 * (1 - p2) / n)) << "D = " << dimension;
+    const double mean = count_sum / n;
+    const double variance = count_sq / n - mean * mean;
+    const double expected_variance = q * cr * (d - 1);
+    EXPECT_NEAR(mean, q * (d - 1), 5 * std::sqrt(expected_variance / n)) << "D = " << dimension;
+    // The sample variance's standard error, for a binomial, is below
+    // √(2/n)·σ² + √(μ4/n); 10 % of σ² is far beyond 5 of them at n = 16000.
+    EXPECT_NEAR(variance, expected_variance, 0.1 * expected_variance) << "D = " << dimension;
+  }
+}
+
+TEST(DifferentialEvolution, MutationIndicesAreUniformOverDistinctTriplesOtherThanTheTarget) {
+  // D = 1: the one component is j_rand, always the mutant v = x_r1 + F (x_r2 −
+  // x_r3). Members at distinct powers of 4 make v identify (r1, r2, r3): each
+  // target's (NP − 1)(NP − 2)(NP − 3) = 60 ordered triples of distinct
+  // indices ≠ i must appear equally often (a χ² test with 59 degrees of
+  // freedom per target; 100 is beyond its 99.9 % point, 98.3).
+  constexpr int kMembers = 6;
+  Options options;
+  options.population_size = kMembers;
+  options.scale_factor = 0.5;
+  options.max_generations = 6000;
+  options.stall_generations = 0;
+  DifferentialEvolution de = MakeDe(1, options);
+  for (int n = 0; n < kMembers; ++n) de.mutable_population()(0, n) = std::pow(4.0, n);
+  std::map<std::tuple<int, int, int, int>, int> counts;
+  int calls = 0;
+  std::mt19937_64 rng(5);
+  bool decoded_all = true;
+  de.Run(
+      [&](const Eigen::Ref<const Eigen::VectorXd>& x) {
+        if (calls++ < kMembers) return 0.0;
+        const int target = (calls - kMembers - 1) % kMembers;
+        bool found = false;
+        for (int r1 = 0; r1 < kMembers && !found; ++r1) {
+          for (int r2 = 0; r2 < kMembers && !found; ++r2) {
+            for (int r3 = 0; r3 < kMembers && !found; ++r3) {
+              if (std::pow(4.0, r1) + 0.5 * (std::pow(4.0, r2) - std::pow(4.0, r3)) == x[0]) {
+                ++counts[{target, r1, r2, r3}];
+                found = r2 != r3;
+              }
+            }
+          }
+        }
+        decoded_all = decoded_all && found;
+        return 1.0;
+      },
+      rng);
+  ASSERT_TRUE(decoded_all);
+  ASSERT_EQ(counts.size(), static_cast<size_t>(kMembers * 60));
+  std::vector<double> chi2(kMembers, 0.0);
+  const double expected = 6000.0 / 60.0;
+  for (const auto& [key, count] : counts) {
+    const auto [target, r1, r2, r3] = key;
+    EXPECT_TRUE(r1 != target && r2 != target && r3 != target && r1 != r2 && r1 != r3 && r2 != r3);
+    chi2[target] += (count - expected) * (count - expected) / expected;
+  }
+  for (int target = 0; target < kMembers; ++target) EXPECT_LT(chi2[target], 100.0) << target;
 }
 
 TEST(DifferentialEvolution, StopsWhenTheBestStallsForTheWindow) {
