@@ -24,6 +24,7 @@ const std::vector<std::string>& Params::Keys() {
                                                                 "max_generations",
                                                                 "stall_generations",
                                                                 "stall_tolerance",
+                                                                "de_data_weight_m",
                                                                 "scale_factor",
                                                                 "crossover_rate",
                                                                 "min_cutoff_hz",
@@ -64,6 +65,8 @@ absl::Status ApplyParam(const std::string& key, double value, pipeline::Options&
     options.evolution.stall_generations = static_cast<int>(std::lround(value));
   } else if (key == "stall_tolerance") {
     options.evolution.stall_tolerance = value;
+  } else if (key == "de_data_weight_m") {
+    options.objective.data_weight_m = value;
   } else if (key == "scale_factor") {
     options.evolution.scale_factor = value;
   } else if (key == "crossover_rate") {

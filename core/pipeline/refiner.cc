@@ -117,8 +117,8 @@ absl::Status Options::Validate(const skeleton::Skeleton& skeleton) const {
     return absl::InvalidArgumentError("uniform_box_sigmas must be > 0");
   }
   for (const absl::Status& status :
-       {filter.Validate(), bone_estimator.Validate(), evolution.Validate(), projection.Validate(),
-        angles.Validate(), one_euro.Validate()}) {
+       {filter.Validate(), bone_estimator.Validate(), evolution.Validate(), objective.Validate(),
+        projection.Validate(), angles.Validate(), one_euro.Validate()}) {
     if (!status.ok()) return status;
   }
   return absl::OkStatus();
@@ -186,7 +186,7 @@ absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options opt
     if (!evolution.ok()) return evolution.status();
     state->evolution = *std::move(evolution);
     absl::StatusOr<optimise::BoneObjective> objective =
-        optimise::BoneObjective::Create(skeleton, optimise::BoneObjective::Options{});
+        optimise::BoneObjective::Create(skeleton, options.objective);
     if (!objective.ok()) return objective.status();
     state->objective = *std::move(objective);
     state->previous_best = Eigen::VectorXd::Zero(3 * J);
@@ -225,6 +225,10 @@ void Refiner::State::RunEvolution(const motion::Frame& frame, FrameReport& repor
   const Eigen::VectorXd& reference = ReferenceLengths();
   if (!reference.array().isFinite().any() || !estimate_m.array().isFinite().all()) return;
   if (!objective->SetReferenceLengths(reference).ok()) return;
+  // S' (§3.1): the data term pulls the pose towards the filter's χ_j, weighted by P_j⁻¹.
+  if (options.objective.data_weight_m > 0.0 &&
+      !objective->SetDataTerm(estimate_m, covariances_m2).ok())
+    return;
   Eigen::Map<const Eigen::VectorXd> anchor(estimate_m.data(), 3 * J);
 
   switch (options.method) {

@@ -31,6 +31,7 @@
 #include "core/filters/one_euro_filter.h"
 #include "core/motion/motion.h"
 #include "core/optimise/bone_length_estimator.h"
+#include "core/optimise/bone_objective.h"
 #include "core/optimise/bone_projection.h"
 #include "core/optimise/differential_evolution.h"
 #include "core/skeleton/skeleton.h"
@@ -104,6 +105,10 @@ struct Options {
   // TKF_U-DE before the band exists (first N frames): half-width of the box
   // in position standard deviations around χ_j.
   double uniform_box_sigmas = 3.0;
+  // The DE rows' objective: the paper's S (eq. 23) with data_weight_m = 0, or
+  // S' of algorithms.md §3.1 with its data term anchored at the filter's χ_j
+  // and P_j when data_weight_m > 0 (beyond the paper; --params de_data_weight_m).
+  optimise::BoneObjective::Options objective;
   // Our methods: after the projection, the projected position is fed back into
   // the filter state (the next prediction starts from it).
   bool projection_feedback = true;

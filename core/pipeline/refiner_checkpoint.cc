@@ -239,6 +239,7 @@ void BindOptions(const Options& o, Writer& w) {
   w.F64(o.plus_de_min_weight);
   w.F64(o.plus_de_max_weight);
   w.F64(o.uniform_box_sigmas);
+  w.F64(o.objective.data_weight_m);
   w.Bool(o.projection_feedback);
   w.Bool(o.debias_bone_lengths);
   w.F64(o.bone_debias_fraction);

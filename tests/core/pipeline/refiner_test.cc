@@ -282,6 +282,28 @@ TEST(Refiner, EveryMethodReducesTheErrorOfTheRawInput) {
   }
 }
 
+// S' (algorithms.md §3.1): with a data term anchored at the filter's χ_j the
+// DE result stays nearer the truth than with the paper's S, whose optimum is
+// any pose with the right lengths; both keep the given lengths about as well.
+TEST(Refiner, TheDataTermOfSPrimeLowersThePositionErrorOfTheDeRows) {
+  Take take = MakeTake("cmu21", 12);
+  Options paper = OptionsFor("tkf_g-de_ref", take.noisy);
+  const Eigen::VectorXd truth =
+      motion::BoneLengths(take.clean.skeleton, take.clean.frames[0].positions_m);
+  paper.reference_bone_lengths_m.assign(truth.data(), truth.data() + truth.size());
+  Options with_data = paper;
+  with_data.objective.data_weight_m = 0.01;
+  absl::StatusOr<std::vector<RefinedFrame>> s = RefineRecording(take.noisy, paper);
+  absl::StatusOr<std::vector<RefinedFrame>> s_prime = RefineRecording(take.noisy, with_data);
+  ASSERT_THAT(s, IsOk());
+  ASSERT_THAT(s_prime, IsOk());
+  EXPECT_LT(Rmse(*s_prime, take.clean), Rmse(*s, take.clean));
+  EXPECT_LT(BoneRmse(*s_prime, take.clean), 2.0 * BoneRmse(*s, take.clean));
+  with_data.objective.data_weight_m = -1.0;
+  EXPECT_THAT(with_data.Validate(take.noisy.skeleton),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("data_weight_m")));
+}
+
 TEST(Options, ValidationNamesTheProblem) {
   const skeleton::Skeleton cmu21 = *skeleton::BuiltIn("cmu21");
   Options options = DefaultOptions(*ParseMethodName("tkf_g-de_tkf"));
