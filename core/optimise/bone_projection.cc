@@ -79,17 +79,21 @@ BoneProjection::BoneProjection(const skeleton::Skeleton& skeleton, const Options
   multiplier_ = Eigen::VectorXd::Zero(bones);
   new_multiplier_ = Eigen::VectorXd::Zero(bones);
   hessian_ = Eigen::MatrixXd::Identity(n, n);
-  hessian_ldlt_ = Eigen::LDLT<Eigen::MatrixXd>(n);
+  // Factorised once here (of the identity) so that each LDLT owns its storage
+  // and a defined state: a sized but never computed Eigen LDLT leaves its
+  // ComputationInfo uninitialised, and copying the projection (a session
+  // checkpoint, a copied Refiner) would read it (UBSan: invalid enum load).
+  hessian_ldlt_.compute(hessian_);
   jacobian_ = Eigen::MatrixXd::Zero(bones, n);
   solved_jacobian_ = Eigen::MatrixXd::Zero(n, bones);
   schur_ = Eigen::MatrixXd::Identity(bones, bones);
-  schur_ldlt_ = Eigen::LDLT<Eigen::MatrixXd>(bones);
+  schur_ldlt_.compute(schur_);
   gradient_ = Eigen::VectorXd::Zero(n);
   solved_gradient_ = Eigen::VectorXd::Zero(n);
   step_ = Eigen::VectorXd::Zero(n);
   rhs_ = Eigen::VectorXd::Zero(bones);
   system_ = Eigen::MatrixXd::Identity(bones, bones);
-  system_ldlt_ = Eigen::LDLT<Eigen::MatrixXd>(bones);
+  system_ldlt_.compute(system_);
   correction_multiplier_ = Eigen::VectorXd::Zero(bones);
   if (options_.compute_constrained_covariance) {
     gain_rows_ = Eigen::MatrixXd::Zero(bones, n);

@@ -51,6 +51,16 @@
 namespace mocap::testing {
 namespace {
 
+// Under AddressSanitizer freed memory sits in a quarantine (up to 256 MB) and
+// every allocation carries redzones, so the server's RSS says nothing about
+// what it holds: the memory bounds below are checked in the plain builds only
+// (the fd counts and the metrics stay checked everywhere).
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kRssIsMeaningful = false;
+#else
+constexpr bool kRssIsMeaningful = true;
+#endif
+
 using Stream = grpc::ClientReaderWriter<v1::RefineRequest, v1::RefineResponse>;
 
 std::string ReadFile(const std::string& path) {
@@ -301,7 +311,9 @@ TEST(FaultProcess, ClientsKilledMidStreamLeaveNoSessionAndNoLeak) {
   // RSS: a coarse bound (16 MB over 5 more sessions, far above allocator
   // noise); a leaked session of tens of kB would not reach it, the fd count
   // and the active-sessions gauge are the sharp checks.
-  EXPECT_LT(rss_after_last_kb, rss_after_first_kb + 16 * 1024);
+  if (kRssIsMeaningful) {
+    EXPECT_LT(rss_after_last_kb, rss_after_first_kb + 16 * 1024);
+  }
   // The server still serves, and the metric counted every killed session.
   EXPECT_GE(server.Metric("mocap_sessions_total").value_or(0), kRounds);
   auto stub = v1::Refiner::NewStub(server.Channel());
@@ -371,7 +383,9 @@ TEST(FaultProcess, AClientThatStopsReadingIsBoundedAndOthersAreUnaffected) {
   EXPECT_LT(written_when_blocked, kMaxFrames);
   // The server holds at most 16 + 16 messages of this session plus what the
   // HTTP/2 windows let through; 64 MB would be 10 000s of frames.
-  EXPECT_LT(rss_stalled_kb, rss_before_kb + 64 * 1024);
+  if (kRssIsMeaningful) {
+    EXPECT_LT(rss_stalled_kb, rss_before_kb + 64 * 1024);
+  }
 
   // Another session meanwhile: every result, bit-identical to the refiner's.
   const std::vector<v1::Frame> frames = WalkFrames("cmu21", 1.0, 30.0, 12);
