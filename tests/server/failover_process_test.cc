@@ -220,6 +220,13 @@ TEST(FailoverProcess, DrainWithFiftyOpenSessionsResumesThemAllElsewhere) {
     for (size_t k = 0; k < half; ++k) ASSERT_TRUE(run->session->Send(frames[k]).ok());
   }
   a.process().Signal(SIGTERM);
+  // The rest is sent once A has begun its drain (it has taken every open
+  // stream then): a session that sent everything and closed before the
+  // signal was handled would finish on A and never resume (bounded wait).
+  const absl::Time give_up = absl::Now() + absl::Seconds(10);
+  while (a.process().log().find("\"drain_started\"") == std::string::npos && absl::Now() < give_up)
+    absl::SleepFor(absl::Milliseconds(5));
+  ASSERT_NE(a.process().log().find("\"drain_started\""), std::string::npos) << a.process().log();
   for (auto& run : runs) {
     for (size_t k = half; k < frames.size(); ++k) {
       const absl::Status sent = run->session->Send(frames[k]);
