@@ -52,6 +52,7 @@
 #include "client/lib/callback_session.h"
 #include "client/lib/refiner_client.h"
 #include "client/lib/resuming_session.h"
+#include "core/io/text_file.h"
 #include "core/skeleton/builtin.h"
 #include "proto/wire/session_config.h"
 
@@ -800,12 +801,9 @@ int RunLoadtest(int argc, char** argv) {
   }
   json.EndObject();
   if (flags.Has("json")) {
-    std::ofstream file(*flags.Get("json"));
-    file << json.Take() << "\n";
-    if (!file) {
-      return Fail(
-          absl::InternalError(absl::StrCat("--json: cannot write '", *flags.Get("json"), "'")));
-    }
+    if (absl::Status written = io::WriteTextFile(*flags.Get("json"), json.Take() + "\n");
+        !written.ok())
+      return Fail(written);
   }
   return 0;
 }

@@ -37,6 +37,7 @@
 #include "core/angles/joint_angles.h"
 #include "core/io/csv.h"
 #include "core/io/mot_writer.h"
+#include "core/io/text_file.h"
 #include "core/io/trc_writer.h"
 #include "core/metrics/angle_errors.h"
 #include "core/metrics/bone_length_errors.h"
@@ -392,12 +393,9 @@ int RunStream(int argc, char** argv) {
       ErrorsJson(json, *refined_errors);
     }
     json.EndObject();
-    std::ofstream file(*flags.Get("json"));
-    file << json.Take() << "\n";
-    if (!file) {
-      return Fail(
-          absl::InternalError(absl::StrCat("--json: cannot write '", *flags.Get("json"), "'")));
-    }
+    if (absl::Status written = io::WriteTextFile(*flags.Get("json"), json.Take() + "\n");
+        !written.ok())
+      return Fail(written);
   }
   return 0;
 }
