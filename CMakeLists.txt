@@ -19,6 +19,7 @@ endif()
 option(MOCAP_WERROR "Treat compiler warnings as errors" OFF)
 option(MOCAP_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(MOCAP_BUILD_SERVICE "Build the gRPC server and client (needs gRPC, Protobuf)" ON)
+option(MOCAP_BUILD_BENCHMARKS "Build the Google Benchmark programs of bench/" ON)
 
 find_program(MOCAP_CCACHE ccache)
 if(MOCAP_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
@@ -49,4 +50,6 @@ if(MOCAP_BUILD_TESTS)
 endif()
 
 # Google Benchmark programs (docs/benchmarks.md); not tests.
-add_subdirectory(bench)
+if(MOCAP_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -5,6 +5,7 @@
 
 #include "Eigen/Cholesky"
 #include "absl/strings/str_cat.h"
+#include "core/optimise/simd_kernels.h"
 
 namespace mocap::optimise {
 
@@ -34,7 +35,11 @@ BoneObjective::BoneObjective(const skeleton::Skeleton& skeleton, const Options& 
     parent_.push_back(bone.parent);
     child_.push_back(bone.child);
   }
-  terms_.resize(parent_.size());  // sized once: SetReferenceLengths never allocates
+  // Sized once (SetReferenceLengths never allocates), padded to whole groups of 8.
+  const size_t padded = (parent_.size() + 7) / 8 * 8;
+  term_parent_offset_.assign(padded, 0);
+  term_child_offset_.assign(padded, 0);
+  term_reference_m_.assign(padded, 0.0);
 }
 
 absl::Status BoneObjective::SetReferenceLengths(
@@ -52,8 +57,16 @@ absl::Status BoneObjective::SetReferenceLengths(
   reference_m_ = lengths_m;
   term_count_ = 0;
   for (int m = 0; m < bone_count(); ++m) {
-    if (!std::isnan(lengths_m[m]))
-      terms_[term_count_++] = {3 * parent_[m], 3 * child_[m], lengths_m[m]};
+    if (std::isnan(lengths_m[m])) continue;
+    term_parent_offset_[term_count_] = 3 * parent_[m];
+    term_child_offset_[term_count_] = 3 * child_[m];
+    term_reference_m_[term_count_] = lengths_m[m];
+    ++term_count_;
+  }
+  for (size_t t = term_count_; t < term_reference_m_.size(); ++t) {  // zero terms add 0
+    term_parent_offset_[t] = 0;
+    term_child_offset_[t] = 0;
+    term_reference_m_[t] = 0.0;
   }
   return absl::OkStatus();
 }
@@ -86,41 +99,12 @@ void BoneObjective::ClearDataTerm() {
   data_joint_count_ = 0;
 }
 
-namespace {
-
-// ‖x_a − x_b‖² of a term, the candidate's coordinates at x.
-inline double SquaredLength(const double* x, int a3, int b3) {
-  const double dx = x[a3] - x[b3];
-  const double dy = x[a3 + 1] - x[b3 + 1];
-  const double dz = x[a3 + 2] - x[b3 + 2];
-  return dx * dx + dy * dy + dz * dz;
-}
-
-}  // namespace
-
 double BoneObjective::BoneDeviation(const Eigen::Ref<const Eigen::VectorXd>& candidate) const {
-  // The hot loop of DE: only the constrained bones (terms_), two square roots
-  // at a time (one SIMD instruction), summed in bone order.
-  const double* x = candidate.data();
-  const Term* term = terms_.data();
-  const int count = term_count_;
-  double sum_m = 0.0;
-  int m = 0;
-  for (; m + 1 < count; m += 2) {
-    const Term& first = term[m];
-    const Term& second = term[m + 1];
-    const Eigen::Array2d length =  // (19) L_m = ‖x_a − x_b‖
-        Eigen::Array2d(SquaredLength(x, first.parent_offset, first.child_offset),
-                       SquaredLength(x, second.parent_offset, second.child_offset))
-            .sqrt();
-    sum_m += std::abs(length[0] - first.reference_m);  // (23)
-    sum_m += std::abs(length[1] - second.reference_m);
-  }
-  if (m < count) {
-    sum_m += std::abs(std::sqrt(SquaredLength(x, term[m].parent_offset, term[m].child_offset)) -
-                      term[m].reference_m);
-  }
-  return sum_m;
+  // The hot loop of DE, over the constrained bones only (simd_kernels.h: the
+  // same bits with or without AVX-512).
+  static const internal::BoneDeviationFunction deviation = internal::BestBoneDeviation();
+  return deviation(candidate.data(), {term_parent_offset_.data(), term_child_offset_.data(),
+                                      term_reference_m_.data(), term_count_});
 }
 
 double BoneObjective::DataTerm(const Eigen::Ref<const Eigen::VectorXd>& candidate) const {

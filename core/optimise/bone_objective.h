@@ -24,6 +24,7 @@
 #ifndef MOCAP_CORE_OPTIMISE_BONE_OBJECTIVE_H_
 #define MOCAP_CORE_OPTIMISE_BONE_OBJECTIVE_H_
 
+#include <cstdint>
 #include <vector>
 
 #include "Eigen/Core"
@@ -83,21 +84,19 @@ class BoneObjective final {
  private:
   BoneObjective(const skeleton::Skeleton& skeleton, const Options& options);
 
-  // One constrained bone of S, as the evaluation reads it: the offsets of its
-  // joints' x coordinates in the candidate and L̄_m.
-  struct Term {
-    int parent_offset = 0;  // 3a
-    int child_offset = 0;   // 3b
-    double reference_m = 0.0;
-  };
-
   Options options_;
   int joint_count_ = 0;
-  std::vector<int> parent_;                 // per bone: joint a
-  std::vector<int> child_;                  // per bone: joint b
-  Eigen::VectorXd reference_m_;             // per bone: L̄_m, NaN = left out
-  std::vector<Term> terms_;                 // bone_count(); the first term_count_ are used
-  int term_count_ = 0;                      // bones with a finite L̄_m, in bone order
+  std::vector<int> parent_;      // per bone: joint a
+  std::vector<int> child_;       // per bone: joint b
+  Eigen::VectorXd reference_m_;  // per bone: L̄_m, NaN = left out
+  // The bones with a finite L̄_m, in bone order, as the evaluation reads them
+  // (internal::BoneTerms): the offsets 3a, 3b of their joints' x coordinates
+  // and L̄_m. Sized once to bone_count() rounded up to 8 and zero past
+  // term_count_, so SetReferenceLengths never allocates.
+  std::vector<int32_t> term_parent_offset_;
+  std::vector<int32_t> term_child_offset_;
+  std::vector<double> term_reference_m_;
+  int term_count_ = 0;
   motion::Positions anchor_m_;              // χ, 3×J
   std::vector<Eigen::Matrix3d> precision_;  // P_j⁻¹ per joint
   std::vector<char> in_data_term_;          // per joint: 1 when χ_j, P_j⁻¹ are usable

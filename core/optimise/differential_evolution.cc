@@ -7,13 +7,10 @@
 #include <limits>
 #include <utility>  // std::swap
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
-
 #include "Eigen/Cholesky"
 #include "Eigen/Eigenvalues"
 #include "absl/strings/str_cat.h"
+#include "core/optimise/simd_kernels.h"
 
 namespace mocap::optimise {
 namespace {
@@ -22,13 +19,45 @@ constexpr double kInfinity = std::numeric_limits<double>::infinity();
 
 // Draws are written out here rather than taken from <random>'s distributions,
 // whose sequences differ between standard libraries: with these, a seed gives
-// the same run everywhere. The engine is the caller's std::mt19937_64; one of
-// its outputs costs more than everything done with it (and a branch that
-// mispredicts half the time), so the loop spends as few outputs as the
-// distributions allow: 32-bit halves where 32 bits suffice, several indices
-// from one output, and the crossover of a whole trial from a few outputs.
+// the same run everywhere. Initialisation draws from the caller's
+// std::mt19937_64; Run seeds its own xoshiro256++ from four of its outputs
+// (RunEngine) and takes every draw of the generations from that. Even so an
+// engine output costs more than most of what is done with it, so the loop
+// spends as few outputs as the distributions allow: 32-bit halves where 32
+// bits suffice, several indices from one output, and the crossover of a whole
+// trial from a few outputs.
 
 __extension__ using Uint128 = unsigned __int128;  // GCC and Clang; __extension__ for -Wpedantic
+
+// xoshiro256++ (Blackman and Vigna, "Scrambled linear pseudorandom number
+// generators", 2021): 256 bits of state, period 2^256 − 1, a few integer
+// operations per 64-bit output where std::mt19937_64 regenerates a 312-word
+// table (that regeneration was a seventh of a DE run). Seeded from the
+// caller's engine, so the caller's seed still fixes the run.
+class RunEngine {
+ public:
+  explicit RunEngine(std::mt19937_64& seed) {
+    for (uint64_t& word : state_) word = seed();
+    if ((state_[0] | state_[1] | state_[2] | state_[3]) == 0) state_[0] = 1;  // the one bad state
+  }
+
+  uint64_t operator()() {
+    const uint64_t result = Rotate(state_[0] + state_[3], 23) + state_[0];
+    const uint64_t t = state_[1] << 17;
+    state_[2] ^= state_[0];
+    state_[3] ^= state_[1];
+    state_[1] ^= state_[2];
+    state_[0] ^= state_[3];
+    state_[2] ^= t;
+    state_[3] = Rotate(state_[3], 45);
+    return result;
+  }
+
+ private:
+  static uint64_t Rotate(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+
+  uint64_t state_[4];
+};
 
 // Uniform in [0, 1): the top 53 bits of one engine output.
 double Uniform01(std::mt19937_64& rng) {
@@ -38,9 +67,9 @@ double Uniform01(std::mt19937_64& rng) {
 // 32-bit draws, both halves of every 64-bit engine output (low half first).
 class HalfDraws {
  public:
-  explicit HalfDraws(std::mt19937_64& rng) : rng_(rng) {}
+  explicit HalfDraws(RunEngine& rng) : rng_(rng) {}
 
-  std::mt19937_64& engine() { return rng_; }
+  RunEngine& engine() { return rng_; }
 
   uint32_t Next() {
     if (has_high_) {
@@ -71,9 +100,52 @@ class HalfDraws {
   }
 
  private:
-  std::mt19937_64& rng_;
+  RunEngine& rng_;
   uint32_t high_ = 0;
   bool has_high_ = false;
+};
+
+// The 32-bit draws of the bounds redraws (one per repaired component), taken
+// from the engine in bulk so the trial kernel reads the next ones as an array.
+class RedrawStream {
+ public:
+  explicit RedrawStream(RunEngine& rng) : rng_(rng) {}
+
+  // At least 72 values from here on: one block of a trial uses at most 64,
+  // and the vector kernel reads up to 8 past them (simd_kernels.h).
+  const uint32_t* Reserve() {
+    if (filled_ - next_ < 72) Refill();
+    return buffer_ + next_;
+  }
+  void Consume(int count) { next_ += count; }
+
+ private:
+  static constexpr int kCapacity = 256;
+
+  void Refill() {  // keeps the unread values first, then both halves of new outputs
+    int size = filled_ - next_;
+    std::copy(buffer_ + next_, buffer_ + filled_, buffer_);
+    for (; size + 2 <= kCapacity; size += 2) {
+      const uint64_t draw = rng_();
+      buffer_[size] = static_cast<uint32_t>(draw);
+      buffer_[size + 1] = static_cast<uint32_t>(draw >> 32);
+    }
+    next_ = 0;
+    filled_ = size;
+  }
+
+  RunEngine& rng_;
+  uint32_t buffer_[kCapacity] = {};
+  int next_ = 0;    // the next unread value
+  int filled_ = 0;  // values in buffer_
+};
+
+// The members a trial mixes (eq. 22) and its j_rand.
+struct MutationIndices {
+  int r1 = 0;
+  int r2 = 0;
+  int r3 = 0;
+  int j_rand = 0;
 };
 
 // The three distinct indices r1, r2, r3 ≠ i of a trial, and j_rand, drawn
@@ -95,7 +167,11 @@ class IndexDraws {
     }
   }
 
-  void Draw(HalfDraws& draws, int i, int& r1, int& r2, int& r3, int& j_rand) const {
+  void Draw(HalfDraws& draws, int i, MutationIndices& out) const {
+    int& r1 = out.r1;
+    int& r2 = out.r2;
+    int& r3 = out.r3;
+    int& j_rand = out.j_rand;
     uint64_t x[4];
     if (batched_) {
       // All four from one output when P = Π bound ≤ 2^64 (Brackett-Rozinsky
@@ -162,49 +238,57 @@ void FillKeepCdf(double crossover_rate, int width, uint64_t* cdf) {
   }
 }
 
+// guide[t] = the least k with cdf[k] > t·2^56, t = 0..255: a draw x with top
+// byte t has K ≥ guide[t], so the search for K starts there and takes one or
+// two steps (Chen and Asau's guide table) instead of about (1 − CR)·width.
+void FillKeepGuide(const uint64_t* cdf, int width, uint8_t* guide) {
+  int k = 0;
+  for (int t = 0; t < 256; ++t) {
+    const uint64_t start = static_cast<uint64_t>(t) << 56;
+    while (k < width && cdf[k] <= start) ++k;
+    guide[t] = static_cast<uint8_t>(k);
+  }
+}
+
 // The binomial crossover of one block of `width` ≤ 64 components as a bit
 // mask (bit k = 1: component k comes from the mutant), each bit independently
 // 1 with probability CR. Drawn as the number K of parent components, K ~
-// Binomial(width, 1 − CR) by its CDF (FillKeepCdf) against one 64-bit output,
-// then which K (or, when fewer, which width − K mutant components) by Floyd's
-// sampling of a uniform subset. Every mask with K parent components then has
-// probability P(K)/C(width, K) = (1 − CR)^K CR^(width − K), the product of
-// independent Bernoulli(CR) draws, from about two engine outputs per block
-// (one 32-bit draw per component would take width/2).
-uint64_t CrossoverMask(const uint64_t* cdf, int width, std::mt19937_64& rng) {
+// Binomial(width, 1 − CR) by its CDF (FillKeepCdf, searched from the guide
+// table) against one 64-bit output, then which K (or, when fewer, which
+// width − K mutant components) as a uniform subset: positions of
+// ⌈log2 width⌉ bits each from the engine's outputs, a position past the
+// block or already taken rejected (each accepted one is then uniform over the
+// positions left, so the subset is uniform). Every mask with K parent
+// components has probability P(K)/C(width, K) = (1 − CR)^K CR^(width − K),
+// the product of independent Bernoulli(CR) draws, from about two engine
+// outputs per block (one 32-bit draw per component would take width/2).
+uint64_t CrossoverMask(const uint64_t* cdf, const uint8_t* guide, int width, RunEngine& rng) {
   const uint64_t all = width == 64 ? ~uint64_t{0} : (uint64_t{1} << width) - 1;
   // K = the least k with x < cdf[k] (small when CR is high).
   const uint64_t x = rng();
-  int keep = 0;
+  int keep = guide[x >> 56];
   while (keep < width && x >= cdf[keep]) ++keep;
-  // Floyd: a uniform m-subset of [0, width) from digits t_j uniform in
-  // [0, j], j = width − m .. width − 1 (the subset is the smaller side, so
-  // m ≤ 32). Ten digits (each bound ≤ 64) come from one engine output by
-  // the batched multiply-shift (see IndexDraws), their product P ≤ 2^60.
+  // The smaller side as the subset, so at most 32 positions are drawn.
   const bool choose_kept = 2 * keep <= width;
-  const int m = choose_kept ? keep : width - keep;
+  const int count = choose_kept ? keep : width - keep;
+  const int bits = width <= 1 ? 1 : 64 - __builtin_clzll(static_cast<uint64_t>(width - 1));
+  const uint64_t position_mask = (uint64_t{1} << bits) - 1;
   uint64_t subset = 0;
-  for (int first = width - m; first < width;) {
-    const int end = std::min(width, first + 10);
-    for (;;) {
-      uint64_t low = rng();
-      uint64_t product = 1;
-      uint64_t trial_subset = subset;
-      for (int j = first; j < end; ++j) {
-        const auto bound = static_cast<uint64_t>(j + 1);
-        const Uint128 m128 = static_cast<Uint128>(low) * bound;
-        low = static_cast<uint64_t>(m128);
-        product *= bound;
-        const uint64_t pick = uint64_t{1} << static_cast<uint64_t>(m128 >> 64);  // t_j
-        trial_subset |= (trial_subset & pick) != 0 ? uint64_t{1} << j : pick;
-      }
-      // 2^64 mod P < P: only a low part below P can be rejected.
-      if (low >= product || low >= (0 - product) % product) {
-        subset = trial_subset;
-        break;
-      }
+  uint64_t word = 0;
+  int bits_left = 0;
+  for (int chosen = 0; chosen < count;) {
+    if (bits_left < bits) {
+      word = rng();
+      bits_left = 64;
     }
-    first = end;
+    const auto position = static_cast<int>(word & position_mask);
+    word >>= bits;
+    bits_left -= bits;
+    const uint64_t bit = uint64_t{1} << position;  // position < 64
+    if (position < width && (subset & bit) == 0) {
+      subset |= bit;
+      ++chosen;
+    }
   }
   return choose_kept ? all & ~subset : subset;
 }
@@ -259,83 +343,74 @@ double RepairOutside(BoundsHandling handling, bool box_finite, double lower, dou
 // The columns and box one trial is built from.
 struct TrialInputs {
   const Eigen::MatrixXd& population;  // D × NP, the previous generation
-  const double* lower;                // D, the box (bounded trials only)
+  const double* lower;                // D, the box; null when unbounded
   const double* upper;
   BoundsHandling handling;
-  bool box_finite;           // every side of the box finite
-  double scale_factor;       // F
-  const uint64_t* full_cdf;  // FillKeepCdf of the blocks of 64 components
-  const uint64_t* last_cdf;  // and of the last block when it is shorter
+  bool box_finite;            // every side of the box finite
+  double scale_factor;        // F
+  const uint64_t* full_cdf;   // FillKeepCdf of the blocks of 64 components
+  const uint64_t* last_cdf;   // and of the last block when it is shorter
+  const uint8_t* full_guide;  // FillKeepGuide of each
+  const uint8_t* last_guide;
   const IndexDraws& indices;
+  internal::RepairRule rule;                   // the repairs the kernel makes itself
+  internal::MutateBlockFunction mutate_block;  // simd_kernels.h, this CPU's fastest
 };
 
 // One trial u of target i (eq. 22, binomial crossover) into `trial`, with the
-// mutant components that left the box repaired.
-//
-// Branch-free per component: the mutant v everywhere, blended with the parent
-// by the crossover mask, and the in-box test as a bit mask; only the mutant
-// components outside the box (a few per trial) are visited. A branch per
-// component on a random outcome would mispredict at every tenth component.
-template <bool kBounded>
-void BuildTrial(const TrialInputs& in, int i, HalfDraws& draws, double* trial) {
+// mutant components that left the box repaired. The mutation and crossover
+// of each block of 64 components is one kernel call (branch-free, see
+// simd_kernels.h); only the mutant components outside the box (a few per
+// trial) are visited here, in increasing order.
+void BuildTrial(const TrialInputs& in, int i, const MutationIndices& r, HalfDraws& draws,
+                RedrawStream& redraws, double* trial) {
   const auto d = static_cast<int>(in.population.rows());
-  int r1, r2, r3, j_rand;
-  in.indices.Draw(draws, i, r1, r2, r3, j_rand);
-  const double f = in.scale_factor;
-  const double* x1 = in.population.col(r1).data();
-  const double* x2 = in.population.col(r2).data();
-  const double* x3 = in.population.col(r3).data();
+  const int j_rand = r.j_rand;
+  const double* x1 = in.population.col(r.r1).data();
+  const double* x2 = in.population.col(r.r2).data();
+  const double* x3 = in.population.col(r.r3).data();
   const double* parent = in.population.col(i).data();
-  // Components in blocks of 64, one crossover mask per block.
+  const bool bounded = in.lower != nullptr;
   for (int base = 0; base < d; base += 64) {
     const int width = d - base < 64 ? d - base : 64;
-    const uint64_t all = width == 64 ? ~uint64_t{0} : (uint64_t{1} << width) - 1;
-    uint64_t take = CrossoverMask(width == 64 ? in.full_cdf : in.last_cdf, width, draws.engine());
+    uint64_t take = width == 64 ? CrossoverMask(in.full_cdf, in.full_guide, width, draws.engine())
+                                : CrossoverMask(in.last_cdf, in.last_guide, width, draws.engine());
     if (j_rand >= base && j_rand < base + width) take |= uint64_t{1} << (j_rand - base);
-    const double* a = x1 + base;
-    const double* b = x2 + base;
-    const double* c = x3 + base;
-    const double* p = parent + base;
-    const double* lower = in.lower + base;
-    const double* upper = in.upper + base;
-    double* u = trial + base;
-    uint64_t inside = 0;  // bit k: the mutant's component k is in the box
-    int k = 0;
-#if defined(__SSE2__)
-    const __m128d scale = _mm_set1_pd(f);
-    for (; k + 1 < width; k += 2) {
-      // (22) v = x_r1 + F (x_r2 − x_r3), two components at a time.
-      const __m128d v =
-          _mm_add_pd(_mm_loadu_pd(a + k),
-                     _mm_mul_pd(scale, _mm_sub_pd(_mm_loadu_pd(b + k), _mm_loadu_pd(c + k))));
-      _mm_storeu_pd(u + k, v);
-      if constexpr (kBounded) {
-        // NaN fails both comparisons: repaired like an out-of-box component.
-        const __m128d in_box = _mm_and_pd(_mm_cmpge_pd(v, _mm_loadu_pd(lower + k)),
-                                          _mm_cmple_pd(v, _mm_loadu_pd(upper + k)));
-        inside |= static_cast<uint64_t>(_mm_movemask_pd(in_box)) << k;
-      }
+    const internal::MutateBlockArgs block{
+        x1 + base,
+        x2 + base,
+        x3 + base,
+        parent + base,
+        bounded ? in.lower + base : nullptr,
+        bounded ? in.upper + base : nullptr,
+        in.scale_factor,
+        take,
+        width,
+        in.rule,
+        in.rule == internal::RepairRule::kRedraw ? redraws.Reserve() : nullptr,
+        trial + base};
+    const uint64_t outside = in.mutate_block(block);
+    if (in.rule == internal::RepairRule::kRedraw) {
+      redraws.Consume(__builtin_popcountll(outside));
+      continue;
     }
-#endif
-    for (; k < width; ++k) {
-      const double v = a[k] + f * (b[k] - c[k]);  // (22)
-      u[k] = v;
-      if constexpr (kBounded) {
-        inside |= static_cast<uint64_t>((v >= lower[k]) & (v <= upper[k])) << k;
-      }
+    if (in.rule != internal::RepairRule::kReport) continue;
+    for (uint64_t left = outside; left != 0; left &= left - 1) {
+      const int m = base + __builtin_ctzll(left);
+      trial[m] = RepairOutside(in.handling, in.box_finite, in.lower[m], in.upper[m], trial[m],
+                               parent[m], draws);
     }
-    // The parent's components where the crossover keeps them (about
-    // (1 − CR)·D), then the mutant's that left the box (a few per trial).
-    for (uint64_t kept = ~take & all; kept != 0; kept &= kept - 1) {
-      const int m = __builtin_ctzll(kept);
-      u[m] = p[m];
-    }
-    if constexpr (kBounded) {
-      for (uint64_t outside = ~inside & take; outside != 0; outside &= outside - 1) {
-        const int m = __builtin_ctzll(outside);
-        u[m] = RepairOutside(in.handling, in.box_finite, lower[m], upper[m], u[m], p[m], draws);
-      }
-    }
+  }
+}
+
+// Asks the cache for the columns the next trial reads while this one is
+// built: three random columns of a population that outgrows the L1 cache
+// (NP·D·8 bytes, 476 KB for NP = 945, D = 63) otherwise stall every trial.
+void PrefetchColumns(const Eigen::MatrixXd& population, const MutationIndices& r) {
+  const auto bytes = static_cast<size_t>(population.rows()) * sizeof(double);
+  for (const int column : {r.r1, r.r2, r.r3}) {
+    const char* start = reinterpret_cast<const char*>(population.col(column).data());
+    for (size_t offset = 0; offset < bytes; offset += 64) __builtin_prefetch(start + offset);
   }
 }
 
@@ -405,8 +480,11 @@ DifferentialEvolution::DifferentialEvolution(int dimension, const Options& optio
       upper_(Eigen::VectorXd::Constant(dimension, kInfinity)),
       best_history_(Eigen::VectorXd::Constant(options.stall_generations + 1, kInfinity)) {
   summary_.best = Eigen::VectorXd::Zero(dimension);
-  FillKeepCdf(options.crossover_rate, std::min(dimension, 64), keep_cdf_[0]);
-  FillKeepCdf(options.crossover_rate, dimension % 64 == 0 ? 64 : dimension % 64, keep_cdf_[1]);
+  const int widths[2] = {std::min(dimension, 64), dimension % 64 == 0 ? 64 : dimension % 64};
+  for (int t = 0; t < 2; ++t) {
+    FillKeepCdf(options.crossover_rate, widths[t], keep_cdf_[t]);
+    FillKeepGuide(keep_cdf_[t], widths[t], keep_guide_[t]);
+  }
 }
 
 void DifferentialEvolution::InitialiseGaussian(const Eigen::Ref<const Eigen::VectorXd>& mean,
@@ -479,37 +557,59 @@ const DifferentialEvolution::Summary& DifferentialEvolution::Run(Objective objec
   int generation = 0;
   if (best <= options_.objective_target) termination = TerminationReason::kTargetReached;
 
-  HalfDraws draws(rng);
+  RunEngine engine(rng);
+  HalfDraws draws(engine);
+  RedrawStream redraws(engine);
   const IndexDraws indices(np, dimension());
+  const bool box_finite = lower_.allFinite() && upper_.allFinite();
+  // The kernel repairs by the redraw (finite box) or the midpoint rule; a
+  // redraw against a half-infinite box is left to RepairOutside.
+  internal::RepairRule rule = internal::RepairRule::kReport;
+  if (options_.bounds_handling == BoundsHandling::kMidpointToParent) {
+    rule = internal::RepairRule::kMidpoint;
+  } else if (options_.bounds_handling == BoundsHandling::kRedrawUniform && box_finite) {
+    rule = internal::RepairRule::kRedraw;
+  }
   const TrialInputs inputs{population_,
-                           lower_.data(),
-                           upper_.data(),
+                           bounded ? lower_.data() : nullptr,
+                           bounded ? upper_.data() : nullptr,
                            options_.bounds_handling,
-                           lower_.allFinite() && upper_.allFinite(),
+                           box_finite,
                            options_.scale_factor,
                            keep_cdf_[0],
                            keep_cdf_[1],
-                           indices};
+                           keep_guide_[0],
+                           keep_guide_[1],
+                           indices,
+                           rule,
+                           internal::BestMutateBlock()};
   while (termination == TerminationReason::kMaxGenerations &&
          generation < options_.max_generations) {
+    // A deferred generation in three passes: every trial from the previous
+    // generation (trial i + 1's members drawn while trial i is built, so their
+    // columns are on their way to the cache when read), then every
+    // evaluation, then the selection. Apart, each pass streams through
+    // memory, and a trial is never read back while its stores are in flight.
+    MutationIndices upcoming;
+    indices.Draw(draws, 0, upcoming);
     for (int i = 0; i < np; ++i) {
-      auto trial = next_.col(i);
-      if (bounded) {
-        BuildTrial<true>(inputs, i, draws, trial.data());
-      } else {
-        BuildTrial<false>(inputs, i, draws, trial.data());
+      const MutationIndices current = upcoming;
+      if (i + 1 < np) {
+        indices.Draw(draws, i + 1, upcoming);
+        PrefetchColumns(population_, upcoming);
       }
-      const double trial_cost = Sanitise(objective(trial));
-      ++evaluations;
-      if (trial_cost <= cost_[i]) {  // greedy selection, ties go to the trial
-        next_cost_[i] = trial_cost;
-      } else {
-        trial = population_.col(i);
-        next_cost_[i] = cost_[i];
+      BuildTrial(inputs, i, current, draws, redraws, next_.col(i).data());
+    }
+    for (int i = 0; i < np; ++i) next_cost_[i] = Sanitise(objective(next_.col(i)));
+    evaluations += np;
+    // Greedy selection, ties to the trial. Only accepted trials are copied
+    // (late in a run most trials lose).
+    for (int i = 0; i < np; ++i) {
+      if (next_cost_[i] <= cost_[i]) {
+        population_.col(i) = next_.col(i);
+        cost_[i] = next_cost_[i];
       }
     }
-    population_.swap(next_);  // O(1): swaps the buffers, no copy, no allocation
-    cost_.swap(next_cost_);
     ++generation;
 
     best = cost_.minCoeff(&best_index);

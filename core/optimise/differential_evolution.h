@@ -13,18 +13,22 @@
 //        x_i ← u if f(u) ≤ f(x_i)                              greedy selection
 //
 // Generations are "deferred" as in Storn's reference code: every trial of a
-// generation is built from the previous generation, then all replace at once.
-// Draws are made from the engine's raw output (no <random> distributions), so
-// a seed gives the same run with any standard library, and each spends as few
-// engine outputs as its distribution allows (one output costs more than the
-// work done with it): r1, r2, r3 (uniform over the ordered triples of
-// distinct members ≠ i, no rejection) and j_rand from one output by a batched
-// multiply-shift; the crossover of each block of 64 components as K ~
-// Binomial(64, 1 − CR) parent components (CDF against one output) at
-// positions drawn by Floyd's subset sampling, i.e. exactly independent
-// Bernoulli(CR) components (to double precision) from about two outputs; a
-// bounds redraw from a 32-bit half. The trial is built without a branch per
-// component, and only mutant components outside the box are repaired.
+// generation is built from the previous generation, then all are evaluated,
+// then each replaces its target if no worse.
+// Draws are made from engines' raw output (no <random> distributions), so a
+// seed gives the same run with any standard library: the initialisations draw
+// from the caller's std::mt19937_64, and Run seeds its own xoshiro256++ from
+// four outputs of it. Each draw spends as few outputs as its distribution
+// allows (one output costs more than the work done with it): r1, r2, r3
+// (uniform over the ordered triples of distinct members ≠ i, no rejection)
+// and j_rand from one output by a batched multiply-shift; the crossover of
+// each block of 64 components as K ~ Binomial(64, 1 − CR) parent components
+// (CDF against one output) at uniformly drawn distinct positions, i.e.
+// exactly independent Bernoulli(CR) components (to double precision) from
+// about two outputs; a bounds redraw from a 32-bit half. The trial is built
+// without a branch per component (simd_kernels.h: AVX-512 where the CPU has
+// it, the same bits as the portable code), and only mutant components
+// outside the box are repaired.
 // The population size, F and CR are fixed (no dithering, no adaptation).
 // The minimised objective f is any callable; the paper maximises the fitness
 // FV = 1/(S + 1) (eq. 24), which is strictly decreasing in S ≥ 0, so
@@ -137,8 +141,8 @@ class DifferentialEvolution final {
   void ClearBounds();
 
   // Evaluates the whole population, then runs generations until a stopping
-  // test holds. Every draw comes from rng. The returned summary lives in this
-  // object until the next Run (copy it to keep it; the copy allocates).
+  // test holds. Every draw comes from an engine seeded by four outputs of rng. The returned summary
+  // lives in this object until the next Run (copy it to keep it; the copy allocates).
   const Summary& Run(Objective objective, std::mt19937_64& rng);
   const Summary& summary() const { return summary_; }
 
@@ -147,15 +151,16 @@ class DifferentialEvolution final {
 
   Options options_;
   Eigen::MatrixXd population_;    // D × NP, current generation
-  Eigen::MatrixXd next_;          // D × NP, the generation being built
+  Eigen::MatrixXd next_;          // D × NP, the trials of the generation being built
   Eigen::VectorXd cost_;          // NP, f of each current member
-  Eigen::VectorXd next_cost_;     // NP
+  Eigen::VectorXd next_cost_;     // NP, f of each trial
   Eigen::VectorXd lower_;         // D, box for bounds_handling
   Eigen::VectorXd upper_;         // D
   Eigen::VectorXd best_history_;  // G_stall + 1, ring buffer of the best objective per generation
   // P(K ≤ k)·2^64, K ~ Binomial(width, 1 − CR) parent components in a block
   // of the crossover: [0] blocks of min(D, 64), [1] the last block (D mod 64).
   uint64_t keep_cdf_[2][65] = {};
+  uint8_t keep_guide_[2][256] = {};  // where the search of keep_cdf_ starts, by a draw's top byte
   Summary summary_;
 };
 

@@ -1,6 +1,6 @@
 mocap_test(optimise_test
   SOURCES differential_evolution_test.cc bone_objective_test.cc bone_projection_test.cc
-          bone_length_estimator_test.cc
+          bone_length_estimator_test.cc simd_kernels_test.cc
   DEPS mocap::optimise mocap::motion mocap::skeleton)
 
 # The no-allocation proof. The library sources are compiled again into this
@@ -9,7 +9,8 @@ mocap_test(optimise_test
 # It links no other Eigen-using library of ours, so every Eigen inline function
 # in it is the checking one.
 set(optimise_sources
-  differential_evolution.cc bone_objective.cc bone_projection.cc bone_length_estimator.cc)
+  differential_evolution.cc bone_objective.cc bone_projection.cc bone_length_estimator.cc
+  simd_kernels.cc)
 list(TRANSFORM optimise_sources PREPEND "${PROJECT_SOURCE_DIR}/core/optimise/")
 mocap_test(optimise_no_malloc_test
   SOURCES optimise_no_malloc_test.cc ${optimise_sources}
@@ -17,3 +18,5 @@ mocap_test(optimise_no_malloc_test
        absl::function_ref)
 target_compile_definitions(optimise_no_malloc_test PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 target_compile_options(optimise_no_malloc_test PRIVATE -UNDEBUG)
+set_source_files_properties(${PROJECT_SOURCE_DIR}/core/optimise/simd_kernels.cc
+                            PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
