@@ -96,7 +96,10 @@ int Run(int argc, char** argv) {
       const auto start = std::chrono::steady_clock::now();
       const std::clock_t cpu_start = std::clock();
       de->InitialiseUniform(lower, upper, rng);
-      const optimise::DifferentialEvolution::Summary& summary = de->Run(*objective, rng);
+      const optimise::DifferentialEvolution::Summary& summary = de->RunBatch(
+          [&](const Eigen::Ref<const Eigen::MatrixXd>& candidates,
+              Eigen::Ref<Eigen::VectorXd> values) { objective->Evaluate(candidates, values); },
+          rng);
       const double solve_seconds =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       const double solve_cpu_seconds =

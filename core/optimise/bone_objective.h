@@ -73,6 +73,12 @@ class BoneObjective final {
 
   // S(X) (eq. 23), or S'(X) when data_weight_m > 0 and a data term is set.
   double operator()(const Eigen::Ref<const Eigen::VectorXd>& candidate) const;
+  // The same for every column of `candidates` (D × n) into values (length n):
+  // S for 8 candidates at a time where the CPU has AVX-512 (simd_kernels.h),
+  // with the same bits as operator() on each. For DifferentialEvolution::RunBatch:
+  //   de.RunBatch([&](const auto& c, auto v) { objective.Evaluate(c, v); }, rng);
+  void Evaluate(const Eigen::Ref<const Eigen::MatrixXd>& candidates,
+                Eigen::Ref<Eigen::VectorXd> values) const;
   // (23) S(X) alone, metres.
   double BoneDeviation(const Eigen::Ref<const Eigen::VectorXd>& candidate) const;
   // Σ_j (x_j − χ_j)ᵀ P_j⁻¹ (x_j − χ_j) over the data-term joints (no μ).

@@ -539,15 +539,24 @@ void DifferentialEvolution::ClearBounds() {
 
 const DifferentialEvolution::Summary& DifferentialEvolution::Run(Objective objective,
                                                                  std::mt19937_64& rng) {
+  return RunBatch(
+      [&objective](const Eigen::Ref<const Eigen::MatrixXd>& candidates,
+                   Eigen::Ref<Eigen::VectorXd> values) {
+        for (Eigen::Index c = 0; c < candidates.cols(); ++c)
+          values[c] = objective(candidates.col(c));
+      },
+      rng);
+}
+
+const DifferentialEvolution::Summary& DifferentialEvolution::RunBatch(BatchObjective objective,
+                                                                      std::mt19937_64& rng) {
   const int np = population_size();
   const bool bounded = options_.bounds_handling != BoundsHandling::kNone;
   const int window = options_.stall_generations;
 
-  int evaluations = 0;
-  for (int i = 0; i < np; ++i) {
-    cost_[i] = Sanitise(objective(population_.col(i)));
-    ++evaluations;
-  }
+  int evaluations = np;
+  objective(population_, cost_);
+  for (int i = 0; i < np; ++i) cost_[i] = Sanitise(cost_[i]);
   Eigen::Index best_index = 0;
   double best = cost_.minCoeff(&best_index);
   summary_.initial_best_objective = best;
@@ -600,7 +609,8 @@ const DifferentialEvolution::Summary& DifferentialEvolution::Run(Objective objec
       }
       BuildTrial(inputs, i, current, draws, redraws, next_.col(i).data());
     }
-    for (int i = 0; i < np; ++i) next_cost_[i] = Sanitise(objective(next_.col(i)));
+    objective(next_, next_cost_);
+    for (int i = 0; i < np; ++i) next_cost_[i] = Sanitise(next_cost_[i]);
     evaluations += np;
     // Greedy selection, ties to the trial. Only accepted trials are copied
     // (late in a run most trials lose).

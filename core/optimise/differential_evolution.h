@@ -76,6 +76,12 @@ class DifferentialEvolution final {
   // The minimised objective: one candidate (a population column, length D) to
   // a value; NaN counts as +∞ (never selected).
   using Objective = absl::FunctionRef<double(const Eigen::Ref<const Eigen::VectorXd>&)>;
+  // The same objective over many candidates at once: values[c] = f(column c
+  // of candidates) for every column (NaN counts as +∞). Run hands it the
+  // whole population, then each generation's NP trials, so an objective that
+  // is cheaper per candidate in bulk (BoneObjective::Evaluate) pays off.
+  using BatchObjective = absl::FunctionRef<void(const Eigen::Ref<const Eigen::MatrixXd>& candidates,
+                                                Eigen::Ref<Eigen::VectorXd> values)>;
 
   struct Options {
     int population_size = 50;     // NP, members (≥ 4: the target and r1, r2, r3 differ)
@@ -144,6 +150,9 @@ class DifferentialEvolution final {
   // test holds. Every draw comes from an engine seeded by four outputs of rng. The returned summary
   // lives in this object until the next Run (copy it to keep it; the copy allocates).
   const Summary& Run(Objective objective, std::mt19937_64& rng);
+  // Run with a batch objective: the same draws and the same result as Run
+  // with the equivalent one-candidate objective.
+  const Summary& RunBatch(BatchObjective objective, std::mt19937_64& rng);
   const Summary& summary() const { return summary_; }
 
  private:

@@ -1,6 +1,7 @@
 #include "core/optimise/simd_kernels.h"
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
@@ -92,7 +93,98 @@ double BoneDeviationPortable(const double* x, const BoneTerms& terms) {
   return AddPartialSums(partial);
 }
 
+void BoneDeviationBatchPortable(const CandidateBatch& batch, const BoneTerms& terms,
+                                double* values) {
+  const BoneDeviationFunction single = BestBoneDeviation();
+  for (int c = 0; c < batch.count; ++c) {
+    values[c] = single(batch.first + static_cast<ptrdiff_t>(c) * batch.stride, terms);
+  }
+}
+
 #if defined(MOCAP_OPTIMISE_AVX512)
+
+// rows[l] = components r..r+7 of candidate l in; out: rows[k] = component
+// r + k of candidates 0..7 (an 8×8 transpose: pairs, then 128-bit lanes).
+__attribute__((target("avx512f"), always_inline)) inline void Transpose8x8(__m512d* rows) {
+  __m512d t[8];
+#pragma GCC unroll 4
+  for (int p = 0; p < 4; ++p) {
+    t[2 * p] = _mm512_maskz_unpacklo_pd(0xFF, rows[2 * p], rows[2 * p + 1]);  // components 0 2 4 6
+    t[2 * p + 1] =
+        _mm512_maskz_unpackhi_pd(0xFF, rows[2 * p], rows[2 * p + 1]);  // components 1 3 5 7
+  }
+  __m512d u[8];
+#pragma GCC unroll 2
+  for (int h = 0; h < 2; ++h) {  // candidates 0-3, 4-7
+    const __m512d* q = t + 4 * h;
+    u[4 * h + 0] = _mm512_maskz_shuffle_f64x2(0xFF, q[0], q[2], 0x88);  // components 0, 4
+    u[4 * h + 1] = _mm512_maskz_shuffle_f64x2(0xFF, q[1], q[3], 0x88);  // 1, 5
+    u[4 * h + 2] = _mm512_maskz_shuffle_f64x2(0xFF, q[0], q[2], 0xdd);  // 2, 6
+    u[4 * h + 3] = _mm512_maskz_shuffle_f64x2(0xFF, q[1], q[3], 0xdd);  // 3, 7
+  }
+#pragma GCC unroll 4
+  for (int k = 0; k < 4; ++k) {
+    rows[k] = _mm512_maskz_shuffle_f64x2(0xFF, u[k], u[4 + k], 0x88);
+    rows[k + 4] = _mm512_maskz_shuffle_f64x2(0xFF, u[k], u[4 + k], 0xdd);
+  }
+}
+
+__attribute__((target("avx512f"))) void BoneDeviationBatchAvx512(const CandidateBatch& batch,
+                                                                 const BoneTerms& terms,
+                                                                 double* values) {
+  const int d = batch.dimension;
+  int c = 0;
+  if (d <= kMaxBatchDimension) {
+    // Component j of the group's 8 candidates at column[8j .. 8j + 7].
+    alignas(64) double column[(kMaxBatchDimension + 8) * 8];
+    for (; c + 8 <= batch.count; c += 8) {
+      const double* first = batch.first + static_cast<ptrdiff_t>(c) * batch.stride;
+      for (int r = 0; r < d; r += 8) {
+        const int n = d - r < 8 ? d - r : 8;
+        const auto lanes = static_cast<__mmask8>((1u << n) - 1);
+        __m512d rows[8];
+#pragma GCC unroll 8
+        for (int l = 0; l < 8; ++l) {
+          rows[l] =
+              _mm512_maskz_loadu_pd(lanes, first + static_cast<ptrdiff_t>(l) * batch.stride + r);
+        }
+        Transpose8x8(rows);
+        // Rows past the candidate's end are zeros; storing them is harmless
+        // (column has room for whole groups of 8).
+#pragma GCC unroll 8
+        for (int k = 0; k < 8; ++k) _mm512_store_pd(column + 8 * (r + k), rows[k]);
+      }
+      // Term m into partial sum m mod 8, as the one-candidate versions.
+      __m512d partial[8];
+#pragma GCC unroll 8
+      for (__m512d& sum : partial) sum = _mm512_setzero_pd();
+      for (int m = 0; m < terms.count; m += 8) {
+#pragma GCC unroll 8
+        for (int lane = 0; lane < 8; ++lane) {
+          const double* a = column + 8 * terms.parent_offset[m + lane];
+          const double* b = column + 8 * terms.child_offset[m + lane];
+          const __m512d dx = _mm512_sub_pd(_mm512_load_pd(a), _mm512_load_pd(b));
+          const __m512d dy = _mm512_sub_pd(_mm512_load_pd(a + 8), _mm512_load_pd(b + 8));
+          const __m512d dz = _mm512_sub_pd(_mm512_load_pd(a + 16), _mm512_load_pd(b + 16));
+          const __m512d squared = _mm512_add_pd(
+              _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
+          const __m512d deviation = _mm512_sub_pd(_mm512_maskz_sqrt_pd(0xFF, squared),  // (19)
+                                                  _mm512_set1_pd(terms.reference_m[m + lane]));
+          partial[lane] = _mm512_add_pd(partial[lane], _mm512_abs_pd(deviation));  // (23)
+        }
+      }
+      const __m512d sum = _mm512_add_pd(_mm512_add_pd(_mm512_add_pd(partial[0], partial[1]),
+                                                      _mm512_add_pd(partial[2], partial[3])),
+                                        _mm512_add_pd(_mm512_add_pd(partial[4], partial[5]),
+                                                      _mm512_add_pd(partial[6], partial[7])));
+      _mm512_storeu_pd(values + c, sum);
+    }
+  }
+  const BoneDeviationFunction single = BestBoneDeviation();
+  for (; c < batch.count; ++c) {
+    values[c] = single(batch.first + static_cast<ptrdiff_t>(c) * batch.stride, terms);
+  }
+}
 
 // kSpread[o][l] = popcount(o & (2^l − 1)): which of the next draws lane l
 // of a group with outside lanes o takes (its rank among them).
@@ -240,6 +332,9 @@ uint64_t MutateBlockAvx512(const MutateBlockArgs& args) { return MutateBlockPort
 double BoneDeviationAvx2(const double* x, const BoneTerms& terms) {
   return BoneDeviationPortable(x, terms);
 }
+void BoneDeviationBatchAvx512(const CandidateBatch& batch, const BoneTerms& terms, double* values) {
+  BoneDeviationBatchPortable(batch, terms, values);
+}
 bool HasAvx512() { return false; }
 bool HasAvx2() { return false; }
 
@@ -247,6 +342,12 @@ bool HasAvx2() { return false; }
 
 MutateBlockFunction BestMutateBlock() {
   static const MutateBlockFunction best = HasAvx512() ? MutateBlockAvx512 : MutateBlockPortable;
+  return best;
+}
+
+BoneDeviationBatchFunction BestBoneDeviationBatch() {
+  static const BoneDeviationBatchFunction best =
+      HasAvx512() ? BoneDeviationBatchAvx512 : BoneDeviationBatchPortable;
   return best;
 }
 

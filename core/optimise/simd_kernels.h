@@ -73,6 +73,26 @@ using BoneDeviationFunction = double (*)(const double* x, const BoneTerms& terms
 double BoneDeviationPortable(const double* x, const BoneTerms& terms);
 double BoneDeviationAvx2(const double* x, const BoneTerms& terms);  // only where HasAvx2()
 
+// S of `count` candidates, candidate c at first + c·stride (dimension
+// doubles each), into values[c]: the same bits as BoneDeviationPortable on
+// each. The AVX-512 version takes 8 candidates at a time, transposed so that
+// each lane is one candidate (a joint coordinate of 8 candidates is one
+// load; no horizontal adds, no call per candidate), for dimension ≤
+// kMaxBatchDimension; the rest go one at a time.
+inline constexpr int kMaxBatchDimension = 3 * 64;
+struct CandidateBatch {
+  const double* first;
+  int stride;
+  int count;
+  int dimension;
+};
+using BoneDeviationBatchFunction = void (*)(const CandidateBatch& batch, const BoneTerms& terms,
+                                            double* values);
+void BoneDeviationBatchPortable(const CandidateBatch& batch, const BoneTerms& terms,
+                                double* values);
+void BoneDeviationBatchAvx512(const CandidateBatch& batch, const BoneTerms& terms,
+                              double* values);  // only where HasAvx512()
+
 // True when this CPU and its OS run AVX-512F (AVX2) code.
 bool HasAvx512();
 bool HasAvx2();
@@ -80,6 +100,7 @@ bool HasAvx2();
 // The fastest version this machine runs (chosen on the first call).
 MutateBlockFunction BestMutateBlock();
 BoneDeviationFunction BestBoneDeviation();
+BoneDeviationBatchFunction BestBoneDeviationBatch();
 
 }  // namespace mocap::optimise::internal
 

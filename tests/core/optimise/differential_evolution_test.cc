@@ -459,6 +459,50 @@ TEST(DifferentialEvolution, ReachesTheReferenceBoneLengthsOnASkeleton) {
   }
 }
 
+TEST(DifferentialEvolution, RunBatchWithTheBoneObjectiveIsRunExactly) {
+  // The batch path (BoneObjective::Evaluate, 8 candidates at a time where
+  // the CPU allows) must change nothing: the same draws, the same costs to
+  // the bit, hence the same population, with a box (the redraw rule) and a
+  // data term (S'). NP = 21 leaves a partial group of 5.
+  const skeleton::Skeleton skeleton = *skeleton::BuiltIn("cmu21");
+  const motion::Positions truth = testing::StrideCmu21(skeleton);
+  BoneObjective::Options objective_options;
+  objective_options.data_weight_m = 0.01;
+  BoneObjective objective = *BoneObjective::Create(skeleton, objective_options);
+  ASSERT_TRUE(objective.SetReferenceLengths(motion::BoneLengths(skeleton, truth)).ok());
+  std::mt19937_64 noise(5);
+  const motion::Positions noisy = testing::AddNoise(truth, 0.03, noise);
+  const std::vector<Eigen::Matrix3d> covariances(skeleton.joint_count(),
+                                                 0.03 * 0.03 * Eigen::Matrix3d::Identity());
+  ASSERT_TRUE(objective.SetDataTerm(noisy, covariances).ok());
+  Options options;
+  options.population_size = 21;
+  options.max_generations = 40;
+  options.bounds_handling = BoundsHandling::kRedrawUniform;
+  const Eigen::VectorXd center = testing::Stack(noisy);
+  auto run = [&](bool batch) {
+    DifferentialEvolution de = MakeDe(3 * skeleton.joint_count(), options);
+    EXPECT_TRUE(de.SetBounds(center.array() - 0.05, center.array() + 0.05).ok());
+    std::mt19937_64 rng(77);
+    de.InitialiseUniform(center.array() - 0.05, center.array() + 0.05, rng);
+    if (batch) {
+      de.RunBatch(
+          [&](const Eigen::Ref<const Eigen::MatrixXd>& candidates,
+              Eigen::Ref<Eigen::VectorXd> values) { objective.Evaluate(candidates, values); },
+          rng);
+    } else {
+      de.Run(objective, rng);
+    }
+    return de;
+  };
+  const DifferentialEvolution one = run(false);
+  const DifferentialEvolution batched = run(true);
+  EXPECT_TRUE(MatricesNear(batched.population(), one.population(), 0.0));
+  EXPECT_EQ(batched.summary().best_objective, one.summary().best_objective);
+  EXPECT_EQ(batched.summary().evaluations, one.summary().evaluations);
+  EXPECT_LT(one.summary().best_objective, one.summary().initial_best_objective);  // it ran
+}
+
 TEST(DifferentialEvolution, CreateAndSetBoundsRejectBadInput) {
   auto invalid = [](Options options, const char* field) {
     EXPECT_THAT(DifferentialEvolution::Create(3, options),

@@ -150,6 +150,32 @@ TEST(SimdKernels, BoneDeviationVersionsGiveTheSameBits) {
   }
 }
 
+TEST(SimdKernels, BatchBoneDeviationGivesTheOneCandidateBits) {
+  // Batches of 1..40 candidates (whole groups of 8 and a rest), a stride
+  // longer than the dimension, skeletons up to 64 joints (the vector
+  // version's limit) and one past it (the one-candidate fallback).
+  std::mt19937_64 rng(13);
+  std::uniform_real_distribution<double> position(-1.0, 1.0);
+  for (int trial = 0; trial < 300; ++trial) {
+    const int joints = trial == 0 ? 65 : static_cast<int>(rng() % 63) + 2;
+    const Terms terms = RandomTerms(joints, rng);
+    const int dimension = 3 * joints;
+    const int stride = dimension + static_cast<int>(rng() % 3);
+    const int count = static_cast<int>(rng() % 40) + 1;
+    std::vector<double> candidates(static_cast<size_t>(stride) * count);
+    for (double& coordinate : candidates) coordinate = position(rng);
+    const CandidateBatch batch{candidates.data(), stride, count, dimension};
+    std::vector<double> portable(count, -1.0), best(count, -2.0);
+    BoneDeviationBatchPortable(batch, terms.View(), portable.data());
+    BestBoneDeviationBatch()(batch, terms.View(), best.data());
+    for (int c = 0; c < count; ++c) {
+      const double single = BoneDeviationPortable(candidates.data() + c * stride, terms.View());
+      ASSERT_EQ(Bits(portable[c]), Bits(single)) << "trial " << trial << ", candidate " << c;
+      ASSERT_EQ(Bits(best[c]), Bits(single)) << "trial " << trial << ", candidate " << c;
+    }
+  }
+}
+
 TEST(SimdKernels, PortableBoneDeviationIsTheSumOfLengthErrors) {
   // Two bones from joint 0 at the origin: to (3, 4, 0), length 5, and to
   // (0, 0, 2), length 2; references 4 and 3 give |5 − 4| + |2 − 3| = 2.
