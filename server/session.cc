@@ -111,9 +111,11 @@ absl::Status Session::Refine(const v1::Frame& frame, int64_t queue_us,
     outcome = FrameOutcome::kDuplicate;
     return absl::OkStatus();
   }
-  absl::StatusOr<wire::DecodedFrame> decoded =
-      wire::FrameFromProto(frame, joint_count_, options_.limits);
-  if (!decoded.ok()) return decoded.status();
+  wire::DecodedFrame* const decoded = &decoded_;  // reused: no allocation per frame
+  if (absl::Status valid = wire::FrameFromProto(frame, joint_count_, options_.limits, decoded);
+      !valid.ok()) {
+    return valid;
+  }
 
   Pending pending{frame.sequence(), queue_us, decoded->problems};
   if (last_capture_time_us_.has_value() && frame.capture_time_us() <= *last_capture_time_us_) {

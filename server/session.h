@@ -102,6 +102,7 @@ class Session final : public SessionHandler {
   uint32_t frames_since_checkpoint_ = 0;
   std::deque<Pending> pending_;
   std::vector<pipeline::RefinedFrame> refined_;  // reused output buffer
+  wire::DecodedFrame decoded_;                   // reused input buffer
   v1::SessionSummary summary_;
 };
 

@@ -137,8 +137,10 @@ void SessionStream::Run() {
       }
     }
 
-    // The heavy part, outside the lock: only this Run touches handler_->
-    std::vector<v1::RefineResponse> out;
+    // The heavy part, outside the lock: only this Run touches handler_ and
+    // run_out_ (reused: its capacity stays).
+    std::vector<v1::RefineResponse>& out = run_out_;
+    out.clear();
     absl::Status status;
     switch (work) {
       case Work::kMessage: {
@@ -177,6 +179,7 @@ void SessionStream::Run() {
     for (v1::RefineResponse& response : out) {
       outbox_.push_back({std::move(response), inbound.read_time});
     }
+    out.clear();
     if (work == Work::kEnd) {
       SetEndLocked(absl::OkStatus());
     } else if (!status.ok()) {

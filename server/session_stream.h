@@ -43,6 +43,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
@@ -155,6 +156,7 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
 
   // Touched only by Run(), which never runs twice at once (scheduled_).
   const std::unique_ptr<SessionHandler> handler_;
+  std::vector<v1::RefineResponse> run_out_;  // one step's responses
 
   // Filled by the transport while a read is in flight (reading_), moved into
   // the inbox by OnReadDone; never touched by two threads at once.

@@ -12,9 +12,11 @@
 // time offset. The load is open-loop: a frame's latency runs from its intended
 // send time (not from when a busy sender got to it, so a slow server cannot
 // hide behind a slow client) to the arrival of its result, matched by
-// sequence number. Sessions are client::CallbackSession (gRPC's callback
-// API): a few sender threads pace every session and results arrive on gRPC's
-// callback threads, so N sessions need no thread each. A session whose stream
+// sequence number. Sessions are client::AsyncSession (gRPC's completion-
+// queue API): --sender_threads event loops each own a completion queue and
+// their stations' sessions, and one wake-up both sends what is due and
+// handles what has arrived, so N sessions need no thread each and no
+// completion crosses threads. A session whose stream
 // breaks (server killed or draining) reconnects to the same or the next
 // server of --server a,b,... with backoff, resumes from its last checkpoint
 // and resends the frames after it; each sequence is counted once. Bounded: at
@@ -49,11 +51,13 @@
 #include "client/cli/flags.h"
 #include "client/cli/json_writer.h"
 #include "client/cli/streaming_flags.h"
-#include "client/lib/callback_session.h"
+#include "client/lib/async_session.h"
 #include "client/lib/refiner_client.h"
 #include "client/lib/resuming_session.h"
 #include "core/io/text_file.h"
 #include "core/skeleton/builtin.h"
+#include "grpc/support/time.h"
+#include "grpcpp/completion_queue.h"
 #include "proto/wire/session_config.h"
 
 namespace mocap::cli {
@@ -123,7 +127,7 @@ struct LoadConfig {
   int sessions = 10;
   double ramp_s = 2.0;
   double duration_s = 10.0;
-  int sender_threads = 4;
+  int sender_threads = 1;  // event loops
   int64_t server_pid = 0;  // 0: no server CPU/RSS
   bool progress = true;
   int max_reconnects = 20;  // attempts per break, cycling through the servers
@@ -143,6 +147,7 @@ class Servers {
     clients_.resize(addresses_.size() * static_cast<size_t>(connections_));
   }
   size_t size() const { return addresses_.size(); }
+  int connections() const { return connections_; }
   // The channel `slot` (taken modulo the connection count) to server `index`,
   // connecting if needed (connect_timeout_s).
   absl::StatusOr<client::RefinerClient*> Get(size_t index, int slot, double connect_timeout_s) {
@@ -168,34 +173,6 @@ class Servers {
   const int connections_;
   absl::Mutex mutex_;
   std::vector<std::unique_ptr<client::RefinerClient>> clients_ ABSL_GUARDED_BY(mutex_);
-};
-
-// One simulated station. Its sender thread (and, at the end, the closing
-// thread) owns the session, next_sequence and the reconnects; the session's
-// callback (gRPC's threads, one response at a time, never while a session is
-// replaced: a new one opens only after the old one ended) owns the samples,
-// `delivered` and the checkpoint; both are read after Close.
-struct Station {
-  int index = 0;
-  int offset = 0;  // first frame index
-  Clock::time_point start;
-  std::unique_ptr<client::CallbackSession> session;
-  size_t server_index = 0;
-  uint64_t next_sequence = 1;
-  bool open = false;
-  bool done = false;
-  int reconnects = 0;
-  std::mt19937_64 jitter;            // backoff jitter, seeded per station
-  std::vector<float> latency_ms;     // callback
-  std::vector<float> processing_us;  // callback
-  int64_t unexpected = 0;            // callback: results for sequences never sent
-  uint64_t delivered = 0;            // callback: highest result sequence counted
-  std::string checkpoint;            // callback: the last Checkpoint.state
-  uint64_t checkpoint_sequence = 0;  // callback: its last_sequence
-  std::atomic<int64_t> sent{0};
-  std::atomic<uint64_t> sent_bound{1};  // one above the last sequence sent
-  std::atomic<int64_t> received{0};
-  absl::Status status;  // the Open or Close status
 };
 
 // The replay of one recording: frame k of a station (1-based sequence) and its
@@ -254,153 +231,307 @@ struct LoadResult {
   double LatencyP(double p) const { return Percentile(latency_ms, p); }
 };
 
-// Opens, resumes and feeds the stations' sessions.
-class StationDriver {
+class EventLoop;
+
+// One simulated station, owned by one EventLoop's thread: its session(s),
+// sequences, samples and checkpoint are touched only there (the progress
+// line reads the atomics); the results are read after the loops joined.
+struct Station final : client::AsyncSession::Listener {
+  enum class Phase { kWaiting, kOpening, kOpen, kReconnecting, kDone };
+  int index = 0;
+  int offset = 0;  // first frame index
+  Clock::time_point start;
+  EventLoop* loop = nullptr;
+  std::unique_ptr<client::AsyncSession> session;
+  std::vector<std::unique_ptr<client::AsyncSession>> retired;  // ended, freed with the loop
+  Phase phase = Phase::kWaiting;
+  size_t server_index = 0;
+  uint64_t next_sequence = 1;
+  bool open = false;     // the first open succeeded
+  bool closing = false;  // every frame is sent: half-close once open
+  bool done = false;
+  int attempt = 0;  // reconnection attempts in the current break
+  int reconnects = 0;
+  std::mt19937_64 jitter;  // backoff jitter, seeded per station
+  std::vector<float> latency_ms;
+  std::vector<float> processing_us;
+  int64_t unexpected = 0;            // results for sequences never sent
+  uint64_t delivered = 0;            // highest result sequence counted
+  std::string checkpoint;            // the last Checkpoint.state
+  uint64_t checkpoint_sequence = 0;  // its last_sequence
+  std::atomic<int64_t> sent{0};
+  std::atomic<uint64_t> sent_bound{1};  // one above the last sequence sent
+  std::atomic<int64_t> received{0};
+  absl::Status status;  // the Open or Close status
+
+  void OnOpened(client::AsyncSession& session, const v1::SessionOpened& opened) override;
+  void OnResponse(client::AsyncSession& session, const v1::RefineResponse& response) override;
+  void OnEnded(client::AsyncSession& session, const absl::Status& status) override;
+};
+
+// One thread's share of the stations on its own completion queue: the
+// thread waits in AsyncNext until the next frame is due, so the same wake-up
+// that sends also handles whatever completions (results, write
+// acknowledgements) arrived meanwhile, and no completion crosses threads.
+// AsyncNext's timer has millisecond resolution: a frame leaves within about
+// a millisecond after its intended time, and that delay counts in its
+// latency. Breaks are resumed as before: the same server at once, then the
+// next ones with bounded exponential backoff and jitter, opening with the
+// last checkpoint and resending the frames after it (each sequence is
+// counted once). Frames that fall due during a break are counted as sent at
+// their time and go out with the resend.
+class EventLoop {
  public:
-  StationDriver(Servers& servers, const client::SessionOptions& options, const Replay& replay,
-                const LoadConfig& config)
-      : servers_(servers),
-        open_(wire::SessionOpenToProto(options.skeleton, options.refiner,
-                                       options.checkpoint_interval_frames)),
-        replay_(replay),
-        config_(config) {}
+  EventLoop(Servers& servers, const v1::SessionOpen& open, const Replay& replay,
+            const LoadConfig& config, Clock::time_point end)
+      : servers_(servers), open_(open), replay_(replay), config_(config), end_(end) {}
+  EventLoop(const EventLoop&) = delete;
+  EventLoop& operator=(const EventLoop&) = delete;
 
-  // A fresh session for the station (first open): one try on its server.
-  absl::Status OpenFirst(Station& station) {
-    absl::StatusOr<client::RefinerClient*> client =
-        servers_.Get(station.server_index, station.index, /*connect_timeout_s=*/10.0);
-    if (!client.ok()) return client.status();
-    return OpenOn(station, **client, open_);
+  void Add(Station* station) {
+    station->loop = this;
+    stations_.push_back(station);
   }
 
-  // After a break: reconnects (same server, then the next ones) with bounded
-  // exponential backoff and jitter, opens with the last checkpoint and
-  // resends the frames after it. The server ignores what the checkpoint
-  // holds; the callback counts each sequence once.
-  absl::Status Resume(Station& station, const absl::Status& why) {
-    absl::Status last = why;
-    for (int attempt = 0; attempt < config_.max_reconnects; ++attempt) {
-      if (attempt > 0) {
-        const double wait_s =
-            std::min(1.0, 0.05 * std::pow(2.0, attempt - 1)) *
-            (1.0 - 0.5 * std::uniform_real_distribution<double>(0.0, 1.0)(station.jitter));
-        std::this_thread::sleep_for(std::chrono::duration<double>(wait_s));
-        station.server_index = (station.server_index + 1) % servers_.size();
+  // Runs until every station has closed (or, 30 s after the end, been
+  // cancelled); returns when the last one finished.
+  Clock::time_point Run() {
+    for (Station* station : stations_) Schedule(station->start, station, Kind::kOpen);
+    remaining_ = static_cast<int>(stations_.size());
+    const Clock::time_point give_up = end_ + std::chrono::seconds(30);
+    while (remaining_ > 0) {
+      Clock::time_point now = Clock::now();
+      while (!heap_.empty() && heap_.top().at <= now) {
+        const Due due = heap_.top();
+        heap_.pop();
+        Fire(due, now);
       }
-      station.session.reset();  // the old stream has ended: no callback runs any more
-      absl::StatusOr<client::RefinerClient*> client =
-          servers_.Get(station.server_index, station.index, /*connect_timeout_s=*/1.0);
-      if (!client.ok()) {
-        last = client.status();
-        continue;
+      if (remaining_ == 0) break;
+      if (now >= give_up && !gave_up_) GiveUp();
+      Clock::time_point wake = now + std::chrono::milliseconds(100);
+      if (!heap_.empty()) wake = std::min(wake, heap_.top().at);
+      void* tag = nullptr;
+      bool ok = false;
+      grpc::CompletionQueue::NextStatus next = cq_.AsyncNext(&tag, &ok, Deadline(wake));
+      // Everything that has arrived, then back to the sends (bounded, so a
+      // flood of completions cannot starve a due frame for long).
+      for (int handled = 1; next == grpc::CompletionQueue::GOT_EVENT; ++handled) {
+        client::AsyncSession::Dispatch(tag, ok);
+        if (handled == kMaxEventsPerWake) break;
+        next = cq_.AsyncNext(&tag, &ok, gpr_time_0(GPR_CLOCK_MONOTONIC));
       }
-      v1::SessionOpen open = open_;
-      if (!station.checkpoint.empty()) open.set_resume_checkpoint(station.checkpoint);
-      last = OpenOn(station, **client, open);
-      if (!last.ok()) {
-        if (!client::IsRetryable(last.code())) return last;
-        continue;
-      }
-      // Resend what the checkpoint does not hold.
-      motion::Frame scratch;
-      bool resent = true;
-      for (uint64_t sequence = station.checkpoint_sequence + 1; sequence < station.next_sequence;
-           ++sequence) {
-        replay_.Fill(station.offset, sequence, scratch);
-        last = station.session->Send(sequence, scratch);
-        if (!last.ok()) {
-          resent = false;
-          break;
-        }
-      }
-      if (!resent) continue;
-      ++station.reconnects;
-      return absl::OkStatus();
+      if (next == grpc::CompletionQueue::SHUTDOWN) break;
     }
-    return last;
+    const Clock::time_point finished = Clock::now();
+    // Every stream has ended; the operations still out come back before
+    // Next reports the shutdown, then the sessions can go.
+    cq_.Shutdown();
+    void* tag = nullptr;
+    bool ok = false;
+    while (cq_.Next(&tag, &ok)) client::AsyncSession::Dispatch(tag, ok);
+    for (Station* station : stations_) {
+      station->session.reset();
+      station->retired.clear();
+    }
+    return finished;
   }
 
-  // Sends the station's next frame, resuming first if its stream ended.
-  absl::Status SendNext(Station& station, motion::Frame& scratch) {
-    if (station.session->ended()) {
-      const absl::Status ended = station.session->final_status();
-      if (!client::IsRetryable(ended.code())) {
-        return ended.ok() ? absl::InternalError("the server ended the session early") : ended;
-      }
-      if (absl::Status resumed = Resume(station, ended); !resumed.ok()) return resumed;
-    }
-    replay_.Fill(station.offset, station.next_sequence, scratch);
-    // Before the send: its result may arrive before Send returns.
-    station.sent_bound.store(station.next_sequence + 1, std::memory_order_release);
-    absl::Status sent = station.session->Send(station.next_sequence, scratch);
-    if (!sent.ok() && client::IsRetryable(sent.code())) {
-      // Resume resends every kept frame below next_sequence; this one follows.
-      sent = Resume(station, sent);
-      if (sent.ok()) sent = station.session->Send(station.next_sequence, scratch);
-    }
-    return sent;
+  int64_t OffsetUs(const Station& station, uint64_t sequence) const {
+    return replay_.OffsetUs(station.offset, sequence);
   }
 
-  // Closes, resuming and closing again when the stream broke before its end.
-  absl::Status Close(Station& station) {
-    absl::Status status = station.session->Close();
-    for (int round = 0; round < config_.max_reconnects && client::IsRetryable(status.code());
-         ++round) {
-      if (absl::Status resumed = Resume(station, status); !resumed.ok()) return resumed;
-      status = station.session->Close();
+  void Opened(Station& station) {
+    station.phase = Station::Phase::kOpen;
+    if (!station.open) {
+      station.open = true;
+      // The station's clock starts once the server has answered: the
+      // opening round trip is not charged to its first frame.
+      station.start = Clock::now();
+      Schedule(station.start + std::chrono::microseconds(replay_.OffsetUs(station.offset, 1)),
+               &station, Kind::kSend);
+      return;
     }
-    return status;
+    // Resumed: resend what the checkpoint does not hold.
+    ++station.reconnects;
+    station.attempt = 0;
+    for (uint64_t sequence = station.checkpoint_sequence + 1; sequence < station.next_sequence;
+         ++sequence) {
+      replay_.Fill(station.offset, sequence, scratch_);
+      station.session->Send(sequence, scratch_);
+    }
+    if (station.closing) station.session->Close();
+  }
+
+  void Ended(Station& station, const absl::Status& status) {
+    station.retired.push_back(std::move(station.session));  // freed after the loop
+    if (station.phase == Station::Phase::kDone) return;
+    if (gave_up_) return Finish(station, status);
+    if (station.phase == Station::Phase::kOpen && status.ok()) {
+      return Finish(station, station.closing
+                                 ? absl::OkStatus()
+                                 : absl::InternalError("the server ended the session early"));
+    }
+    if (!station.open || !client::IsRetryable(status.code())) return Finish(station, status);
+    if (station.phase == Station::Phase::kOpen) {
+      station.attempt = 0;  // a new break: the same server at once
+      station.phase = Station::Phase::kReconnecting;
+      Schedule(Clock::now(), &station, Kind::kOpen);
+      return;
+    }
+    Retry(station, status);  // a resume attempt failed
   }
 
  private:
-  absl::Status OpenOn(Station& station, client::RefinerClient& client,
-                      const v1::SessionOpen& open) {
-    Station* s = &station;
-    const Replay* replay = &replay_;
-    client::CallbackSession::Options options;
-    options.open_timeout_s = 10.0;
-    absl::StatusOr<std::unique_ptr<client::CallbackSession>> session =
-        client::CallbackSession::Open(
-            client, open,
-            [s, replay](const v1::RefineResponse& response) {
-              if (response.has_checkpoint()) {
-                s->checkpoint = response.checkpoint().state();
-                s->checkpoint_sequence = response.checkpoint().last_sequence();
-                return;
-              }
-              if (!response.has_result()) return;
-              const Clock::time_point now = Clock::now();
-              const uint64_t sequence = response.result().sequence();
-              if (sequence < 1 || sequence >= s->sent_bound.load(std::memory_order_acquire)) {
-                ++s->unexpected;
-                return;
-              }
-              if (sequence <= s->delivered) return;  // re-sent after a resume: counted once
-              s->delivered = sequence;
-              const Clock::time_point intended =
-                  s->start + std::chrono::microseconds(replay->OffsetUs(s->offset, sequence));
-              s->latency_ms.push_back(static_cast<float>(
-                  std::chrono::duration<double, std::milli>(now - intended).count()));
-              s->processing_us.push_back(
-                  static_cast<float>(response.result().timing().processing_us()));
-              s->received.fetch_add(1, std::memory_order_relaxed);
-            },
-            options);
-    if (!session.ok()) return session.status();
-    station.session = *std::move(session);
-    return absl::OkStatus();
+  static constexpr int kMaxEventsPerWake = 256;
+  enum class Kind { kOpen, kSend };
+  struct Due {
+    Clock::time_point at;
+    Station* station;
+    Kind kind;
+    bool operator>(const Due& other) const { return at > other.at; }
+  };
+
+  static gpr_timespec Deadline(Clock::time_point at) {
+    const int64_t ns =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(at - Clock::now()).count();
+    return gpr_time_add(gpr_now(GPR_CLOCK_MONOTONIC),
+                        gpr_time_from_nanos(std::max<int64_t>(0, ns), GPR_TIMESPAN));
+  }
+
+  void Schedule(Clock::time_point at, Station* station, Kind kind) {
+    heap_.push({at, station, kind});
+  }
+
+  void Fire(const Due& due, Clock::time_point now) {
+    Station& station = *due.station;
+    if (station.phase == Station::Phase::kDone) return;
+    if (due.kind == Kind::kOpen) {
+      if (station.phase == Station::Phase::kWaiting ||
+          station.phase == Station::Phase::kReconnecting) {
+        OpenSession(station);
+      }
+      return;
+    }
+    // A frame is due: it counts as sent now; it goes out now unless the
+    // stream is being resumed (then with the resend).
+    const uint64_t sequence = station.next_sequence;
+    station.sent_bound.store(sequence + 1, std::memory_order_release);
+    if (station.phase == Station::Phase::kOpen && station.session != nullptr) {
+      replay_.Fill(station.offset, sequence, scratch_);
+      station.session->Send(sequence, scratch_);
+    }
+    ++station.next_sequence;
+    station.sent.fetch_add(1, std::memory_order_relaxed);
+    const Clock::time_point next = station.start + std::chrono::microseconds(replay_.OffsetUs(
+                                                       station.offset, station.next_sequence));
+    if (next < end_) {
+      Schedule(next, &station, Kind::kSend);
+    } else {
+      station.closing = true;
+      if (station.phase == Station::Phase::kOpen && station.session != nullptr) {
+        station.session->Close();
+      }
+    }
+    (void)now;
+  }
+
+  void OpenSession(Station& station) {
+    const bool first = !station.open;
+    absl::StatusOr<client::RefinerClient*> client =
+        servers_.Get(station.server_index, station.index,
+                     /*connect_timeout_s=*/first ? 10.0 : 1.0);
+    if (!client.ok()) {
+      if (first) return Finish(station, client.status());
+      return Retry(station, client.status());
+    }
+    v1::SessionOpen open = open_;
+    if (!first && !station.checkpoint.empty()) open.set_resume_checkpoint(station.checkpoint);
+    station.phase = Station::Phase::kOpening;
+    station.session = client::AsyncSession::Start(**client, &cq_, open, &station);
+  }
+
+  // The next attempt of a resume, after a wait, on the next server.
+  void Retry(Station& station, const absl::Status& why) {
+    if (++station.attempt >= config_.max_reconnects) return Finish(station, why);
+    const double wait_s =
+        std::min(1.0, 0.05 * std::pow(2.0, station.attempt - 1)) *
+        (1.0 - 0.5 * std::uniform_real_distribution<double>(0.0, 1.0)(station.jitter));
+    station.server_index = (station.server_index + 1) % servers_.size();
+    station.phase = Station::Phase::kReconnecting;
+    Schedule(Clock::now() +
+                 std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(wait_s)),
+             &station, Kind::kOpen);
+  }
+
+  void Finish(Station& station, const absl::Status& status) {
+    station.status = status;
+    station.phase = Station::Phase::kDone;
+    station.done = true;
+    --remaining_;
+  }
+
+  // 30 s after the end: cancel what is still open, give up on the rest.
+  void GiveUp() {
+    gave_up_ = true;
+    for (Station* station : stations_) {
+      if (station->phase == Station::Phase::kDone) continue;
+      if (station->session != nullptr && !station->session->ended()) {
+        station->session->Cancel();  // Ended finishes it
+      } else {
+        Finish(*station, absl::DeadlineExceededError("the session did not close in time"));
+      }
+    }
   }
 
   Servers& servers_;
-  const v1::SessionOpen open_;
+  const v1::SessionOpen& open_;
   const Replay& replay_;
   const LoadConfig& config_;
+  const Clock::time_point end_;
+  grpc::CompletionQueue cq_;
+  std::vector<Station*> stations_;
+  std::priority_queue<Due, std::vector<Due>, std::greater<Due>> heap_;
+  motion::Frame scratch_;
+  int remaining_ = 0;
+  bool gave_up_ = false;
 };
+
+void Station::OnOpened(client::AsyncSession& /*session*/, const v1::SessionOpened& /*opened*/) {
+  loop->Opened(*this);
+}
+
+void Station::OnResponse(client::AsyncSession& /*session*/, const v1::RefineResponse& response) {
+  if (response.has_checkpoint()) {
+    checkpoint = response.checkpoint().state();
+    checkpoint_sequence = response.checkpoint().last_sequence();
+    return;
+  }
+  if (!response.has_result()) return;
+  const Clock::time_point now = Clock::now();
+  const uint64_t sequence = response.result().sequence();
+  if (sequence < 1 || sequence >= sent_bound.load(std::memory_order_acquire)) {
+    ++unexpected;
+    return;
+  }
+  if (sequence <= delivered) return;  // re-sent after a resume: counted once
+  delivered = sequence;
+  const Clock::time_point intended =
+      start + std::chrono::microseconds(loop->OffsetUs(*this, sequence));
+  latency_ms.push_back(
+      static_cast<float>(std::chrono::duration<double, std::milli>(now - intended).count()));
+  processing_us.push_back(static_cast<float>(response.result().timing().processing_us()));
+  received.fetch_add(1, std::memory_order_relaxed);
+}
+
+void Station::OnEnded(client::AsyncSession& /*session*/, const absl::Status& status) {
+  loop->Ended(*this, status);
+}
 
 LoadResult RunLoad(Servers& servers, const client::SessionOptions& options,
                    const motion::Recording& recording, const LoadConfig& config) {
   const Replay replay(recording);
-  StationDriver driver(servers, options, replay, config);
+  const v1::SessionOpen open = wire::SessionOpenToProto(options.skeleton, options.refiner,
+                                                        options.checkpoint_interval_frames);
   std::vector<std::unique_ptr<Station>> stations;
   for (int i = 0; i < config.sessions; ++i) {
     auto station = std::make_unique<Station>();
@@ -426,55 +557,29 @@ LoadResult RunLoad(Servers& servers, const client::SessionOptions& options,
                     config.ramp_s * station->index / std::max(1, config.sessions)));
   }
 
-  // Sends never wait for the network (CallbackSession queues them), so a few
-  // threads pace every session; results arrive on gRPC's callback threads.
-  auto sender = [&](int thread_index) {
-    // Min-heap of (due time, station); a station is due to open or to send.
-    using Due = std::pair<Clock::time_point, Station*>;
-    std::priority_queue<Due, std::vector<Due>, std::greater<Due>> heap;
-    for (auto& station : stations) {
-      if (station->index % config.sender_threads == thread_index) {
-        heap.emplace(station->start, station.get());
-      }
-    }
-    motion::Frame scratch;
-    while (!heap.empty()) {
-      auto [due, station] = heap.top();
-      heap.pop();
-      if (due >= end) {
-        continue;  // closed below
-      }
-      std::this_thread::sleep_until(due);
-      if (!station->open) {
-        if (absl::Status opened = driver.OpenFirst(*station); !opened.ok()) {
-          station->status = opened;
-          station->done = true;
-          continue;
-        }
-        station->open = true;
-        // The station's clock starts once the server has answered: the
-        // opening round trip is not charged to its first frame.
-        station->start = Clock::now();
-      }
-      if (absl::Status sent = driver.SendNext(*station, scratch); !sent.ok()) {
-        station->status = sent;
-        station->done = true;
-        continue;
-      }
-      ++station->next_sequence;
-      station->sent.fetch_add(1, std::memory_order_relaxed);
-      heap.emplace(station->start + std::chrono::microseconds(
-                                        replay.OffsetUs(station->offset, station->next_sequence)),
-                   station);
-    }
-  };
+  // One event loop per sender thread; a station goes to the loop of its
+  // connection (slot index % connections), so each TCP connection is polled
+  // by one thread only.
+  std::vector<std::unique_ptr<EventLoop>> loops;
+  for (int t = 0; t < config.sender_threads; ++t) {
+    loops.push_back(std::make_unique<EventLoop>(servers, open, replay, config, end));
+  }
+  for (auto& station : stations) {
+    const int slot = station->index % servers.connections();
+    loops[static_cast<size_t>(slot % config.sender_threads)]->Add(station.get());
+  }
 
   std::optional<ProcessSample> before;
   std::optional<ProcessSample> client_before;
+  std::optional<ProcessSample> after;
+  std::optional<ProcessSample> client_after;
   std::thread sampler([&] {
     std::this_thread::sleep_until(measured_from);
     client_before = SampleProcess(getpid());
     if (config.server_pid > 0) before = SampleProcess(config.server_pid);
+    std::this_thread::sleep_until(end);
+    client_after = SampleProcess(getpid());
+    if (config.server_pid > 0) after = SampleProcess(config.server_pid);
   });
   std::thread progress;
   std::atomic<bool> finished{false};
@@ -497,18 +602,17 @@ LoadResult RunLoad(Servers& servers, const client::SessionOptions& options,
       }
     });
   }
-  std::vector<std::thread> senders;
-  for (int t = 0; t < config.sender_threads; ++t) senders.emplace_back(sender, t);
-  for (std::thread& t : senders) t.join();
-  std::optional<ProcessSample> after;
-  sampler.join();
-  const std::optional<ProcessSample> client_after = SampleProcess(getpid());
-  if (config.server_pid > 0) after = SampleProcess(config.server_pid);
-  // Close every session: the server sends the remaining results first.
-  for (auto& station : stations) {
-    if (station->open && !station->done) station->status = driver.Close(*station);
+  // The loops close their sessions once every frame is sent (the server
+  // sends the remaining results first) and return when the last has ended.
+  std::vector<Clock::time_point> finished_at(loops.size());
+  std::vector<std::thread> threads;
+  for (size_t t = 0; t < loops.size(); ++t) {
+    threads.emplace_back([&, t] { finished_at[t] = loops[t]->Run(); });
   }
-  Clock::time_point last_result = Clock::now();
+  for (std::thread& t : threads) t.join();
+  sampler.join();
+  Clock::time_point last_result = begin;
+  for (const Clock::time_point at : finished_at) last_result = std::max(last_result, at);
   finished.store(true);
   if (progress.joinable()) {
     progress.join();
@@ -524,7 +628,6 @@ LoadResult RunLoad(Servers& servers, const client::SessionOptions& options,
       ++result.rejected;
     }
     ++result.status_codes[absl::StatusCodeToString(station->status.code())];
-    station->session.reset();  // every callback has run
     result.sent += station->sent.load();
     result.received += station->received.load();
     result.unexpected += station->unexpected;
@@ -632,7 +735,10 @@ int RunLoadtest(int argc, char** argv) {
   flags.Add("sessions", "N", "concurrent sessions (with --find_max: the first step)", "10");
   flags.Add("ramp_s", "S", "open the sessions evenly over this long", "2");
   flags.Add("duration_s", "S", "then run all of them this long", "10");
-  flags.Add("sender_threads", "N", "threads pacing the sessions' sends (sends do not block)", "4");
+  flags.Add("sender_threads", "N",
+            "event-loop threads pacing the sends and handling the results (gRPC's epoll "
+            "engine has one poller per process: more threads hand completions across)",
+            "1");
   flags.Add("connections", "N", "TCP connections per server the sessions spread over", "64");
   flags.Add("max_reconnects", "N", "attempts to resume a broken session, cycling the servers",
             "20");
@@ -668,7 +774,7 @@ int RunLoadtest(int argc, char** argv) {
   config.sessions = static_cast<int>(sessions->value_or(10));
   config.ramp_s = ramp->value_or(2.0);
   config.duration_s = duration->value_or(10.0);
-  config.sender_threads = static_cast<int>(threads->value_or(4));
+  config.sender_threads = static_cast<int>(threads->value_or(1));
   config.max_reconnects = static_cast<int>(max_reconnects->value_or(20));
   if (connections->value_or(64) < 1 || connections->value_or(64) > 1024) {
     return Fail(absl::InvalidArgumentError("--connections: must be in [1, 1024]"));

@@ -2,7 +2,8 @@
 find_package(gRPC CONFIG REQUIRED)
 
 add_library(mocap_client STATIC refiner_client.cc refiner_client.h
-  resuming_session.cc resuming_session.h callback_session.cc callback_session.h)
+  resuming_session.cc resuming_session.h callback_session.cc callback_session.h
+  async_session.cc async_session.h)
 add_library(mocap::client ALIAS mocap_client)
 target_include_directories(mocap_client PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(mocap_client PUBLIC

@@ -80,6 +80,7 @@ using ResponseCallback = std::function<void(const v1::RefineResponse& response)>
 
 class ClientSession;
 class CallbackSession;
+class AsyncSession;
 
 // The error for a stream that failed: names the server, what failed and the
 // code, with a hint for the codes an operator can act on.
@@ -112,6 +113,7 @@ class RefinerClient final {
 
  private:
   friend class CallbackSession;  // opens its stream on stub_
+  friend class AsyncSession;     // likewise
   RefinerClient(ConnectionOptions options, std::shared_ptr<grpc::Channel> channel);
   void PrepareContext(grpc::ClientContext& context) const;
 

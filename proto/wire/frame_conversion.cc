@@ -9,6 +9,15 @@ namespace mocap::wire {
 
 absl::StatusOr<DecodedFrame> FrameFromProto(const v1::Frame& frame, int joint_count,
                                             const FrameLimits& limits) {
+  DecodedFrame decoded;
+  if (absl::Status status = FrameFromProto(frame, joint_count, limits, &decoded); !status.ok()) {
+    return status;
+  }
+  return decoded;
+}
+
+absl::Status FrameFromProto(const v1::Frame& frame, int joint_count, const FrameLimits& limits,
+                            DecodedFrame* decoded_out) {
   if (frame.positions_m_size() != 3 * joint_count) {
     return absl::InvalidArgumentError(
         absl::StrCat("frame ", frame.sequence(), ": positions_m has ", frame.positions_m_size(),
@@ -19,7 +28,9 @@ absl::StatusOr<DecodedFrame> FrameFromProto(const v1::Frame& frame, int joint_co
                                                    frame.confidence_size(),
                                                    " values, expected 0 (all 1) or ", joint_count));
   }
-  DecodedFrame decoded;
+  DecodedFrame& decoded = *decoded_out;
+  decoded.problems.Clear();
+  decoded.missing_joints = 0;
   motion::Frame& out = decoded.frame;
   out.capture_time_us = frame.capture_time_us();
   out.positions_m.resize(3, joint_count);
@@ -62,28 +73,33 @@ absl::StatusOr<DecodedFrame> FrameFromProto(const v1::Frame& frame, int joint_co
     out.confidence[j] = confidence;
     if (confidence == 0.0) ++decoded.missing_joints;
   }
-  return decoded;
+  return absl::OkStatus();
 }
 
 v1::Frame FrameToProto(uint64_t sequence, const motion::Frame& frame) {
   v1::Frame out;
-  out.set_sequence(sequence);
-  out.set_capture_time_us(frame.capture_time_us);
+  FrameToProto(sequence, frame, &out);
+  return out;
+}
+
+void FrameToProto(uint64_t sequence, const motion::Frame& frame, v1::Frame* out) {
+  out->Clear();  // keeps the repeated fields' capacity
+  out->set_sequence(sequence);
+  out->set_capture_time_us(frame.capture_time_us);
   const int joint_count = frame.joint_count();
-  out.mutable_positions_m()->Reserve(3 * joint_count);
+  out->mutable_positions_m()->Reserve(3 * joint_count);
   for (int j = 0; j < joint_count; ++j) {
     for (int axis = 0; axis < 3; ++axis) {
-      out.add_positions_m(static_cast<float>(frame.positions_m(axis, j)));
+      out->add_positions_m(static_cast<float>(frame.positions_m(axis, j)));
     }
   }
   const bool all_one = frame.confidence.size() == 0 || (frame.confidence.array() == 1.0).all();
   if (!all_one) {
-    out.mutable_confidence()->Reserve(static_cast<int>(frame.confidence.size()));
+    out->mutable_confidence()->Reserve(static_cast<int>(frame.confidence.size()));
     for (Eigen::Index j = 0; j < frame.confidence.size(); ++j) {
-      out.add_confidence(static_cast<float>(frame.confidence[j]));
+      out->add_confidence(static_cast<float>(frame.confidence[j]));
     }
   }
-  return out;
 }
 
 void RefinedFrameToProto(const pipeline::RefinedFrame& refined, v1::RefinedFrame* out) {

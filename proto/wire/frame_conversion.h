@@ -46,9 +46,17 @@ struct DecodedFrame {
 // wrong; bad values are repaired and counted as the header says.
 absl::StatusOr<DecodedFrame> FrameFromProto(const v1::Frame& frame, int joint_count,
                                             const FrameLimits& limits);
+// The same into *out, reusing its storage (the server's per-session buffer:
+// no allocation once it has held a frame of this skeleton). *out is
+// unspecified after an error.
+absl::Status FrameFromProto(const v1::Frame& frame, int joint_count, const FrameLimits& limits,
+                            DecodedFrame* out);
 
 // What a client sends for this frame (confidence omitted when all 1).
 v1::Frame FrameToProto(uint64_t sequence, const motion::Frame& frame);
+// The same into *out, reusing its repeated fields' storage (no allocation
+// once out has held a frame of this size).
+void FrameToProto(uint64_t sequence, const motion::Frame& frame, v1::Frame* out);
 
 // Positions, sigmas, bone lengths, angles and the refiner's report; timing and
 // input problems are the server's to fill.

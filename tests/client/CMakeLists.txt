@@ -3,6 +3,11 @@ mocap_test(client_test
   DEPS mocap::client mocap_server_test_support
   LABELS service)
 
+mocap_test(async_session_test
+  SOURCES async_session_test.cc
+  DEPS mocap::client mocap_server_test_support
+  LABELS service)
+
 mocap_test(stream_command_test
   SOURCES stream_command_test.cc
   DEPS mocap_server_test_support

@@ -79,17 +79,9 @@ TEST(CallbackSession, DeliversTheSameResultsAsTheInProcessRefinerInOrder) {
     EXPECT_EQ((*session)->queued_frames(), 0u);
 
     // Reference: the in-process Refiner through the same wire conversions.
-    const std::vector<v1::RefinedFrame> expected = testing::ReferenceResults(
-        wire::SessionOpenToProto(options.skeleton, options.refiner), frames, {});
     absl::MutexLock lock(&collected.mutex);
-    const std::vector<v1::RefinedFrame> actual = testing::Results(collected.responses);
-    ASSERT_EQ(actual.size(), expected.size());
-    for (size_t k = 0; k < actual.size(); ++k) {
-      EXPECT_TRUE(testing::SameRefinedValues(actual[k], expected[k])) << "frame " << k + 1;
-    }
-    ASSERT_FALSE(collected.responses.empty());
-    ASSERT_TRUE(collected.responses.back().has_summary());
-    EXPECT_EQ(collected.responses.back().summary().frames_refined(), frames.size());
+    EXPECT_TRUE(testing::MatchesReference(
+        collected.responses, wire::SessionOpenToProto(options.skeleton, options.refiner), frames));
   }
 }
 

@@ -193,6 +193,40 @@ TEST(FrameFromProto, BadValuesBecomeMissingJointsAndAreCounted) {
   EXPECT_EQ(decoded->frame.positions_m.col(0), Eigen::Vector3d::Zero());
 }
 
+TEST(FrameFromProto, IntoABufferResetsWhatTheLastFrameLeft) {
+  // The server decodes every frame into one per-session buffer: a clean
+  // frame after a bad one must come out exactly as a fresh decode of it.
+  v1::Frame bad = LowerSixFrame(1);
+  bad.set_positions_m(0, std::numeric_limits<float>::quiet_NaN());
+  for (float c : {1.0f, 0.0f, 1.0f, 1.0f, 1.0f, 1.0f}) bad.add_confidence(c);
+  DecodedFrame buffer;
+  ASSERT_THAT(FrameFromProto(bad, 6, {}, &buffer), IsOk());
+  ASSERT_EQ(buffer.missing_joints, 2);
+  const double* storage = buffer.frame.positions_m.data();
+  ASSERT_THAT(FrameFromProto(LowerSixFrame(2), 6, {}, &buffer), IsOk());
+  absl::StatusOr<DecodedFrame> fresh = FrameFromProto(LowerSixFrame(2), 6, {});
+  ASSERT_THAT(fresh.status(), IsOk());
+  EXPECT_EQ(buffer.frame.positions_m, fresh->frame.positions_m);
+  EXPECT_EQ(buffer.frame.confidence, fresh->frame.confidence);
+  EXPECT_EQ(buffer.frame.capture_time_us, fresh->frame.capture_time_us);
+  EXPECT_EQ(buffer.missing_joints, 0);
+  EXPECT_EQ(buffer.problems.SerializeAsString(), "");
+  EXPECT_EQ(buffer.frame.positions_m.data(), storage);  // same size: the storage is kept
+}
+
+TEST(FrameToProto, IntoAMessageEqualsTheReturnedOne) {
+  motion::Frame frame = motion::Frame::Zero(6, 500);
+  frame.positions_m(2, 5) = 1.25;
+  frame.confidence[3] = 0.0;
+  v1::Frame reused = FrameToProto(9, motion::Frame::Zero(6, 7));
+  FrameToProto(4, frame, &reused);
+  EXPECT_EQ(reused.SerializeAsString(), FrameToProto(4, frame).SerializeAsString());
+  frame.confidence[3] = 1.0;  // all one again: the confidences must go
+  FrameToProto(4, frame, &reused);
+  EXPECT_EQ(reused.confidence_size(), 0);
+  EXPECT_EQ(reused.SerializeAsString(), FrameToProto(4, frame).SerializeAsString());
+}
+
 TEST(FrameToProto, OmitsAllOneConfidence) {
   motion::Frame frame = motion::Frame::Zero(6, 500);
   frame.positions_m(2, 5) = 1.25;

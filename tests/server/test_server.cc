@@ -150,4 +150,29 @@ std::vector<v1::RefinedFrame> Results(const std::vector<v1::RefineResponse>& res
   return results;
 }
 
+::testing::AssertionResult MatchesReference(const std::vector<v1::RefineResponse>& responses,
+                                            const v1::SessionOpen& open,
+                                            const std::vector<v1::Frame>& frames) {
+  const std::vector<v1::RefinedFrame> expected = ReferenceResults(open, frames, {});
+  const std::vector<v1::RefinedFrame> actual = Results(responses);
+  if (actual.size() != expected.size()) {
+    return ::testing::AssertionFailure()
+           << actual.size() << " results, the reference has " << expected.size();
+  }
+  for (size_t k = 0; k < actual.size(); ++k) {
+    if (::testing::AssertionResult same = SameRefinedValues(actual[k], expected[k]); !same) {
+      return same << " (result " << k + 1 << ")";
+    }
+  }
+  if (responses.empty() || !responses.back().has_summary()) {
+    return ::testing::AssertionFailure() << "the last response is not the summary";
+  }
+  if (responses.back().summary().frames_refined() != frames.size()) {
+    return ::testing::AssertionFailure()
+           << "the summary counts " << responses.back().summary().frames_refined()
+           << " frames refined, " << frames.size() << " were sent";
+  }
+  return ::testing::AssertionSuccess();
+}
+
 }  // namespace mocap::testing

@@ -69,6 +69,13 @@ std::vector<v1::RefinedFrame> ReferenceResults(const v1::SessionOpen& open,
 // The results of a Refine stream's responses, in order.
 std::vector<v1::RefinedFrame> Results(const std::vector<v1::RefineResponse>& responses);
 
+// A whole stream's responses against the in-process reference: every result
+// SameRefinedValues as ReferenceResults(open, frames, {}), in order, and a
+// last response that is the summary of all the frames.
+::testing::AssertionResult MatchesReference(const std::vector<v1::RefineResponse>& responses,
+                                            const v1::SessionOpen& open,
+                                            const std::vector<v1::Frame>& frames);
+
 }  // namespace mocap::testing
 
 #endif  // MOCAP_TESTS_SERVER_TEST_SERVER_H_
