@@ -283,7 +283,12 @@ void Refiner::State::RunEvolution(const motion::Frame& frame, FrameReport& repor
       population.col(0) = population.col(0).cwiseMax(lower_).cwiseMin(upper_);
     }
   }
-  const optimise::DifferentialEvolution::Summary& summary = evolution->Run(*objective, rng);
+  // All NP trials of a generation at once (BoneObjective::Evaluate: the same
+  // bits as one at a time, cheaper per trial).
+  const optimise::DifferentialEvolution::Summary& summary = evolution->RunBatch(
+      [this](const Eigen::Ref<const Eigen::MatrixXd>& candidates,
+             Eigen::Ref<Eigen::VectorXd> values) { objective->Evaluate(candidates, values); },
+      rng);
   report.optimiser_generations = summary.generations;
   report.optimiser_evaluations = summary.evaluations;
   previous_best = summary.best;
