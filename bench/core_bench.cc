@@ -226,7 +226,14 @@ void BM_DifferentialEvolution(benchmark::State& state) {
   const HeapCounts before = CurrentHeap();
   for (auto _ : state) {
     de.InitialiseUniform(lower, upper, rng);
-    benchmark::DoNotOptimize(de.Run(objective, rng).best_objective);
+    // As the pipeline runs it: each generation's trials through Evaluate.
+    const optimise::DifferentialEvolution::Summary& summary = de.RunBatch(
+        [&objective](const Eigen::Ref<const Eigen::MatrixXd>& candidates,
+                     Eigen::Ref<Eigen::VectorXd> values) {
+          objective.Evaluate(candidates, values);
+        },
+        rng);
+    benchmark::DoNotOptimize(summary.best_objective);
   }
   ReportAllocations(state, before);
   state.counters["evaluations"] = de.summary().evaluations;
