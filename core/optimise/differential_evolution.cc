@@ -16,6 +16,9 @@ namespace mocap::optimise {
 namespace {
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
+// Trials built, evaluated and judged together: a multiple of 8 (the batch
+// objective's SIMD width) whose D = 63 block (16 KB) stays in the L1 cache.
+constexpr int kTrialBlock = 32;
 
 // Draws are written out here rather than taken from <random>'s distributions,
 // whose sequences differ between standard libraries: with these, a seed gives
@@ -325,19 +328,15 @@ class Normals {
   bool has_spare_ = false;
 };
 
-// A mutant component v that left [lower, upper] (or is NaN), replaced by the
-// rule of `handling`; a redraw uses 32 bits (a grid of 2^-32 of the box).
-double RepairOutside(BoundsHandling handling, bool box_finite, double lower, double upper, double v,
-                     double parent, HalfDraws& draws) {
-  if (handling == BoundsHandling::kRedrawUniform &&
-      (box_finite || (std::isfinite(lower) && std::isfinite(upper)))) {
+// A mutant component v that left [lower, upper] (or is NaN) of a redraw
+// against a box with an infinite side, the one case the kernel leaves to the
+// caller: redrawn (32 bits, a grid of 2^-32 of the box) where both of its
+// sides are finite, else the midpoint rule.
+double RedrawOrMidpoint(double lower, double upper, double v, double parent, HalfDraws& draws) {
+  if (std::isfinite(lower) && std::isfinite(upper)) {
     return lower + draws.Uniform01() * (upper - lower);
   }
-  // Midpoint between the violated bound and the parent; a parent carried in
-  // from outside the box (a new frame's box) could leave it outside, so clamp.
-  const double bound = v < lower ? lower : upper;
-  const double midpoint = 0.5 * (bound + parent);
-  return midpoint < lower ? lower : (midpoint > upper ? upper : midpoint);
+  return internal::MidpointRepair(lower, upper, v, parent);
 }
 
 // The columns and box one trial is built from.
@@ -345,8 +344,6 @@ struct TrialInputs {
   const Eigen::MatrixXd& population;  // D × NP, the previous generation
   const double* lower;                // D, the box; null when unbounded
   const double* upper;
-  BoundsHandling handling;
-  bool box_finite;            // every side of the box finite
   double scale_factor;        // F
   const uint64_t* full_cdf;   // FillKeepCdf of the blocks of 64 components
   const uint64_t* last_cdf;   // and of the last block when it is shorter
@@ -397,8 +394,7 @@ void BuildTrial(const TrialInputs& in, int i, const MutationIndices& r, HalfDraw
     if (in.rule != internal::RepairRule::kReport) continue;
     for (uint64_t left = outside; left != 0; left &= left - 1) {
       const int m = base + __builtin_ctzll(left);
-      trial[m] = RepairOutside(in.handling, in.box_finite, in.lower[m], in.upper[m], trial[m],
-                               parent[m], draws);
+      trial[m] = RedrawOrMidpoint(in.lower[m], in.upper[m], trial[m], parent[m], draws);
     }
   }
 }
@@ -473,9 +469,10 @@ absl::StatusOr<DifferentialEvolution> DifferentialEvolution::Create(int dimensio
 DifferentialEvolution::DifferentialEvolution(int dimension, const Options& options)
     : options_(options),
       population_(Eigen::MatrixXd::Zero(dimension, options.population_size)),
-      next_(Eigen::MatrixXd::Zero(dimension, options.population_size)),
+      trials_(Eigen::MatrixXd::Zero(dimension, options.population_size)),
       cost_(Eigen::VectorXd::Constant(options.population_size, kInfinity)),
-      next_cost_(Eigen::VectorXd::Constant(options.population_size, kInfinity)),
+      trial_cost_(Eigen::VectorXd::Constant(options.population_size, kInfinity)),
+      trial_target_(options.population_size, 0),
       lower_(Eigen::VectorXd::Constant(dimension, -kInfinity)),
       upper_(Eigen::VectorXd::Constant(dimension, kInfinity)),
       best_history_(Eigen::VectorXd::Constant(options.stall_generations + 1, kInfinity)) {
@@ -582,8 +579,6 @@ const DifferentialEvolution::Summary& DifferentialEvolution::RunBatch(BatchObjec
   const TrialInputs inputs{population_,
                            bounded ? lower_.data() : nullptr,
                            bounded ? upper_.data() : nullptr,
-                           options_.bounds_handling,
-                           box_finite,
                            options_.scale_factor,
                            keep_cdf_[0],
                            keep_cdf_[1],
@@ -594,31 +589,45 @@ const DifferentialEvolution::Summary& DifferentialEvolution::RunBatch(BatchObjec
                            internal::BestMutateBlock()};
   while (termination == TerminationReason::kMaxGenerations &&
          generation < options_.max_generations) {
-    // A deferred generation in three passes: every trial from the previous
-    // generation (trial i + 1's members drawn while trial i is built, so their
-    // columns are on their way to the cache when read), then every
-    // evaluation, then the selection. Apart, each pass streams through
-    // memory, and a trial is never read back while its stores are in flight.
+    // A deferred generation, block by block: a block's trials (trial i + 1's
+    // members drawn while trial i is built, so their columns are on their
+    // way to the cache when read), their evaluation, then their selection
+    // against the previous generation's costs. The trials that win are kept
+    // packed at the front of trials_ and copied into the population only
+    // once the whole generation is judged: its memory is the population
+    // plus the winners (late in a run, few), not a second population, so
+    // NP = 945, D = 63 still fits the L2 cache.
+    int accepted = 0;
     MutationIndices upcoming;
     indices.Draw(draws, 0, upcoming);
-    for (int i = 0; i < np; ++i) {
-      const MutationIndices current = upcoming;
-      if (i + 1 < np) {
-        indices.Draw(draws, i + 1, upcoming);
-        PrefetchColumns(population_, upcoming);
+    for (int start = 0; start < np; start += kTrialBlock) {
+      const int count = std::min(kTrialBlock, np - start);
+      const int first = accepted;  // this block's trials go to the free columns from here
+      for (int k = 0; k < count; ++k) {
+        const int i = start + k;
+        const MutationIndices current = upcoming;
+        if (i + 1 < np) {
+          indices.Draw(draws, i + 1, upcoming);
+          PrefetchColumns(population_, upcoming);
+        }
+        BuildTrial(inputs, i, current, draws, redraws, trials_.col(first + k).data());
       }
-      BuildTrial(inputs, i, current, draws, redraws, next_.col(i).data());
+      objective(trials_.middleCols(first, count), trial_cost_.segment(first, count));
+      evaluations += count;
+      // Greedy selection, ties to the trial; a winner moves down over the
+      // losers before it.
+      for (int k = 0; k < count; ++k) {
+        const double value = Sanitise(trial_cost_[first + k]);
+        if (!(value <= cost_[start + k])) continue;
+        if (accepted != first + k) trials_.col(accepted) = trials_.col(first + k);
+        trial_cost_[accepted] = value;
+        trial_target_[accepted] = start + k;
+        ++accepted;
+      }
     }
-    objective(next_, next_cost_);
-    for (int i = 0; i < np; ++i) next_cost_[i] = Sanitise(next_cost_[i]);
-    evaluations += np;
-    // Greedy selection, ties to the trial. Only accepted trials are copied
-    // (late in a run most trials lose).
-    for (int i = 0; i < np; ++i) {
-      if (next_cost_[i] <= cost_[i]) {
-        population_.col(i) = next_.col(i);
-        cost_[i] = next_cost_[i];
-      }
+    for (int a = 0; a < accepted; ++a) {
+      population_.col(trial_target_[a]) = trials_.col(a);
+      cost_[trial_target_[a]] = trial_cost_[a];
     }
     ++generation;
 

@@ -13,8 +13,8 @@
 //        x_i ← u if f(u) ≤ f(x_i)                              greedy selection
 //
 // Generations are "deferred" as in Storn's reference code: every trial of a
-// generation is built from the previous generation, then all are evaluated,
-// then each replaces its target if no worse.
+// generation is built from the previous generation and each replaces its
+// target, if no worse, only once the whole generation is judged.
 // Draws are made from engines' raw output (no <random> distributions), so a
 // seed gives the same run with any standard library: the initialisations draw
 // from the caller's std::mt19937_64, and Run seeds its own xoshiro256++ from
@@ -40,8 +40,8 @@
 // improvement ΔS changes FV by ΔS/((S+1)(S'+1)), the same to first order near
 // S = 0.
 //
-// No heap allocation after Create: the population and the next generation
-// (D × NP, Eigen) and every buffer Run needs are sized once. Run itself
+// No heap allocation after Create: the population and the trial buffer
+// (D × NP each, Eigen) and every buffer Run needs are sized once. Run itself
 // allocates nothing when the objective does not (tested with
 // EIGEN_RUNTIME_NO_MALLOC).
 //
@@ -55,6 +55,7 @@
 #include <cstdint>
 #include <limits>
 #include <random>
+#include <vector>
 
 #include "Eigen/Core"
 #include "absl/functional/function_ref.h"
@@ -78,8 +79,9 @@ class DifferentialEvolution final {
   using Objective = absl::FunctionRef<double(const Eigen::Ref<const Eigen::VectorXd>&)>;
   // The same objective over many candidates at once: values[c] = f(column c
   // of candidates) for every column (NaN counts as +∞). Run hands it the
-  // whole population, then each generation's NP trials, so an objective that
-  // is cheaper per candidate in bulk (BoneObjective::Evaluate) pays off.
+  // whole population, then each generation's trials in blocks of up to 32,
+  // so an objective that is cheaper per candidate in bulk
+  // (BoneObjective::Evaluate) pays off.
   using BatchObjective = absl::FunctionRef<void(const Eigen::Ref<const Eigen::MatrixXd>& candidates,
                                                 Eigen::Ref<Eigen::VectorXd> values)>;
 
@@ -159,13 +161,14 @@ class DifferentialEvolution final {
   DifferentialEvolution(int dimension, const Options& options);
 
   Options options_;
-  Eigen::MatrixXd population_;    // D × NP, current generation
-  Eigen::MatrixXd next_;          // D × NP, the trials of the generation being built
-  Eigen::VectorXd cost_;          // NP, f of each current member
-  Eigen::VectorXd next_cost_;     // NP, f of each trial
-  Eigen::VectorXd lower_;         // D, box for bounds_handling
-  Eigen::VectorXd upper_;         // D
-  Eigen::VectorXd best_history_;  // G_stall + 1, ring buffer of the best objective per generation
+  Eigen::MatrixXd population_;  // D × NP, current generation
+  Eigen::MatrixXd trials_;      // D × NP: the generation's winning trials, packed, then a block's
+  Eigen::VectorXd cost_;        // NP, f of each current member
+  Eigen::VectorXd trial_cost_;  // NP, f of each column of trials_
+  std::vector<int> trial_target_;  // NP, the member each winning trial replaces
+  Eigen::VectorXd lower_;          // D, box for bounds_handling
+  Eigen::VectorXd upper_;          // D
+  Eigen::VectorXd best_history_;   // G_stall + 1, ring buffer of the best objective per generation
   // P(K ≤ k)·2^64, K ~ Binomial(width, 1 − CR) parent components in a block
   // of the crossover: [0] blocks of min(D, 64), [1] the last block (D mod 64).
   uint64_t keep_cdf_[2][65] = {};

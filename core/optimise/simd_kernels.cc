@@ -34,14 +34,18 @@ void RepairOutside(const MutateBlockArgs& args, uint64_t outside) {
     if (args.rule == RepairRule::kRedraw) {
       u[m] = lower + (static_cast<double>(args.redraws[next++]) * kTwoToMinus32) * (upper - lower);
     } else {
-      const double bound = u[m] < lower ? lower : upper;  // NaN: upper
-      const double midpoint = 0.5 * (bound + args.parent[m]);
-      u[m] = midpoint < lower ? lower : (midpoint > upper ? upper : midpoint);
+      u[m] = MidpointRepair(lower, upper, u[m], args.parent[m]);
     }
   }
 }
 
 }  // namespace
+
+double MidpointRepair(double lower, double upper, double v, double parent) {
+  const double bound = v < lower ? lower : upper;  // NaN: upper
+  const double midpoint = 0.5 * (bound + parent);
+  return midpoint < lower ? lower : (midpoint > upper ? upper : midpoint);
+}
 
 uint64_t MutateBlockPortable(const MutateBlockArgs& args) {
   const double* a = args.x1;
@@ -202,83 +206,101 @@ struct SpreadTable {
 };
 constexpr SpreadTable kSpread;
 
-__attribute__((target("avx512f,popcnt"))) uint64_t MutateBlockAvx512(const MutateBlockArgs& args) {
-  // Everything read once into locals: the stores to the trial could alias args.
-  const double* const x1 = args.x1;
-  const double* const x2 = args.x2;
-  const double* const x3 = args.x3;
-  const double* const parent = args.parent;
-  const double* const lower = args.lower;
-  const double* const upper = args.upper;
-  const uint32_t* redraws = args.redraws;
-  const uint64_t take = args.take;
-  const int width = args.width;
-  const RepairRule rule = args.rule;
-  double* const trial = args.trial;
-  const bool bounded = lower != nullptr;
-  const __m512d scale = _mm512_set1_pd(args.scale_factor);
-  const __m512d half = _mm512_set1_pd(0.5);
-  const __m512d two_to_minus_32 = _mm512_set1_pd(kTwoToMinus32);
+// One group of 8 trial components from k on (only `lanes` of them when not
+// kFull): the mutant, the crossover blend, the in-box test (ordered, quiet
+// comparisons: NaN is never inside), the repair of kRule without a branch on
+// the (random) outside lanes, and the store. Returns the outside lanes.
+template <bool kFull, bool kBounded, RepairRule kRule>
+__attribute__((target("avx512f,popcnt"), always_inline)) inline __mmask8 TrialGroupAvx512(
+    const MutateBlockArgs& args, int k, __mmask8 lanes, __m512d scale, const uint32_t*& redraws) {
+  const auto load = [&](const double* p) __attribute__((target("avx512f"), always_inline)) {
+    return kFull ? _mm512_loadu_pd(p + k) : _mm512_maskz_loadu_pd(lanes, p + k);
+  };
   // Masked forms with every lane on where GCC 12 would flag the "undefined"
   // source register of the unmasked intrinsic as uninitialised.
   constexpr __mmask8 kAll = 0xFF;
-  uint64_t outside_all = 0;
-  // Eight components at a time; masked loads and stores (slower) only for
-  // the last, partial group, and they never touch the lanes past the block.
-  for (int k = 0; k < width; k += 8) {
-    const int n = width - k < 8 ? width - k : 8;
-    const auto lanes = static_cast<__mmask8>((1u << n) - 1);
-    const bool full = n == 8;
-    const auto load = [&](const double* p) __attribute__((target("avx512f"))) {
-      return full ? _mm512_loadu_pd(p + k) : _mm512_maskz_loadu_pd(lanes, p + k);
-    };
-    const __m512d v =
-        _mm512_add_pd(load(x1), _mm512_mul_pd(scale, _mm512_sub_pd(load(x2), load(x3))));  // (22)
-    const auto take_here = static_cast<__mmask8>(take >> k);
-    const __m512d p = load(parent);
-    __m512d u = _mm512_mask_blend_pd(take_here, p, v);
-    if (bounded) {
-      const __m512d low = load(lower);
-      const __m512d high = load(upper);
-      // Ordered, quiet comparisons: NaN is never inside.
-      const __mmask8 inside = _mm512_mask_cmp_pd_mask(lanes, v, low, _CMP_GE_OQ) &
-                              _mm512_mask_cmp_pd_mask(lanes, v, high, _CMP_LE_OQ);
-      const auto outside = static_cast<__mmask8>(~inside & take_here & lanes);
-      outside_all |= static_cast<uint64_t>(outside) << k;
-      // Repairs without a branch on the (random) outside lanes.
-      if (rule == RepairRule::kRedraw) {
-        // The next popcount(outside) draws, lane l of them taking draw number
-        // rank(l) by a permutation (the draws past them land on inside lanes
-        // and are blended away).
-        const __m256i ranks = _mm256_cvtepu8_epi32(
-            _mm_loadl_epi64(reinterpret_cast<const __m128i*>(kSpread.rank[outside])));
-        const __m256i draws = _mm256_permutevar8x32_epi32(
-            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(redraws)), ranks);
-        redraws += _mm_popcnt_u32(outside);
-        const __m512d redrawn = _mm512_add_pd(
-            low,
-            _mm512_mul_pd(_mm512_mul_pd(_mm512_maskz_cvtepu32_pd(kAll, draws), two_to_minus_32),
-                          _mm512_sub_pd(high, low)));
-        u = _mm512_mask_blend_pd(outside, u, redrawn);
-      } else if (rule == RepairRule::kMidpoint) {
-        const __m512d bound =
-            _mm512_mask_blend_pd(_mm512_cmp_pd_mask(v, low, _CMP_LT_OQ), high, low);
-        const __m512d midpoint = _mm512_mul_pd(half, _mm512_add_pd(bound, p));
-        const __mmask8 below = _mm512_cmp_pd_mask(midpoint, low, _CMP_LT_OQ);
-        const __mmask8 above = _mm512_cmp_pd_mask(midpoint, high, _CMP_GT_OQ);
-        __m512d repaired =
-            _mm512_mask_blend_pd(static_cast<__mmask8>(above & ~below), midpoint, high);
-        repaired = _mm512_mask_blend_pd(below, repaired, low);
-        u = _mm512_mask_blend_pd(outside, u, repaired);
-      }
-    }
-    if (full) {
-      _mm512_storeu_pd(trial + k, u);
-    } else {
-      _mm512_mask_storeu_pd(trial + k, lanes, u);
+  const __m512d v = _mm512_add_pd(
+      load(args.x1), _mm512_mul_pd(scale, _mm512_sub_pd(load(args.x2), load(args.x3))));
+  const auto take = static_cast<__mmask8>(args.take >> k);
+  const __m512d p = load(args.parent);
+  __m512d u = _mm512_mask_blend_pd(take, p, v);
+  __mmask8 outside = 0;
+  if (kBounded) {
+    const __m512d low = load(args.lower);
+    const __m512d high = load(args.upper);
+    const __mmask8 inside = _mm512_mask_cmp_pd_mask(lanes, v, low, _CMP_GE_OQ) &
+                            _mm512_mask_cmp_pd_mask(lanes, v, high, _CMP_LE_OQ);
+    outside = static_cast<__mmask8>(~inside & take & lanes);
+    if (kRule == RepairRule::kRedraw) {
+      // The next popcount(outside) draws, lane l of them taking draw number
+      // rank(l) by a permutation (the draws past them land on inside lanes
+      // and are blended away).
+      const __m256i ranks = _mm256_cvtepu8_epi32(
+          _mm_loadl_epi64(reinterpret_cast<const __m128i*>(kSpread.rank[outside])));
+      const __m256i draws = _mm256_permutevar8x32_epi32(
+          _mm256_loadu_si256(reinterpret_cast<const __m256i*>(redraws)), ranks);
+      redraws += _mm_popcnt_u32(outside);
+      const __m512d redrawn =
+          _mm512_add_pd(low, _mm512_mul_pd(_mm512_mul_pd(_mm512_maskz_cvtepu32_pd(kAll, draws),
+                                                         _mm512_set1_pd(kTwoToMinus32)),
+                                           _mm512_sub_pd(high, low)));
+      u = _mm512_mask_blend_pd(outside, u, redrawn);
+    } else if (kRule == RepairRule::kMidpoint) {
+      const __m512d bound = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(v, low, _CMP_LT_OQ), high, low);
+      const __m512d midpoint = _mm512_mul_pd(_mm512_set1_pd(0.5), _mm512_add_pd(bound, p));
+      const __mmask8 below = _mm512_cmp_pd_mask(midpoint, low, _CMP_LT_OQ);
+      const __mmask8 above = _mm512_cmp_pd_mask(midpoint, high, _CMP_GT_OQ);
+      __m512d repaired =
+          _mm512_mask_blend_pd(static_cast<__mmask8>(above & ~below), midpoint, high);
+      repaired = _mm512_mask_blend_pd(below, repaired, low);
+      u = _mm512_mask_blend_pd(outside, u, repaired);
     }
   }
-  return outside_all;
+  if (kFull) {
+    _mm512_storeu_pd(args.trial + k, u);
+  } else {
+    _mm512_mask_storeu_pd(args.trial + k, lanes, u);
+  }
+  return outside;
+}
+
+// MutateBlockAvx512 for one rule: eight components at a time; masked loads
+// and stores (slower) only for the last, partial group, and they never touch
+// the lanes past the block.
+template <bool kBounded, RepairRule kRule>
+__attribute__((target("avx512f,popcnt"))) uint64_t MutateBlockAvx512For(
+    const MutateBlockArgs& args) {
+  // A copy in locals: the stores to the trial could alias args.
+  const MutateBlockArgs in = args;
+  const __m512d scale = _mm512_set1_pd(in.scale_factor);
+  const uint32_t* redraws = in.redraws;
+  uint64_t outside = 0;
+  const int whole = in.width & ~7;
+  for (int k = 0; k < whole; k += 8) {
+    outside |=
+        static_cast<uint64_t>(TrialGroupAvx512<true, kBounded, kRule>(in, k, 0xFF, scale, redraws))
+        << k;
+  }
+  if (whole < in.width) {
+    const auto lanes = static_cast<__mmask8>((1u << (in.width - whole)) - 1);
+    outside |= static_cast<uint64_t>(
+                   TrialGroupAvx512<false, kBounded, kRule>(in, whole, lanes, scale, redraws))
+               << whole;
+  }
+  return outside;
+}
+
+uint64_t MutateBlockAvx512(const MutateBlockArgs& args) {
+  if (args.lower == nullptr) return MutateBlockAvx512For<false, RepairRule::kReport>(args);
+  switch (args.rule) {
+    case RepairRule::kRedraw:
+      return MutateBlockAvx512For<true, RepairRule::kRedraw>(args);
+    case RepairRule::kMidpoint:
+      return MutateBlockAvx512For<true, RepairRule::kMidpoint>(args);
+    case RepairRule::kReport:
+      break;
+  }
+  return MutateBlockAvx512For<true, RepairRule::kReport>(args);
 }
 
 // Four terms' squared lengths in term order, each exactly (dx² + dy²) + dz²:

@@ -55,6 +55,11 @@ struct MutateBlockArgs {
   const uint32_t* redraws;  // kRedraw only
   double* trial;            // u, written in full
 };
+// kMidpoint on one component: (the bound v violated + parent)/2, clamped to
+// [lower, upper] (a parent carried in from outside the box, e.g. a new
+// frame's box, could leave it outside). NaN counts as above the box.
+double MidpointRepair(double lower, double upper, double v, double parent);
+
 using MutateBlockFunction = uint64_t (*)(const MutateBlockArgs& args);
 uint64_t MutateBlockPortable(const MutateBlockArgs& args);
 uint64_t MutateBlockAvx512(const MutateBlockArgs& args);  // only where HasAvx512()

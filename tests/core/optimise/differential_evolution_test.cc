@@ -349,6 +349,38 @@ TEST(DifferentialEvolution, BoundsHandlingKeepsEveryTrialInTheBox) {
   }
 }
 
+TEST(DifferentialEvolution, RedrawAgainstAHalfInfiniteBoxKeepsTrialsInsideAndFinite) {
+  // Components 0, 1 in [−1, 1] (redrawn), 2, 3 in [−1, ∞) (the midpoint rule
+  // on the finite side). The sphere centred at (3, 3, −3, −3) has its
+  // constrained optimum at (1, 1, −1, −1): the redraws must reach the upper
+  // bound of the first two, the midpoints the lower bound of the others,
+  // and no trial may leave the box or be ∞ (lower + U·(∞ − lower)) or NaN.
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const Eigen::Vector4d lower(-1.0, -1.0, -1.0, -1.0);
+  const Eigen::Vector4d upper(1.0, 1.0, kInf, kInf);
+  const Eigen::Vector4d centre(3.0, 3.0, -3.0, -3.0);
+  Options options;
+  options.population_size = 20;
+  options.max_generations = 300;
+  options.bounds_handling = BoundsHandling::kRedrawUniform;
+  DifferentialEvolution de = MakeDe(4, options);
+  ASSERT_TRUE(de.SetBounds(lower, upper).ok());
+  std::mt19937_64 rng(23);
+  de.InitialiseUniform(lower, Eigen::Vector4d::Constant(1.0), rng);
+  int bad = 0;
+  const auto& summary = de.Run(
+      [&](const Eigen::Ref<const Eigen::VectorXd>& x) {
+        if (!x.allFinite() || (x.array() < lower.array()).any() ||
+            (x.array() > upper.array()).any()) {
+          ++bad;
+        }
+        return (x - centre).squaredNorm();
+      },
+      rng);
+  EXPECT_EQ(bad, 0);
+  EXPECT_TRUE(MatricesNear(summary.best, Eigen::Vector4d(1.0, 1.0, -1.0, -1.0), 1e-6));
+}
+
 TEST(DifferentialEvolution, NaNObjectiveValuesAreNeverSelected) {
   // NaN on the half-space x0 > 0: DE must still converge to the boundary
   // optimum of the sphere restricted to x0 ≤ 0, which is 0 itself.
