@@ -103,20 +103,19 @@ void BoneObjective::ClearDataTerm() {
 double BoneObjective::BoneDeviation(const Eigen::Ref<const Eigen::VectorXd>& candidate) const {
   // The hot loop of DE, over the constrained bones only (simd_kernels.h: the
   // same bits with or without AVX-512).
-  static const internal::BoneDeviationFunction deviation = internal::BestBoneDeviation();
-  return deviation(candidate.data(), {term_parent_offset_.data(), term_child_offset_.data(),
-                                      term_reference_m_.data(), term_count_});
+  return internal::BestBoneDeviation()(candidate.data(),
+                                       {term_parent_offset_.data(), term_child_offset_.data(),
+                                        term_reference_m_.data(), term_count_});
 }
 
 void BoneObjective::Evaluate(const Eigen::Ref<const Eigen::MatrixXd>& candidates,
                              Eigen::Ref<Eigen::VectorXd> values) const {
   assert(candidates.rows() == dimension() && values.size() == candidates.cols());
-  static const internal::BoneDeviationBatchFunction deviation = internal::BestBoneDeviationBatch();
-  deviation({candidates.data(), static_cast<int>(candidates.outerStride()),
-             static_cast<int>(candidates.cols()), dimension()},
-            {term_parent_offset_.data(), term_child_offset_.data(), term_reference_m_.data(),
-             term_count_},
-            values.data());
+  internal::BestBoneDeviationBatch()({candidates.data(), static_cast<int>(candidates.outerStride()),
+                                      static_cast<int>(candidates.cols()), dimension()},
+                                     {term_parent_offset_.data(), term_child_offset_.data(),
+                                      term_reference_m_.data(), term_count_},
+                                     values.data());
   if (options_.data_weight_m == 0.0 || data_joint_count_ == 0) return;  // (23) S
   for (Eigen::Index c = 0; c < candidates.cols(); ++c) {                // §3.1 S'
     values[c] += options_.data_weight_m * DataTerm(candidates.col(c));
