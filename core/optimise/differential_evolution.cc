@@ -341,8 +341,8 @@ double RedrawOrMidpoint(double lower, double upper, double v, double parent, Hal
 
 // The columns and box one trial is built from.
 struct TrialInputs {
-  const Eigen::MatrixXd& population;  // D × NP, the previous generation
-  const double* lower;                // D, the box; null when unbounded
+  const AlignedColumns& population;  // D × NP, the previous generation
+  const double* lower;               // D, the box; null when unbounded
   const double* upper;
   double scale_factor;        // F
   const uint64_t* full_cdf;   // FillKeepCdf of the blocks of 64 components
@@ -361,12 +361,12 @@ struct TrialInputs {
 // trial) are visited here, in increasing order.
 void BuildTrial(const TrialInputs& in, int i, const MutationIndices& r, HalfDraws& draws,
                 RedrawStream& redraws, double* trial) {
-  const auto d = static_cast<int>(in.population.rows());
+  const int d = in.population.rows();
   const int j_rand = r.j_rand;
-  const double* x1 = in.population.col(r.r1).data();
-  const double* x2 = in.population.col(r.r2).data();
-  const double* x3 = in.population.col(r.r3).data();
-  const double* parent = in.population.col(i).data();
+  const double* x1 = in.population.column(r.r1);
+  const double* x2 = in.population.column(r.r2);
+  const double* x3 = in.population.column(r.r3);
+  const double* parent = in.population.column(i);
   const bool bounded = in.lower != nullptr;
   for (int base = 0; base < d; base += 64) {
     const int width = d - base < 64 ? d - base : 64;
@@ -402,10 +402,10 @@ void BuildTrial(const TrialInputs& in, int i, const MutationIndices& r, HalfDraw
 // Asks the cache for the columns the next trial reads while this one is
 // built: three random columns of a population that outgrows the L1 cache
 // (NP·D·8 bytes, 476 KB for NP = 945, D = 63) otherwise stall every trial.
-void PrefetchColumns(const Eigen::MatrixXd& population, const MutationIndices& r) {
-  const auto bytes = static_cast<size_t>(population.rows()) * sizeof(double);
+void PrefetchColumns(const AlignedColumns& population, const MutationIndices& r) {
+  const auto bytes = static_cast<size_t>(population.stride()) * sizeof(double);
   for (const int column : {r.r1, r.r2, r.r3}) {
-    const char* start = reinterpret_cast<const char*>(population.col(column).data());
+    const char* start = reinterpret_cast<const char*>(population.column(column));
     for (size_t offset = 0; offset < bytes; offset += 64) __builtin_prefetch(start + offset);
   }
 }
@@ -468,8 +468,8 @@ absl::StatusOr<DifferentialEvolution> DifferentialEvolution::Create(int dimensio
 
 DifferentialEvolution::DifferentialEvolution(int dimension, const Options& options)
     : options_(options),
-      population_(Eigen::MatrixXd::Zero(dimension, options.population_size)),
-      trials_(Eigen::MatrixXd::Zero(dimension, options.population_size)),
+      population_(dimension, options.population_size),
+      trials_(dimension, options.population_size),
       cost_(Eigen::VectorXd::Constant(options.population_size, kInfinity)),
       trial_cost_(Eigen::VectorXd::Constant(options.population_size, kInfinity)),
       trial_target_(options.population_size, 0),
@@ -490,13 +490,14 @@ void DifferentialEvolution::InitialiseGaussian(const Eigen::Ref<const Eigen::Vec
   assert(mean.size() == dimension());
   assert(3 * static_cast<int>(covariances.size()) == dimension());
   const int blocks = static_cast<int>(covariances.size());
+  AlignedColumns::View population = population_.matrix();
   Normals normals(rng);
   for (int j = 0; j < blocks; ++j) {
     const Eigen::Matrix3d factor = CovarianceFactor(covariances[j]);  // L_j, L_j L_jᵀ = P_j
     for (int n = 0; n < population_size(); ++n) {
       Eigen::Vector3d xi;
       for (int a = 0; a < 3; ++a) xi[a] = normals.Next();
-      population_.col(n).segment<3>(3 * j) = mean.segment<3>(3 * j) + factor * xi;  // (27)
+      population.col(n).segment<3>(3 * j) = mean.segment<3>(3 * j) + factor * xi;  // (27)
     }
   }
 }
@@ -505,9 +506,10 @@ void DifferentialEvolution::InitialiseUniform(const Eigen::Ref<const Eigen::Vect
                                               const Eigen::Ref<const Eigen::VectorXd>& upper,
                                               std::mt19937_64& rng) {
   assert(lower.size() == dimension() && upper.size() == dimension());
+  AlignedColumns::View population = population_.matrix();
   for (int n = 0; n < population_size(); ++n) {
     for (int j = 0; j < dimension(); ++j) {
-      population_(j, n) = lower[j] + Uniform01(rng) * (upper[j] - lower[j]);  // (28)
+      population(j, n) = lower[j] + Uniform01(rng) * (upper[j] - lower[j]);  // (28)
     }
   }
 }
@@ -552,7 +554,7 @@ const DifferentialEvolution::Summary& DifferentialEvolution::RunBatch(BatchObjec
   const int window = options_.stall_generations;
 
   int evaluations = np;
-  objective(population_, cost_);
+  objective(population_.matrix(), cost_);
   for (int i = 0; i < np; ++i) cost_[i] = Sanitise(cost_[i]);
   Eigen::Index best_index = 0;
   double best = cost_.minCoeff(&best_index);
@@ -610,23 +612,25 @@ const DifferentialEvolution::Summary& DifferentialEvolution::RunBatch(BatchObjec
           indices.Draw(draws, i + 1, upcoming);
           PrefetchColumns(population_, upcoming);
         }
-        BuildTrial(inputs, i, current, draws, redraws, trials_.col(first + k).data());
+        BuildTrial(inputs, i, current, draws, redraws, trials_.column(first + k));
       }
-      objective(trials_.middleCols(first, count), trial_cost_.segment(first, count));
+      objective(trials_.matrix().middleCols(first, count), trial_cost_.segment(first, count));
       evaluations += count;
       // Greedy selection, ties to the trial; a winner moves down over the
       // losers before it.
       for (int k = 0; k < count; ++k) {
         const double value = Sanitise(trial_cost_[first + k]);
         if (!(value <= cost_[start + k])) continue;
-        if (accepted != first + k) trials_.col(accepted) = trials_.col(first + k);
+        if (accepted != first + k) {
+          std::copy_n(trials_.column(first + k), trials_.stride(), trials_.column(accepted));
+        }
         trial_cost_[accepted] = value;
         trial_target_[accepted] = start + k;
         ++accepted;
       }
     }
     for (int a = 0; a < accepted; ++a) {
-      population_.col(trial_target_[a]) = trials_.col(a);
+      std::copy_n(trials_.column(a), trials_.stride(), population_.column(trial_target_[a]));
       cost_[trial_target_[a]] = trial_cost_[a];
     }
     ++generation;
@@ -645,7 +649,7 @@ const DifferentialEvolution::Summary& DifferentialEvolution::RunBatch(BatchObjec
     }
   }
 
-  summary_.best = population_.col(best_index);
+  summary_.best = population_.matrix().col(best_index);
   summary_.best_objective = best;
   summary_.best_index = static_cast<int>(best_index);
   summary_.generations = generation;

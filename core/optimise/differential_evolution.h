@@ -41,7 +41,8 @@
 // S = 0.
 //
 // No heap allocation after Create: the population and the trial buffer
-// (D × NP each, Eigen) and every buffer Run needs are sized once. Run itself
+// (D × NP each, every column on a cache line: aligned_columns.h) and every
+// buffer Run needs are sized once. Run itself
 // allocates nothing when the objective does not (tested with
 // EIGEN_RUNTIME_NO_MALLOC).
 //
@@ -62,6 +63,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "core/optimise/aligned_columns.h"
 
 namespace mocap::optimise {
 
@@ -120,14 +122,18 @@ class DifferentialEvolution final {
   // INVALID_ARGUMENT when dimension < 1 or the options are invalid.
   static absl::StatusOr<DifferentialEvolution> Create(int dimension, const Options& options);
 
-  int dimension() const { return static_cast<int>(population_.rows()); }
-  int population_size() const { return static_cast<int>(population_.cols()); }
+  int dimension() const { return population_.rows(); }
+  int population_size() const { return population_.cols(); }
   const Options& options() const { return options_; }
 
-  // The population, one member per column (D × NP). Write into it to start
-  // Run from members of your own, e.g. the last frame's population.
-  const Eigen::MatrixXd& population() const { return population_; }
-  Eigen::Ref<Eigen::MatrixXd> mutable_population() { return population_; }
+  // The population, one member per column (D × NP; the columns are spaced
+  // by AlignedColumns::stride(), not D). Write into it to start Run from
+  // members of your own, e.g. the last frame's population.
+  AlignedColumns::ConstView population() const { return population_.matrix(); }
+  Eigen::Ref<Eigen::MatrixXd> mutable_population() {
+    AlignedColumns::View view = population_.matrix();
+    return view;
+  }
 
   // (27) TKF_G-DE: every member drawn joint by joint, block j (rows 3j..3j+2)
   // x_j = χ_j + L_j ξ with L_j L_jᵀ = P_j (3×3 Cholesky; a positive
@@ -161,8 +167,8 @@ class DifferentialEvolution final {
   DifferentialEvolution(int dimension, const Options& options);
 
   Options options_;
-  Eigen::MatrixXd population_;  // D × NP, current generation
-  Eigen::MatrixXd trials_;      // D × NP: the generation's winning trials, packed, then a block's
+  AlignedColumns population_;   // D × NP, current generation
+  AlignedColumns trials_;       // D × NP: the generation's winning trials, packed, then a block's
   Eigen::VectorXd cost_;        // NP, f of each current member
   Eigen::VectorXd trial_cost_;  // NP, f of each column of trials_
   std::vector<int> trial_target_;  // NP, the member each winning trial replaces
