@@ -132,6 +132,29 @@ void BM_Refiner(benchmark::State& state) {
 }
 BENCHMARK(BM_Refiner)->DenseRange(0, 10)->Unit(benchmark::kMicrosecond);
 
+// The same through the Push that refills one caller-owned RefinedFrame, as a
+// server session streams (0 allocations per frame for the methods without DE).
+void BM_RefinerReusedFrame(benchmark::State& state) {
+  const std::string name = kMethods[state.range(0)];
+  const motion::Recording noisy = NoisyWalk("cmu21", 30.0, 10.0);
+  const pipeline::MethodChoice choice = OrDie(pipeline::ParseMethodName(name));
+  pipeline::Refiner refiner =
+      OrDie(pipeline::Refiner::Create(noisy.skeleton, pipeline::DefaultOptions(choice)));
+  Looper looper(noisy);
+  pipeline::RefinedFrame result;
+  for (int k = 0; k < kWarmupFrames; ++k) {
+    OkOrDie(refiner.Push(looper.count() + 1, looper.Next(), result).status());
+  }
+  const HeapCounts before = CurrentHeap();
+  for (auto _ : state) {
+    OkOrDie(refiner.Push(looper.count() + 1, looper.Next(), result).status());
+    benchmark::DoNotOptimize(result.positions_m.data());
+  }
+  ReportAllocations(state, before);
+  state.SetLabel(name);
+}
+BENCHMARK(BM_RefinerReusedFrame)->Arg(8)->Arg(10)->Unit(benchmark::kMicrosecond);
+
 // TKF_G-DE at the paper-like budget: NP = 10·D (Storn's rule, D = 63 for
 // cmu21), the full 200 generations (no stall test). With the true lengths
 // given ("_ref"), so that DE runs from the first frames on.

@@ -28,7 +28,7 @@ add_library(mocap::server ALIAS mocap_server)
 target_link_libraries(mocap_server PUBLIC
   mocap::server_base mocap::wire mocap::proto mocap::skeleton
   gRPC::grpc++ gRPC::grpc++_reflection prometheus-cpp::pull
-  absl::flat_hash_map)
+  absl::flat_hash_map absl::span)
 mocap_set_warnings(mocap_server)
 
 add_executable(mocap-refine-server main.cc)

@@ -129,16 +129,16 @@ absl::Status Session::Refine(const v1::Frame& frame, int64_t queue_us,
   }
   summary_.set_missing_joint_frames(summary_.missing_joint_frames() + decoded->missing_joints);
 
-  refined_.clear();
   const absl::Time start = absl::Now();
-  absl::Status pushed = refiner_->Push(frame.sequence(), decoded->frame, refined_);
+  const absl::StatusOr<bool> ready =
+      refiner_->Push(frame.sequence(), decoded->frame, refined_frame_);
   const int64_t processing_us = absl::ToInt64Microseconds(absl::Now() - start);
-  if (!pushed.ok()) return pushed;
+  if (!ready.ok()) return ready.status();
   last_sequence_ = frame.sequence();
   last_capture_time_us_ = frame.capture_time_us();
   pending_.push_back(std::move(pending));
   outcome = FrameOutcome::kRefined;
-  EmitResults(refined_, processing_us, out);
+  if (*ready) EmitResults(absl::MakeConstSpan(&refined_frame_, 1), processing_us, out);
 
   ++frames_since_checkpoint_;
   if (checkpoint_interval_frames_ > 0 && frames_since_checkpoint_ >= checkpoint_interval_frames_) {
@@ -147,7 +147,7 @@ absl::Status Session::Refine(const v1::Frame& frame, int64_t queue_us,
   return absl::OkStatus();
 }
 
-void Session::EmitResults(std::vector<pipeline::RefinedFrame>& refined, int64_t processing_us,
+void Session::EmitResults(absl::Span<const pipeline::RefinedFrame> refined, int64_t processing_us,
                           std::vector<v1::RefineResponse>& out) {
   for (const pipeline::RefinedFrame& frame : refined) {
     v1::RefinedFrame* result = out.emplace_back().mutable_result();

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "absl/types/span.h"
 #include "core/pipeline/refiner.h"
 #include "mocap/refine/v1/refiner.pb.h"
 #include "proto/wire/frame_conversion.h"
@@ -79,8 +80,8 @@ class Session final : public SessionHandler {
   absl::Status Open(const v1::SessionOpen& open, std::vector<v1::RefineResponse>& out);
   absl::Status Refine(const v1::Frame& frame, int64_t queue_us,
                       std::vector<v1::RefineResponse>& out, FrameOutcome& outcome);
-  // Moves refined frames into responses, attaching each input's problems and timing.
-  void EmitResults(std::vector<pipeline::RefinedFrame>& refined, int64_t processing_us,
+  // Converts refined frames into responses, attaching each input's problems and timing.
+  void EmitResults(absl::Span<const pipeline::RefinedFrame> refined, int64_t processing_us,
                    std::vector<v1::RefineResponse>& out);
 
   // An input frame whose result has not been emitted yet (lag window).
@@ -101,7 +102,8 @@ class Session final : public SessionHandler {
   std::optional<int64_t> last_capture_time_us_;
   uint32_t frames_since_checkpoint_ = 0;
   std::deque<Pending> pending_;
-  std::vector<pipeline::RefinedFrame> refined_;  // reused output buffer
+  pipeline::RefinedFrame refined_frame_;         // reused per frame: Push allocates nothing
+  std::vector<pipeline::RefinedFrame> refined_;  // End's output buffer (the lag window's rest)
   wire::DecodedFrame decoded_;                   // reused input buffer
   v1::SessionSummary summary_;
 };

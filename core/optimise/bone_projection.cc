@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 
@@ -17,8 +19,57 @@ constexpr int kMaxHalvings = 30;
 // H + τ JᵀJ tries, τ growing tenfold from the largest precision.
 constexpr int kConvexifyTries = 6;
 
-bool PositiveDefinite(const Eigen::LDLT<Eigen::MatrixXd>& ldlt) {
-  return ldlt.info() == Eigen::Success && (ldlt.vectorD().array() > 0.0).all();
+// The inverse of the lower Cholesky factor L of a symmetric 3×3 block
+// (A = L Lᵀ, read from its lower triangle); false when a pivot is not > 0
+// (A not positive definite, or not finite).
+bool InverseCholeskyFactor(const Eigen::Matrix3d& a, Eigen::Matrix3d& inverse) {
+  const double pivot0 = a(0, 0);
+  if (!(pivot0 > 0.0) || !std::isfinite(pivot0)) return false;
+  const double l00 = std::sqrt(pivot0);
+  const double l10 = a(1, 0) / l00;
+  const double l20 = a(2, 0) / l00;
+  const double pivot1 = a(1, 1) - l10 * l10;
+  if (!(pivot1 > 0.0) || !std::isfinite(pivot1)) return false;
+  const double l11 = std::sqrt(pivot1);
+  const double l21 = (a(2, 1) - l20 * l10) / l11;
+  const double pivot2 = a(2, 2) - l20 * l20 - l21 * l21;
+  if (!(pivot2 > 0.0) || !std::isfinite(pivot2)) return false;
+  const double l22 = std::sqrt(pivot2);
+  const double i00 = 1.0 / l00;
+  const double i11 = 1.0 / l11;
+  const double i22 = 1.0 / l22;
+  inverse << i00, 0.0, 0.0,        //
+      -l10 * i00 * i11, i11, 0.0,  //
+      (l10 * l21 - l20 * l11) * i00 * i11 * i22, -l21 * i11 * i22, i22;
+  return true;
+}
+
+// Symbolic Cholesky of a symmetric pattern (n×n, row-major chars, diagonal
+// ignored) eliminated in `order`: per node the nodes after it that its column
+// of L reaches, fill included, grouped by node with offsets in begin (n + 1).
+void SymbolicCholesky(std::vector<char> pattern, const std::vector<int>& order,
+                      std::vector<int>& begin, std::vector<int>& rows) {
+  const int n = static_cast<int>(order.size());
+  std::vector<int> position(n);
+  for (int p = 0; p < n; ++p) position[order[p]] = p;
+  std::vector<std::vector<int>> reached(n);
+  for (const int k : order) {
+    for (int i = 0; i < n; ++i) {
+      if (i != k && pattern[static_cast<size_t>(i) * n + k] && position[i] > position[k]) {
+        reached[k].push_back(i);
+      }
+    }
+    for (const int i : reached[k]) {
+      for (const int l : reached[k]) pattern[static_cast<size_t>(i) * n + l] = 1;
+    }
+  }
+  begin.assign(n + 1, 0);
+  rows.clear();
+  for (int m = 0; m < n; ++m) {
+    begin[m] = static_cast<int>(rows.size());
+    rows.insert(rows.end(), reached[m].begin(), reached[m].end());
+  }
+  begin[n] = static_cast<int>(rows.size());
 }
 
 }  // namespace
@@ -66,6 +117,50 @@ BoneProjection::BoneProjection(const skeleton::Skeleton& skeleton, const Options
   }
   incidence_begin_[joint_count_] = static_cast<int>(incidence_.size());
 
+  // Elimination order of A's Cholesky: bones by the depth of their child
+  // joint, deepest first, so that every bone comes after the bones below it
+  // (no fill-in on a tree). Joints no bone reaches from a root count as roots.
+  std::vector<int> depth(joint_count_, -1);
+  for (int j = 0; j < joint_count_; ++j) {
+    if (std::find(child_.begin(), child_.end(), j) == child_.end()) depth[j] = 0;
+  }
+  for (int pass = 0; pass < bones; ++pass) {
+    for (int m = 0; m < bones; ++m) {
+      if (depth[parent_[m]] >= 0 && depth[child_[m]] < 0) depth[child_[m]] = depth[parent_[m]] + 1;
+    }
+  }
+  auto joint_depth = [&depth](int joint) { return std::max(depth[joint], 0); };
+  elimination_order_.resize(bones);
+  for (int m = 0; m < bones; ++m) elimination_order_[m] = m;
+  std::stable_sort(elimination_order_.begin(), elimination_order_.end(),
+                   [&joint_depth, this](int first, int second) {
+                     return joint_depth(child_[first]) > joint_depth(child_[second]);
+                   });
+  // A's pattern: bones sharing a joint.
+  std::vector<char> bone_pattern(static_cast<size_t>(bones) * bones, 0);
+  for (int j = 0; j < joint_count_; ++j) {
+    for (int p = incidence_begin_[j]; p < incidence_begin_[j + 1]; ++p) {
+      for (int q = incidence_begin_[j]; q < incidence_begin_[j + 1]; ++q) {
+        bone_pattern[static_cast<size_t>(incidence_[p].bone) * bones + incidence_[q].bone] = 1;
+      }
+    }
+  }
+  SymbolicCholesky(std::move(bone_pattern), elimination_order_, factor_begin_, factor_rows_);
+  // H's 3×3 block pattern: joints joined by a bone; joints deepest first
+  // (on a tree each joint's column of L then reaches its parent only).
+  joint_order_.resize(joint_count_);
+  for (int j = 0; j < joint_count_; ++j) joint_order_[j] = j;
+  std::stable_sort(joint_order_.begin(), joint_order_.end(), [&joint_depth](int first, int second) {
+    return joint_depth(first) > joint_depth(second);
+  });
+  std::vector<char> joint_pattern(static_cast<size_t>(joint_count_) * joint_count_, 0);
+  for (int m = 0; m < bones; ++m) {
+    joint_pattern[static_cast<size_t>(parent_[m]) * joint_count_ + child_[m]] = 1;
+    joint_pattern[static_cast<size_t>(child_[m]) * joint_count_ + parent_[m]] = 1;
+  }
+  SymbolicCholesky(std::move(joint_pattern), joint_order_, joint_factor_begin_, joint_factor_rows_);
+  inverse_factor_.assign(joint_count_, Eigen::Matrix3d::Identity());
+
   precision_.assign(joint_count_, Eigen::Matrix3d::Identity());
   usable_.assign(joint_count_, 0);
   in_system_.assign(joint_count_, 0);
@@ -79,21 +174,18 @@ BoneProjection::BoneProjection(const skeleton::Skeleton& skeleton, const Options
   multiplier_ = Eigen::VectorXd::Zero(bones);
   new_multiplier_ = Eigen::VectorXd::Zero(bones);
   hessian_ = Eigen::MatrixXd::Identity(n, n);
-  // Factorised once here (of the identity) so that each LDLT owns its storage
+  solved_jacobian_ = Eigen::MatrixXd::Zero(n, bones);
+  schur_ = Eigen::MatrixXd::Identity(bones, bones);
+  // Factorised once here (of the identity) so that the LDLT owns its storage
   // and a defined state: a sized but never computed Eigen LDLT leaves its
   // ComputationInfo uninitialised, and copying the projection (a session
   // checkpoint, a copied Refiner) would read it (UBSan: invalid enum load).
-  hessian_ldlt_.compute(hessian_);
-  jacobian_ = Eigen::MatrixXd::Zero(bones, n);
-  solved_jacobian_ = Eigen::MatrixXd::Zero(n, bones);
-  schur_ = Eigen::MatrixXd::Identity(bones, bones);
   schur_ldlt_.compute(schur_);
   gradient_ = Eigen::VectorXd::Zero(n);
   solved_gradient_ = Eigen::VectorXd::Zero(n);
   step_ = Eigen::VectorXd::Zero(n);
   rhs_ = Eigen::VectorXd::Zero(bones);
   system_ = Eigen::MatrixXd::Identity(bones, bones);
-  system_ldlt_.compute(system_);
   correction_multiplier_ = Eigen::VectorXd::Zero(bones);
   if (options_.compute_constrained_covariance) {
     gain_rows_ = Eigen::MatrixXd::Zero(bones, n);
@@ -119,12 +211,62 @@ void BoneProjection::PrepareWeights(absl::Span<const Eigen::Matrix3d> covariance
       usable_[j] = 0;
       continue;
     }
-    const Eigen::LLT<Eigen::Matrix3d> llt(covariances_m2[j]);
-    if (llt.info() != Eigen::Success) {
-      usable_[j] = 0;
-      continue;
+    // P_j has an LLT (the test Eigen::LLT makes, without its generic kernel).
+    Eigen::Matrix3d unused;
+    if (!InverseCholeskyFactor(covariances_m2[j], unused)) usable_[j] = 0;
+  }
+}
+
+void BoneProjection::ComputePrecisions(absl::Span<const Eigen::Matrix3d> covariances_m2) {
+  if (options_.weighting == Weighting::kEqual) return;  // W = I, set in the constructor
+  for (int j = 0; j < joint_count_; ++j) {
+    if (!usable_[j]) continue;
+    // W_j = P_j⁻¹; this LLT succeeded in PrepareWeights.
+    precision_[j] =
+        Eigen::LLT<Eigen::Matrix3d>(covariances_m2[j]).solve(Eigen::Matrix3d::Identity());
+  }
+}
+
+bool BoneProjection::FactorProjectionSystem() {
+  // Right-looking Cholesky over the pattern: column k of L is A's column k
+  // (updated by the earlier columns) over √pivot, then the bones it reaches
+  // lose its outer product.
+  for (const int k : elimination_order_) {
+    const double pivot = system_(k, k);
+    if (!(pivot > 0.0) || !std::isfinite(pivot)) return false;
+    const double root = std::sqrt(pivot);
+    system_(k, k) = root;
+    const int begin = factor_begin_[k];
+    const int end = factor_begin_[k + 1];
+    for (int p = begin; p < end; ++p) system_(factor_rows_[p], k) /= root;
+    for (int p = begin; p < end; ++p) {
+      const int i = factor_rows_[p];
+      const double l_ik = system_(i, k);
+      for (int q = begin; q < end; ++q) {
+        const int l = factor_rows_[q];
+        system_(i, l) -= l_ik * system_(l, k);
+      }
     }
-    precision_[j] = llt.solve(Eigen::Matrix3d::Identity());  // W_j = P_j⁻¹, once per frame
+  }
+  return true;
+}
+
+void BoneProjection::SolveProjectionSystem(Eigen::Ref<Eigen::VectorXd> rhs) const {
+  // L y = rhs forwards in elimination order, then Lᵀ x = y backwards.
+  for (const int k : elimination_order_) {
+    rhs[k] /= system_(k, k);
+    const double y = rhs[k];
+    for (int p = factor_begin_[k]; p < factor_begin_[k + 1]; ++p) {
+      rhs[factor_rows_[p]] -= system_(factor_rows_[p], k) * y;
+    }
+  }
+  for (auto it = elimination_order_.rbegin(); it != elimination_order_.rend(); ++it) {
+    const int k = *it;
+    double value = rhs[k];
+    for (int p = factor_begin_[k]; p < factor_begin_[k + 1]; ++p) {
+      value -= system_(factor_rows_[p], k) * rhs[factor_rows_[p]];
+    }
+    rhs[k] = value / system_(k, k);
   }
 }
 
@@ -174,27 +316,89 @@ void BoneProjection::AssembleHessian(bool with_curvature, double tau) {
   }
 }
 
+bool BoneProjection::FactorHessian() {
+  // Right-looking block Cholesky over the joint tree, H = L Lᵀ with 3×3
+  // blocks: L_kk from H_kk (kept as L_kk⁻¹), L_ik = H_ik L_kk⁻ᵀ in H's (i, k)
+  // block, then H_il −= L_ik L_lkᵀ for the joints i, l column k reaches.
+  for (const int k : joint_order_) {
+    Eigen::Matrix3d& inverse = inverse_factor_[k];
+    if (!InverseCholeskyFactor(hessian_.block<3, 3>(3 * k, 3 * k), inverse)) return false;
+    const int begin = joint_factor_begin_[k];
+    const int end = joint_factor_begin_[k + 1];
+    for (int p = begin; p < end; ++p) {
+      const int i = joint_factor_rows_[p];
+      const Eigen::Matrix3d lower = hessian_.block<3, 3>(3 * i, 3 * k) * inverse.transpose();
+      hessian_.block<3, 3>(3 * i, 3 * k) = lower;
+    }
+    for (int p = begin; p < end; ++p) {
+      const int i = joint_factor_rows_[p];
+      const Eigen::Matrix3d lower = hessian_.block<3, 3>(3 * i, 3 * k);
+      for (int q = begin; q < end; ++q) {
+        const int l = joint_factor_rows_[q];
+        hessian_.block<3, 3>(3 * i, 3 * l).noalias() -=
+            lower * hessian_.block<3, 3>(3 * l, 3 * k).transpose();
+      }
+    }
+  }
+  return true;
+}
+
+void BoneProjection::SolveHessian(Eigen::Ref<Eigen::VectorXd> rhs) const {
+  // L y = rhs forwards in joint order, then Lᵀ x = y backwards.
+  for (const int k : joint_order_) {
+    const Eigen::Vector3d y = inverse_factor_[k] * rhs.segment<3>(3 * k);
+    rhs.segment<3>(3 * k) = y;
+    for (int p = joint_factor_begin_[k]; p < joint_factor_begin_[k + 1]; ++p) {
+      const int i = joint_factor_rows_[p];
+      rhs.segment<3>(3 * i).noalias() -= hessian_.block<3, 3>(3 * i, 3 * k) * y;
+    }
+  }
+  for (auto it = joint_order_.rbegin(); it != joint_order_.rend(); ++it) {
+    const int k = *it;
+    Eigen::Vector3d value = rhs.segment<3>(3 * k);
+    for (int p = joint_factor_begin_[k]; p < joint_factor_begin_[k + 1]; ++p) {
+      const int i = joint_factor_rows_[p];
+      value.noalias() -= hessian_.block<3, 3>(3 * i, 3 * k).transpose() * rhs.segment<3>(3 * i);
+    }
+    rhs.segment<3>(3 * k).noalias() = inverse_factor_[k].transpose() * value;
+  }
+}
+
 bool BoneProjection::SolveStep(double tau) {
   for (int j = 0; j < joint_count_; ++j) {
     gradient_.segment<3>(3 * j) =
         in_system_[j] ? Eigen::Vector3d(precision_[j] * (x_.col(j) - estimate_.col(j)))
                       : Eigen::Vector3d::Zero();  // g = W (x_k − x̂)
   }
-  jacobian_.setZero();
+  // J has two 3-blocks per row (e_mᵀ at a, −e_mᵀ at b): Jᵀ is written
+  // straight into H⁻¹ Jᵀ's storage, and every product with J is taken over
+  // those two blocks only.
+  solved_jacobian_.setZero();
   for (int m = 0; m < bone_count(); ++m) {
-    if (!active_[m]) continue;
-    jacobian_.block<1, 3>(m, 3 * parent_[m]) = direction_.col(m).transpose();
-    jacobian_.block<1, 3>(m, 3 * child_[m]) = -direction_.col(m).transpose();
+    if (!active_[m]) continue;  // a left-out bone's column stays 0
+    solved_jacobian_.col(m).segment<3>(3 * parent_[m]) = direction_.col(m);
+    solved_jacobian_.col(m).segment<3>(3 * child_[m]) = -direction_.col(m);
+    SolveHessian(solved_jacobian_.col(m));  // H⁻¹ Jᵀ
   }
+  solved_gradient_ = gradient_;
+  SolveHessian(solved_gradient_);  // H⁻¹ g
   // (P3) by the Schur complement: S λ' = c − J H⁻¹ g, Δ = −H⁻¹ (g + Jᵀ λ').
-  solved_jacobian_ = hessian_ldlt_.solve(jacobian_.transpose());
-  schur_.noalias() = jacobian_ * solved_jacobian_;
   for (int m = 0; m < bone_count(); ++m) {
-    if (!active_[m]) schur_(m, m) = 1.0;  // left-out bone: λ_m = 0
+    if (!active_[m]) {
+      schur_.row(m).setZero();
+      schur_(m, m) = 1.0;  // left-out bone: λ_m = 0
+      rhs_[m] = 0.0;
+      continue;
+    }
+    const int a = 3 * parent_[m];
+    const int b = 3 * child_[m];
+    const Eigen::Vector3d e = direction_.col(m);
+    schur_.row(m) = e[0] * (solved_jacobian_.row(a) - solved_jacobian_.row(b)) +
+                    e[1] * (solved_jacobian_.row(a + 1) - solved_jacobian_.row(b + 1)) +
+                    e[2] * (solved_jacobian_.row(a + 2) - solved_jacobian_.row(b + 2));
+    rhs_[m] =
+        violation_[m] - e.dot(solved_gradient_.segment<3>(a) - solved_gradient_.segment<3>(b));
   }
-  solved_gradient_ = hessian_ldlt_.solve(gradient_);
-  rhs_ = violation_;
-  rhs_.noalias() -= jacobian_ * solved_gradient_;
   schur_ldlt_.compute(schur_);
   new_multiplier_ = schur_ldlt_.solve(rhs_);
   step_ = -solved_gradient_;
@@ -253,9 +457,10 @@ void BoneProjection::AddSecondOrderCorrection(
     rhs_[m] = active_[m] ? (trial_.col(parent_[m]) - trial_.col(child_[m])).norm() - reference_m[m]
                          : 0.0;  // c(x_k + Δ)
   }
-  system_ldlt_.compute(system_);
-  correction_multiplier_ = system_ldlt_.solve(rhs_);
-  if (system_ldlt_.info() != Eigen::Success || !correction_multiplier_.allFinite()) return;
+  if (!FactorProjectionSystem()) return;
+  correction_multiplier_ = rhs_;
+  SolveProjectionSystem(correction_multiplier_);
+  if (!correction_multiplier_.allFinite()) return;
   for (int j = 0; j < joint_count_; ++j) {
     if (!in_system_[j]) continue;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();  // (Jᵀ μ)_j
@@ -292,9 +497,10 @@ bool BoneProjection::FastGaussNewton(absl::Span<const Eigen::Matrix3d> covarianc
                                      (estimate_.col(child_[m]) - x_.col(child_[m]));
       rhs_[m] = violation_[m] + direction_.col(m).dot(offset);
     }
-    system_ldlt_.compute(system_);
-    correction_multiplier_ = system_ldlt_.solve(rhs_);
-    if (system_ldlt_.info() != Eigen::Success || !correction_multiplier_.allFinite()) return false;
+    if (!FactorProjectionSystem()) return false;
+    correction_multiplier_ = rhs_;
+    SolveProjectionSystem(correction_multiplier_);
+    if (!correction_multiplier_.allFinite()) return false;
     double step_m = 0.0;
     for (int j = 0; j < joint_count_; ++j) {
       if (!in_system_[j]) continue;
@@ -380,10 +586,11 @@ BoneProjection::Summary BoneProjection::Project(
       // (P2): H = W on the first step, W + Σ λ ∇²c after; convexified or
       // Gauss–Newton when not positive definite.
       bool gauss_newton = summary.iterations == 0;
+      if (gauss_newton) ComputePrecisions(covariances_m2);  // W, needed from here on
       double tau = 0.0;
       AssembleHessian(!gauss_newton, 0.0);
-      hessian_ldlt_.compute(hessian_);
-      if (!PositiveDefinite(hessian_ldlt_)) {
+      bool factored = FactorHessian();  // false: H not positive definite
+      if (!factored) {
         double scale = 0.0;
         for (int j = 0; j < joint_count_; ++j) {
           if (in_system_[j]) scale = std::max(scale, precision_[j].diagonal().maxCoeff());
@@ -391,18 +598,18 @@ BoneProjection::Summary BoneProjection::Project(
         tau = scale;
         for (int attempt = 0; attempt < kConvexifyTries; ++attempt, tau *= 10.0) {
           AssembleHessian(true, tau);
-          hessian_ldlt_.compute(hessian_);
-          if (PositiveDefinite(hessian_ldlt_)) break;
+          factored = FactorHessian();
+          if (factored) break;
         }
-        if (!PositiveDefinite(hessian_ldlt_)) {
+        if (!factored) {
           gauss_newton = true;
           tau = 0.0;
           AssembleHessian(false, 0.0);
-          hessian_ldlt_.compute(hessian_);
+          factored = FactorHessian();  // H = W: positive definite unless not finite
         }
       }
       if (gauss_newton) ++summary.gauss_newton_steps;
-      if (!SolveStep(tau)) {
+      if (!factored || !SolveStep(tau)) {
         summary.termination = TerminationReason::kSingularSystem;
         x_ = estimate_;
         std::fill(active_.begin(), active_.end(), 0);
@@ -471,9 +678,12 @@ void BoneProjection::ComputeConstrainedCovariance(
     gain_rows_.block<1, 3>(m, 3 * a) = (covariances_m2[a] * direction_.col(m)).transpose();
     gain_rows_.block<1, 3>(m, 3 * b) = -(covariances_m2[b] * direction_.col(m)).transpose();
   }
-  system_ldlt_.compute(system_);
-  solved_rows_ = system_ldlt_.solve(gain_rows_);
-  if (system_ldlt_.info() != Eigen::Success || !solved_rows_.allFinite()) return;  // keep P
+  if (!FactorProjectionSystem()) return;  // keep P
+  solved_rows_ = gain_rows_;
+  for (int column = 0; column < solved_rows_.cols(); ++column) {
+    SolveProjectionSystem(solved_rows_.col(column));
+  }
+  if (!solved_rows_.allFinite()) return;  // keep P
   constrained_covariance_.noalias() -= gain_rows_.transpose() * solved_rows_;
 }
 

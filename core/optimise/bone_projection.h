@@ -14,7 +14,8 @@
 //   (P2) H = W + Σ_m λ_m ∇²c_m,  ∇²c_m = (I − e_m e_mᵀ)/ℓ_m
 //        on the (a,a) and (b,b) blocks and −(I − e_m e_mᵀ)/ℓ_m on (a,b), (b,a)
 //   (P3) [H Jᵀ; J 0] [Δ; λ⁺] = −[W (x_k − x̂); c(x_k)],
-//        by the Schur complement S = J H⁻¹ Jᵀ (M×M LDLT)
+//        by the Schur complement S = J H⁻¹ Jᵀ (M×M LDLT), H⁻¹ by a block
+//        Cholesky of H (below)
 //
 // With H = W, (P3) is exactly the Gauss–Newton step of algorithms.md §3.6,
 //   x_{k+1} = x̂ − W⁻¹ J_kᵀ (J_k W⁻¹ J_kᵀ)⁻¹ [c(x_k) + J_k (x̂ − x_k)],
@@ -28,22 +29,36 @@
 //     ρ ≥ 2 ‖λ⁺‖∞, after trying the full step and its second-order correction
 //     Δ_soc = −W⁻¹ Jᵀ (J W⁻¹ Jᵀ)⁻¹ c(x_k + Δ) (against the Maratos effect).
 // Fast path first: up to fast_iterations plain Gauss–Newton steps of §3.6 on
-// the M×M system A = J V Jᵀ (V = W⁻¹, no 3J×3J factorisation); a pose near
-// the constraint set (the streaming case, where the previous frame was
-// projected) converges there in 2–4 steps. Otherwise the SQP starts from x̂.
-// It stops when ‖c‖∞ < tolerance_m and the last step moved no coordinate by
-// tolerance_m or more (or at once, when x̂ already has the lengths), or after
-// max_iterations. Optionally, the covariance of the constrained estimate
-// (Simon's estimate projection):
+// the M×M system A = J V Jᵀ (V = W⁻¹: no 3J×3J factorisation, and W itself
+// is formed only if the SQP runs); a pose near the constraint set (the
+// streaming case, where the previous frame was projected) converges there in
+// 2–4 steps. Otherwise the SQP starts from x̂. It stops when ‖c‖∞ < tolerance_m
+// and the last step moved no coordinate by tolerance_m or more (or at once,
+// when x̂ already has the lengths), or after max_iterations. Optionally, the
+// covariance of the constrained estimate (Simon's estimate projection):
 //
 //   (P5) P̃ = P − P Jᵀ (J P Jᵀ)⁻¹ J P,   J at the result
+//
+// Both systems are sparse along the skeleton's tree, and both are factorised
+// as L Lᵀ without fill-in:
+//   * A couples two bones only when they share a joint. Eliminating each bone
+//     after the bones below it (deepest first), the bones a bone still reaches
+//     all meet at its upper joint and couple already: O(Σ_m deg_m²), not O(M³).
+//   * H is 3×3 blocks: W is block-diagonal per joint (H = W on the
+//     Gauss–Newton steps), and each bone's curvature and τ JᵀJ terms couple
+//     only its two joints. Eliminating joints deepest first, block k reaches
+//     its parent joint only.
+// The orders and patterns (symbolic, with whatever fill a skeleton that is not
+// a tree needs) are computed once in Create. A pivot that is not > 0 means the
+// matrix is not positive definite: for A a failed solve (as a singular
+// system), for H the SQP's convexification test.
 //
 // A bone is left out (unconstrained) when its reference is NaN, when one of
 // its joints is not finite (a missing joint, which stays as it came) or has a
 // covariance without LLT (kCovariance), or when its joints coincide. Precisions
-// P_j⁻¹ come from a 3×3 LLT once per Project. Left-out bones keep a unit row
-// so the systems keep their size: the workspace is sized once per skeleton in
-// Create and Project allocates nothing.
+// P_j⁻¹ come from a 3×3 LLT once per Project that runs the SQP. Left-out bones
+// keep a unit row so the systems keep their size: the workspace is sized once
+// per skeleton in Create and Project allocates nothing.
 //
 //   absl::StatusOr<BoneProjection> projection = BoneProjection::Create(skeleton, {});
 //   BoneProjection::Summary s = projection->Project(estimate_m, covariances_m2, reference_m,
@@ -149,14 +164,20 @@ class BoneProjection final {
     double sign;  // +1 at the bone's parent joint a, −1 at its child b
   };
 
-  // Precisions W_j and which joints may take part; false when no joint can.
+  // Which joints may take part (finite, P_j with an LLT).
   void PrepareWeights(absl::Span<const Eigen::Matrix3d> covariances_m2);
   // (P1) at x_: fills direction_, length_, violation_, active_, in_system_;
   // returns ‖c‖∞ over the constrained bones (0 when none).
   double Linearise(const Eigen::Ref<const Eigen::VectorXd>& reference_m);
   // (P2) into hessian_, plus τ JᵀJ.
   void AssembleHessian(bool with_curvature, double tau);
-  // (P3) one step into step_, new_multiplier_; false when not finite.
+  // H = L Lᵀ in place in hessian_ (3×3 blocks over the joint tree, the
+  // diagonal blocks' L_kk⁻¹ in inverse_factor_); false when H is not
+  // positive definite (a pivot not > 0, or not finite).
+  bool FactorHessian();
+  // H⁻¹ rhs in place (n), with the factor of FactorHessian.
+  void SolveHessian(Eigen::Ref<Eigen::VectorXd> rhs) const;
+  // (P3) one step into step_, new_multiplier_ (H factorised); false when not finite.
   bool SolveStep(double tau);
   // (P4) φ at trial_.
   double Merit(const Eigen::Ref<const Eigen::VectorXd>& reference_m, double rho) const;
@@ -169,6 +190,13 @@ class BoneProjection final {
                                 const Eigen::Ref<const Eigen::VectorXd>& reference_m);
   // A = J V Jᵀ (V_j = P_j or I) into system_, unit rows for left-out bones.
   void AssembleProjectionSystem(absl::Span<const Eigen::Matrix3d> covariances_m2);
+  // A = L Lᵀ in place in system_ (L on and below the diagonal in elimination
+  // order); false when a pivot is not > 0 (A not positive definite or not finite).
+  bool FactorProjectionSystem();
+  // A⁻¹ rhs in place, with the factor of FactorProjectionSystem.
+  void SolveProjectionSystem(Eigen::Ref<Eigen::VectorXd> rhs) const;
+  // W_j = P_j⁻¹ of the usable joints (kCovariance), for the SQP only.
+  void ComputePrecisions(absl::Span<const Eigen::Matrix3d> covariances_m2);
   const Eigen::Matrix3d& Covariance(absl::Span<const Eigen::Matrix3d> covariances_m2,
                                     int joint) const;
   void ComputeConstrainedCovariance(absl::Span<const Eigen::Matrix3d> covariances_m2);
@@ -181,32 +209,39 @@ class BoneProjection final {
   std::vector<int> incidence_begin_;  // per joint + 1: offsets into incidence_
   std::vector<Incidence> incidence_;  // bones per joint, grouped by joint
   Eigen::Matrix3d identity_ = Eigen::Matrix3d::Identity();
+  // Sparse Cholesky of A: bones in elimination order, and per bone the bones
+  // eliminated after it that its column of L reaches (factor_begin_ offsets).
+  std::vector<int> elimination_order_;  // M
+  std::vector<int> factor_begin_;       // M + 1, indexed by bone
+  std::vector<int> factor_rows_;        // later neighbours, grouped by bone
+  // The same for H's 3×3 blocks over the joints (joint_factor_begin_ by joint).
+  std::vector<int> joint_order_;         // J
+  std::vector<int> joint_factor_begin_;  // J + 1
+  std::vector<int> joint_factor_rows_;   // later neighbours, grouped by joint
 
   // Workspace, sized in the constructor (n = 3J, M bones).
-  std::vector<Eigen::Matrix3d> precision_;  // W_j
-  std::vector<char> usable_;                // per joint: finite estimate (and P_j has an LLT)
-  std::vector<char> in_system_;             // per joint: touched by a constrained bone
-  Eigen::Matrix3Xd estimate_;               // x̂, 3×J
-  Eigen::Matrix3Xd x_;                      // x_k, 3×J
-  Eigen::Matrix3Xd trial_;                  // x_k + αΔ, 3×J
-  Eigen::Matrix3Xd direction_;              // e_m, 3×M
-  Eigen::VectorXd length_;                  // ℓ_m, M
-  Eigen::VectorXd violation_;               // c_m(x_k), M
-  std::vector<char> active_;                // per bone: constrained
-  Eigen::VectorXd multiplier_;              // λ_k, M
-  Eigen::VectorXd new_multiplier_;          // λ⁺, M
-  Eigen::MatrixXd hessian_;                 // H, n×n
-  Eigen::LDLT<Eigen::MatrixXd> hessian_ldlt_;
-  Eigen::MatrixXd jacobian_;         // J, M×n
-  Eigen::MatrixXd solved_jacobian_;  // H⁻¹ Jᵀ, n×M
-  Eigen::MatrixXd schur_;            // S = J H⁻¹ Jᵀ, M×M
+  std::vector<Eigen::Matrix3d> precision_;       // W_j (kCovariance: formed for the SQP only)
+  std::vector<char> usable_;                     // per joint: finite estimate (and P_j has an LLT)
+  std::vector<char> in_system_;                  // per joint: touched by a constrained bone
+  Eigen::Matrix3Xd estimate_;                    // x̂, 3×J
+  Eigen::Matrix3Xd x_;                           // x_k, 3×J
+  Eigen::Matrix3Xd trial_;                       // x_k + αΔ, 3×J
+  Eigen::Matrix3Xd direction_;                   // e_m, 3×M
+  Eigen::VectorXd length_;                       // ℓ_m, M
+  Eigen::VectorXd violation_;                    // c_m(x_k), M
+  std::vector<char> active_;                     // per bone: constrained
+  Eigen::VectorXd multiplier_;                   // λ_k, M
+  Eigen::VectorXd new_multiplier_;               // λ⁺, M
+  Eigen::MatrixXd hessian_;                      // H, n×n, then its block factor L
+  std::vector<Eigen::Matrix3d> inverse_factor_;  // L_kk⁻¹ per joint
+  Eigen::MatrixXd solved_jacobian_;              // H⁻¹ Jᵀ, n×M
+  Eigen::MatrixXd schur_;                        // S = J H⁻¹ Jᵀ, M×M
   Eigen::LDLT<Eigen::MatrixXd> schur_ldlt_;
-  Eigen::VectorXd gradient_;         // g = W (x_k − x̂), n
-  Eigen::VectorXd solved_gradient_;  // H⁻¹ g, n
-  Eigen::VectorXd step_;             // Δ, n
-  Eigen::VectorXd rhs_;              // M
-  Eigen::MatrixXd system_;           // A = J V Jᵀ, M×M (P4 correction, P5)
-  Eigen::LDLT<Eigen::MatrixXd> system_ldlt_;
+  Eigen::VectorXd gradient_;                // g = W (x_k − x̂), n
+  Eigen::VectorXd solved_gradient_;         // H⁻¹ g, n
+  Eigen::VectorXd step_;                    // Δ, n
+  Eigen::VectorXd rhs_;                     // M
+  Eigen::MatrixXd system_;                  // A = J V Jᵀ, M×M, then its factor L
   Eigen::VectorXd correction_multiplier_;   // M
   Eigen::MatrixXd gain_rows_;               // G = J P, M × n (P5)
   Eigen::MatrixXd solved_rows_;             // A⁻¹ G, M × n (P5)

@@ -56,17 +56,33 @@ int LagFrames(const Options& options) {
                   static_cast<int>(std::lround(options.lag_ms * 1e-3 * options.nominal_rate_hz)));
 }
 
+// filters::FilteredPositions into an existing 3×J pose (no allocation):
+// NaN for joints the filter has not seen yet.
+void CopyFilteredPositions(const filters::BankState& state, motion::Positions& positions_m) {
+  for (size_t j = 0; j < state.joints.size(); ++j) {
+    positions_m.col(static_cast<Eigen::Index>(j)) = state.joints[j].initialized
+                                                        ? state.joints[j].position_m()
+                                                        : Eigen::Vector3d::Constant(kNaN);
+  }
+}
+
 }  // namespace
 
 void FillRefinedFrame(const skeleton::Skeleton& skeleton, const angles::JointAngles& angles,
                       const motion::Positions& positions_m,
                       const std::vector<Eigen::Matrix3d>& covariances_m2,
                       const Eigen::VectorXd& reference_m, RefinedFrame& out) {
+  // Every field is resized (a no-op at the same size) and overwritten, so a
+  // RefinedFrame reused frame after frame allocates nothing.
   const int J = skeleton.joint_count();
   out.positions_m = positions_m;
   out.position_sigma_m.resize(J);
   for (int j = 0; j < J; ++j) out.position_sigma_m[j] = std::sqrt(covariances_m2[j].trace() / 3.0);
-  out.bone_lengths_m = motion::BoneLengths(skeleton, positions_m);
+  out.bone_lengths_m.resize(skeleton.bone_count());
+  for (int m = 0; m < skeleton.bone_count(); ++m) {  // as motion::BoneLengths
+    const skeleton::Bone& bone = skeleton.bones()[m];
+    out.bone_lengths_m[m] = (positions_m.col(bone.child) - positions_m.col(bone.parent)).norm();
+  }
   out.angles_deg.resize(angles.angle_count());
   angles.Compute(positions_m, out.angles_deg);
   double error = 0.0;
@@ -319,6 +335,15 @@ void Refiner::State::Finish(const motion::Positions& positions_m, uint64_t seque
 
 absl::Status Refiner::Push(uint64_t sequence, const motion::Frame& frame,
                            std::vector<RefinedFrame>& out) {
+  RefinedFrame refined;
+  absl::StatusOr<bool> ready = Push(sequence, frame, refined);
+  if (!ready.ok()) return ready.status();
+  if (*ready) out.push_back(std::move(refined));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<bool> Refiner::Push(uint64_t sequence, const motion::Frame& frame,
+                                   RefinedFrame& out) {
   State& s = *state_;
   const int J = s.joint_count();
   if (frame.joint_count() != J || frame.positions_m.rows() != 3) {
@@ -356,9 +381,8 @@ absl::Status Refiner::Push(uint64_t sequence, const motion::Frame& frame,
     const double sigma_m2 = s.options.filter.measurement_noise.variances_m2.mean();
     for (int j = 0; j < J; ++j) s.covariances_m2[j] = Eigen::Matrix3d::Identity() * sigma_m2;
     if (s.options.bone_lengths == BoneLengthSource::kFromRaw) s.estimator->Add(s.masked_m);
-    out.emplace_back();
-    s.Finish(s.held_m, sequence, frame.capture_time_us, report, out.back());
-    return absl::OkStatus();
+    s.Finish(s.held_m, sequence, frame.capture_time_us, report, out);
+    return true;
   }
 
   const filters::JointCounters before = filters::TotalCounters(s.bank_state);
@@ -373,7 +397,7 @@ absl::Status Refiner::Push(uint64_t sequence, const motion::Frame& frame,
       if (y < joint.band_lower_m[i] || y > joint.band_upper_m[i]) ++report.censored_axes;
     }
   }
-  s.estimate_m = filters::FilteredPositions(s.bank_state);
+  CopyFilteredPositions(s.bank_state, s.estimate_m);
   s.CollectCovariances();
 
   // Reference bone lengths: from the raw input or the filter output, each
@@ -418,9 +442,8 @@ absl::Status Refiner::Push(uint64_t sequence, const motion::Frame& frame,
   }
 
   if (s.lag_frames == 0) {
-    out.emplace_back();
-    s.Finish(s.estimate_m, sequence, frame.capture_time_us, report, out.back());
-    return absl::OkStatus();
+    s.Finish(s.estimate_m, sequence, frame.capture_time_us, report, out);
+    return true;
   }
 
   // Fixed lag: keep this frame's tag, emit frame k − L smoothed given k.
@@ -431,7 +454,7 @@ absl::Status Refiner::Push(uint64_t sequence, const motion::Frame& frame,
   if (absl::Status pushed = s.smoother->Push(s.bank_state, s.lag_state); !pushed.ok()) {
     return pushed;
   }
-  if (!s.lag_state.has_output) return absl::OkStatus();
+  if (!s.lag_state.has_output) return false;
   for (int j = 0; j < J; ++j) {
     s.estimate_m.col(j) = s.lag_state.position_m(j);
     s.covariances_m2[j] = s.lag_state.position_covariance_m2(j);
@@ -443,10 +466,9 @@ absl::Status Refiner::Push(uint64_t sequence, const motion::Frame& frame,
     }
   }
   const int output_slot = static_cast<int>(s.lag_state.output_frame_index % slots);
-  out.emplace_back();
   s.Finish(s.estimate_m, s.ring_sequence[output_slot], s.lag_state.output_capture_time_us,
-           s.ring_report[output_slot], out.back());
-  return absl::OkStatus();
+           s.ring_report[output_slot], out);
+  return true;
 }
 
 void Refiner::Flush(std::vector<RefinedFrame>& out) {

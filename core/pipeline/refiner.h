@@ -14,6 +14,11 @@
 //   std::vector<RefinedFrame> out;
 //   refiner->Push(/*sequence=*/1, frame, out);   // appends 0 or 1 results (0 while a lag fills)
 //   refiner->Flush(out);                         // end of stream: the lagged rest
+//
+// A stream that keeps one RefinedFrame and refills it allocates nothing per frame:
+//   RefinedFrame result;
+//   absl::StatusOr<bool> ready = refiner->Push(/*sequence=*/2, frame, result);
+//   if (ready.ok() && *ready) Send(result);
 #ifndef MOCAP_CORE_PIPELINE_REFINER_H_
 #define MOCAP_CORE_PIPELINE_REFINER_H_
 
@@ -164,6 +169,13 @@ class Refiner final {
   // frame without lag, none while the lag window fills. INVALID_ARGUMENT (and
   // nothing changes) when the frame's joint count differs from the skeleton's.
   absl::Status Push(uint64_t sequence, const motion::Frame& frame, std::vector<RefinedFrame>& out);
+
+  // The same into a caller-owned result: true when `out` now holds the
+  // refined frame, false while the lag window fills (out untouched). Every
+  // field of `out` is overwritten, reusing its vectors' storage, so refilling
+  // one RefinedFrame makes the steady state allocate nothing (for the methods
+  // without DE; tests/core/pipeline/refiner_no_malloc_test.cc). Errors as above.
+  absl::StatusOr<bool> Push(uint64_t sequence, const motion::Frame& frame, RefinedFrame& out);
 
   // End of stream: appends the frames still held by the lag window.
   void Flush(std::vector<RefinedFrame>& out);

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "Eigen/Cholesky"
@@ -180,6 +181,63 @@ TEST(BoneProjection, RestoresBoneLengthsOptimallyOverSeededTrials) {
                              Eigen::MatrixXd::Zero(cmu21.bone_count(), dimension), 1e-10));
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(constrained);
     EXPECT_GT(eigen.eigenvalues().minCoeff(), -1e-12);
+  }
+}
+
+TEST(BoneProjection, SolvesOnEveryBuiltInTree) {
+  // The sparse Cholesky factors follow each skeleton's tree (elimination
+  // deepest first): on every built-in skeleton, random poses (uniform in a
+  // 1 m cube, so bones of any direction and length) with 3 cm noise, the SQP
+  // must reach a KKT point (W Δ in the row space of J, checked by dense QR
+  // here), the constrained covariance must satisfy J P̃ = 0, and the fast path
+  // of `default` (fast_restoration) must reach the lengths too.
+  for (const std::string& name : skeleton::BuiltInNames()) {
+    const skeleton::Skeleton skeleton = *skeleton::BuiltIn(name);
+    const int joints = skeleton.joint_count();
+    Options exact;
+    exact.compute_constrained_covariance = true;
+    Options fast;
+    fast.fast_restoration = true;
+    fast.tolerance_m = 1e-8;
+    BoneProjection sqp = MakeProjection(skeleton, exact);
+    BoneProjection fast_path = MakeProjection(skeleton, fast);
+    for (int trial = 0; trial < 5; ++trial) {
+      std::mt19937_64 rng(2000 + trial);
+      std::uniform_real_distribution<double> cube(-0.5, 0.5);
+      motion::Positions truth(3, joints);
+      for (int j = 0; j < joints; ++j) truth.col(j) << cube(rng), cube(rng), cube(rng);
+      const Eigen::VectorXd reference = motion::BoneLengths(skeleton, truth);
+      std::vector<Eigen::Matrix3d> covariances;
+      Eigen::MatrixXd weight = Eigen::MatrixXd::Zero(3 * joints, 3 * joints);
+      for (int j = 0; j < joints; ++j) {
+        covariances.push_back(testing::RandomCovariance(0.03, rng));
+        weight.block<3, 3>(3 * j, 3 * j) = covariances[j].ldlt().solve(Eigen::Matrix3d::Identity());
+      }
+      const motion::Positions estimate = testing::AddNoise(truth, 0.03, rng);
+      motion::Positions projected;
+      const auto summary = sqp.Project(estimate, covariances, reference, &projected);
+      ASSERT_EQ(summary.termination, TerminationReason::kConverged) << name << " " << trial;
+      EXPECT_TRUE(MatricesNear(motion::BoneLengths(skeleton, projected), reference, 1e-6));
+      const Eigen::VectorXd gradient =
+          weight * (testing::Stack(projected) - testing::Stack(estimate));
+      const Eigen::MatrixXd jacobian = BoneJacobian(skeleton, projected);
+      const Eigen::VectorXd lambda = jacobian.transpose().colPivHouseholderQr().solve(gradient);
+      // 1e-4, not the 1e-6 of cmu21's stride above: on these random poses
+      // W + Σ λ ∇²c is often indefinite and the SQP falls back to Gauss–Newton
+      // steps (measured: as it did with the dense LDLT before), which converge
+      // linearly and stop once a step is under tolerance_m.
+      EXPECT_LT((jacobian.transpose() * lambda - gradient).norm(), 1e-4 * gradient.norm())
+          << name << " " << trial;
+      EXPECT_TRUE(MatricesNear(jacobian * sqp.constrained_covariance(),
+                               Eigen::MatrixXd::Zero(skeleton.bone_count(), 3 * joints), 1e-10))
+          << name << " " << trial;
+
+      motion::Positions restored;
+      const auto fast_summary = fast_path.Project(estimate, covariances, reference, &restored);
+      EXPECT_EQ(fast_summary.termination, TerminationReason::kFeasible) << name << " " << trial;
+      EXPECT_TRUE(MatricesNear(motion::BoneLengths(skeleton, restored), reference, 1e-7))
+          << name << " " << trial;
+    }
   }
 }
 

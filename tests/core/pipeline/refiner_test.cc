@@ -185,6 +185,54 @@ TEST(Refiner, LagEmitsEveryFrameOnceInOrderAndSmooths) {
   EXPECT_LT(Rmse(out, take.clean), causal_rmse);
 }
 
+TEST(Refiner, PushIntoOneRefinedFrameGivesWhatTheAppendingPushGives) {
+  // The overload the server streams with: the same bits as the vector Push
+  // (an independent Refiner run beside it), every field overwritten although
+  // one RefinedFrame is reused, and false while a lag window fills.
+  Take take = MakeTake("cmu21", 12);
+  for (const int lag_ms : {0, 200}) {
+    Options options = OptionsFor(lag_ms > 0 ? "kf" : "default", take.noisy);
+    options.lag_ms = lag_ms;
+    absl::StatusOr<Refiner> appending = Refiner::Create(take.noisy.skeleton, options);
+    absl::StatusOr<Refiner> refilling = Refiner::Create(take.noisy.skeleton, options);
+    ASSERT_THAT(appending, IsOk());
+    ASSERT_THAT(refilling, IsOk());
+    std::vector<RefinedFrame> out;
+    RefinedFrame reused;
+    for (int k = 0; k < take.noisy.frame_count(); ++k) {
+      const size_t before = out.size();
+      ASSERT_THAT(appending->Push(500 + k, take.noisy.frames[k], out), IsOk());
+      const absl::StatusOr<bool> ready = refilling->Push(500 + k, take.noisy.frames[k], reused);
+      ASSERT_THAT(ready, IsOk());
+      ASSERT_EQ(*ready, out.size() > before) << "lag " << lag_ms << " frame " << k;
+      if (!*ready) continue;
+      const RefinedFrame& expected = out.back();
+      EXPECT_EQ(reused.sequence, expected.sequence);
+      EXPECT_EQ(reused.capture_time_us, expected.capture_time_us);
+      EXPECT_EQ(reused.report.missing_joints, expected.report.missing_joints);
+      EXPECT_EQ(reused.report.optimiser_generations, expected.report.optimiser_generations);
+      EXPECT_EQ(reused.report.bone_error_m, expected.report.bone_error_m);
+      ASSERT_TRUE(MatricesNear(reused.positions_m, expected.positions_m, 0.0)) << k;
+      ASSERT_TRUE(MatricesNear(reused.position_sigma_m, expected.position_sigma_m, 0.0)) << k;
+      ASSERT_TRUE(MatricesNear(reused.bone_lengths_m, expected.bone_lengths_m, 0.0)) << k;
+      // Angles may be NaN (undefined) in both: compare them as bits.
+      ASSERT_EQ(reused.angles_deg.size(), expected.angles_deg.size());
+      for (Eigen::Index i = 0; i < expected.angles_deg.size(); ++i) {
+        const double a = reused.angles_deg[i], b = expected.angles_deg[i];
+        ASSERT_TRUE(a == b || (std::isnan(a) && std::isnan(b))) << k << " angle " << i;
+      }
+    }
+    EXPECT_EQ(static_cast<int>(out.size()),
+              take.noisy.frame_count() - (lag_ms > 0 ? refilling->lag_frames() : 0));
+    // The wrong joint count: INVALID_ARGUMENT, the result left as it was.
+    const motion::Frame wrong = motion::Frame::Zero(5, 0);
+    const RefinedFrame kept = reused;
+    EXPECT_THAT(refilling->Push(9999, wrong, reused).status(),
+                StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("9999")));
+    EXPECT_EQ(reused.sequence, kept.sequence);
+  }
+}
+
 TEST(Refiner, GivenBoneLengthsAreRestoredByTheProjection) {
   // kf+projection runs the exact projection on every frame.
   Take take = MakeTake("cmu21", 9);
