@@ -46,11 +46,18 @@ void SessionStream::OnReadDone(bool ok) {
       inbox_.push_back({std::move(read_buffer_), absl::Now()});
       read_buffer_.Clear();
       if (hooks_.on_inbox_change) hooks_.on_inbox_change(+1);
-      MaybeReadLocked();
       run_here = ScheduleLocked(/*may_run_here=*/true);
+      // Run here: the next read is posted once the result's write has been
+      // started (Run does it), so the read's flow-control update leaves in
+      // the same sendmsg as the result. Otherwise read on at once.
+      if (!run_here) MaybeReadLocked();
     }
   }
-  if (run_here) Run();
+  if (run_here) {
+    Run();
+    absl::MutexLock lock(&mutex_);
+    MaybeReadLocked();  // in case Run stopped before it got to the read
+  }
 }
 
 void SessionStream::OnWriteDone(bool ok) {
@@ -126,7 +133,6 @@ void SessionStream::Run() {
         inbox_.pop_front();
         if (hooks_.on_inbox_change) hooks_.on_inbox_change(-1);
         work = Work::kMessage;
-        MaybeReadLocked();
       } else if (draining_) {
         work = Work::kDrain;
       } else if (read_closed_) {
@@ -186,6 +192,10 @@ void SessionStream::Run() {
       SetEndLocked(status);
     }
     MaybeWriteLocked();
+    // After the write: gRPC 1.51 sends a read's flow-control update (a
+    // WINDOW_UPDATE for every message) at once when the read is posted, and
+    // a write started just before it leaves in the same sendmsg.
+    MaybeReadLocked();
     MaybeFinishLocked();
   }
 }

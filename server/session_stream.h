@@ -19,6 +19,14 @@
 // known before it), drains and every continuation go to the WorkerPool, so
 // heavy work never blocks gRPC's threads.
 //
+// Reads and writes in an inline run: the frame's result is written first and
+// the next read posted after it. gRPC 1.51 sends a WINDOW_UPDATE whenever a
+// read is posted with nothing buffered; posted right behind the result's
+// write it leaves in the same sendmsg, so a frame costs the server one
+// sendmsg and the client one wake-up instead of two (docs/benchmarks.md,
+// "Fewer syscalls per frame"). On the pool the next read is posted at once,
+// before the frame is handled.
+//
 // Rules it keeps (gRPC callback API): at most one read and one write in
 // flight; Finish exactly once, never with a write in flight, and nothing
 // after it; one Run at a time per stream, so a session's messages are

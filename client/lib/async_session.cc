@@ -29,9 +29,7 @@ void AsyncSession::Send(uint64_t sequence, const motion::Frame& frame) {
     // The common case: straight onto the wire, no queue entry. Write
     // serialises at once, so writing_ is free again when it returns.
     wire::FrameToProto(sequence, frame, writing_.mutable_frame());
-    write_in_flight_ = true;
-    ++in_flight_;
-    stream_->Write(writing_, &write_tag_);
+    WriteFrame();
     return;
   }
   wire::FrameToProto(sequence, frame, queue_.emplace_back().mutable_frame());
@@ -49,7 +47,11 @@ void AsyncSession::Close() {
   MaybeWrite();
 }
 
-void AsyncSession::Cancel() { context_.TryCancel(); }
+void AsyncSession::Cancel() {
+  context_.TryCancel();
+  // A deferred read (see kRead) is what brings the end back.
+  if (call_started_ && !read_in_flight_ && !finishing_ && !ended_) StartRead();
+}
 
 void AsyncSession::Dispatch(void* tag, bool ok) {
   Tag* t = static_cast<Tag*>(tag);
@@ -72,6 +74,7 @@ void AsyncSession::Handle(Op op, bool ok) {
       StartRead();
       return;
     case Op::kRead:
+      read_in_flight_ = false;
       if (!ok) {
         // The server finished (or the stream broke): the status follows.
         StartFinish();
@@ -87,10 +90,18 @@ void AsyncSession::Handle(Op op, bool ok) {
           context_.TryCancel();
         }
       } else if (!bad_first_) {
+        if (reading_.has_result()) --unanswered_;
         listener_->OnResponse(*this, reading_);
       }
       reading_.Clear();
-      StartRead();
+      // Every frame written has its result and the listener sent nothing:
+      // the next read waits for the next frame (WriteFrame), so that its
+      // flow-control update rides with that frame instead of costing a
+      // sendmsg (and the server a wake-up) of its own now.
+      if (!read_in_flight_ &&
+          !(opened_ && !bad_first_ && unanswered_ <= 0 && !close_requested_ && !broken_)) {
+        StartRead();
+      }
       return;
     case Op::kWrite:
       write_in_flight_ = false;
@@ -128,12 +139,11 @@ void AsyncSession::MaybeWrite() {
   if (!queue_.empty()) {
     writing_ = std::move(queue_.front());
     queue_.pop_front();
-    write_in_flight_ = true;
-    ++in_flight_;
-    stream_->Write(writing_, &write_tag_);
+    WriteFrame();
     return;
   }
   if (close_requested_ && !writes_done_started_) {
+    if (!read_in_flight_) StartRead();  // the remaining responses and the end
     writes_done_started_ = true;
     write_in_flight_ = true;
     ++in_flight_;
@@ -141,7 +151,18 @@ void AsyncSession::MaybeWrite() {
   }
 }
 
+void AsyncSession::WriteFrame() {
+  write_in_flight_ = true;
+  ++in_flight_;
+  ++unanswered_;
+  stream_->Write(writing_, &write_tag_);
+  // The deferred read (see kRead) right behind the frame: its flow-control
+  // update reaches the server with the frame, in the same wake-up.
+  if (!read_in_flight_) StartRead();
+}
+
 void AsyncSession::StartRead() {
+  read_in_flight_ = true;
   ++in_flight_;
   stream_->Read(&reading_, &read_tag_);
 }

@@ -8,6 +8,16 @@
 // its own; on a small machine those context switches, not the bytes, are
 // most of a frame's client CPU (docs/benchmarks.md, "Load test").
 //
+// Reads follow the frames: while a frame written has no result yet a read
+// is posted; once every result has arrived the next read waits for the next
+// Send (or Close, Cancel) and is posted right behind that frame's write. Why:
+// gRPC 1.51 sends a stream's WINDOW_UPDATE whenever a read is posted with
+// nothing buffered, and a read posted right behind a write leaves in that
+// write's sendmsg; posted after each result it costs a sendmsg of its own and
+// the server a wake-up (docs/benchmarks.md, "Fewer syscalls per frame"). The
+// cost: a message the server sends on its own while every result is in (a
+// drain's checkpoint and status) is seen with the next Send, Close or Cancel.
+//
 // Lifecycle: Start issues the call; the first response must be
 // SessionOpened (Listener::OnOpened), later ones go to OnResponse; Send
 // queues a frame (written one at a time, in order); Close half-closes after
@@ -78,6 +88,10 @@ class AsyncSession final {
   // No operation of this session is on the queue: it may be destroyed.
   bool idle() const { return in_flight_ == 0 && (ended_ || !started_); }
   size_t queued_frames() const { return queue_.size(); }
+  // A read is on the queue (see the class comment for when one waits).
+  bool read_posted() const { return read_in_flight_; }
+  // A frame's write is on the queue (the next Send queues behind it).
+  bool writing() const { return write_in_flight_; }
 
   // Handles one completion from the owner's queue; every tag on a queue that
   // AsyncSessions use comes from one of them.
@@ -93,6 +107,8 @@ class AsyncSession final {
   AsyncSession(std::string server, Listener* listener);
   void Handle(Op op, bool ok);
   void MaybeWrite();
+  // Writes writing_ (a frame) and posts the deferred read right behind it.
+  void WriteFrame();
   void StartRead();
   void StartFinish();
 
@@ -113,6 +129,10 @@ class AsyncSession final {
   grpc::Status status_;
 
   int in_flight_ = 0;  // operations on the queue
+  // Frames written minus results received: while positive a read stays
+  // posted; at zero the next read is posted with the next frame.
+  int64_t unanswered_ = 0;
+  bool read_in_flight_ = false;
   bool started_ = false;
   bool call_started_ = false;  // kStart came back ok
   bool write_in_flight_ = false;

@@ -2,6 +2,7 @@
 // against the real server on 127.0.0.1:0.
 #include "client/lib/async_session.h"
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -194,6 +195,70 @@ TEST(AsyncSession, ASessionPastTheServersLimitIsRefused) {
   f.RunUntilIdle({open_one.get(), too_many.get()});
   EXPECT_THAT(first.status, IsOk());
   EXPECT_THAT(second.status, StatusIs(absl::StatusCode::kResourceExhausted, HasSubstr("maximum")));
+}
+
+// Handles completions until done() holds (or 20 s pass: the condition is
+// about state, not speed).
+bool PumpUntil(grpc::CompletionQueue& cq, const std::function<bool()>& done) {
+  const absl::Time deadline = absl::Now() + absl::Seconds(20);
+  while (!done() && absl::Now() < deadline) {
+    void* tag = nullptr;
+    bool ok = false;
+    if (cq.AsyncNext(
+            &tag, &ok,
+            gpr_time_add(gpr_now(GPR_CLOCK_MONOTONIC), gpr_time_from_millis(50, GPR_TIMESPAN))) ==
+        grpc::CompletionQueue::GOT_EVENT) {
+      AsyncSession::Dispatch(tag, ok);
+    }
+  }
+  return done();
+}
+
+int ResultCount(const Recorder& recorder) {
+  int count = 0;
+  for (const v1::RefineResponse& response : recorder.responses) count += response.has_result();
+  return count;
+}
+
+// Paced like a station (the load test): once every frame written has its
+// result, no read is posted until the next frame, which posts it right
+// behind its write (the read's WINDOW_UPDATE then travels with the frame:
+// docs/benchmarks.md, "Fewer syscalls per frame"). Every result still
+// arrives, and Cancel and Close still end a session whose read waits.
+TEST(AsyncSession, PostsTheNextReadWithTheNextFrameOnceEveryResultHasArrived) {
+  Fixture f;
+  ASSERT_NE(f.client, nullptr);
+  const v1::SessionOpen open = Open("cmu21", pipeline::Method::kDefault);
+  const std::vector<v1::Frame> frames = testing::WalkFrames("cmu21", 1.0, 30.0, 3);
+  for (const bool cancel : {false, true}) {
+    Recorder recorder;
+    std::unique_ptr<AsyncSession> session = AsyncSession::Start(*f.client, &f.cq, open, &recorder);
+    ASSERT_TRUE(PumpUntil(f.cq, [&session] { return session->opened(); }));
+    EXPECT_FALSE(session->read_posted());  // nothing to wait for yet
+    for (int k = 0; k < 5; ++k) {
+      // A frame sent while the last one's write is still on the queue waits
+      // for it (and so does its read): let that write complete first.
+      ASSERT_TRUE(PumpUntil(f.cq, [&session] { return !session->writing(); }));
+      session->Send(frames[static_cast<size_t>(k)]);
+      EXPECT_TRUE(session->read_posted()) << "frame " << k + 1;
+      ASSERT_TRUE(PumpUntil(f.cq, [&recorder, k] { return ResultCount(recorder) == k + 1; }));
+      EXPECT_FALSE(session->read_posted()) << "after result " << k + 1;
+    }
+    if (cancel) {
+      session->Cancel();
+    } else {
+      session->Close();
+    }
+    f.RunUntilIdle({session.get()});
+    EXPECT_EQ(recorder.ended, 1);
+    if (cancel) {
+      EXPECT_THAT(recorder.status, StatusIs(absl::StatusCode::kCancelled, ::testing::_));
+    } else {
+      EXPECT_THAT(recorder.status, IsOk());
+      ASSERT_FALSE(recorder.responses.empty());
+      EXPECT_TRUE(recorder.responses.back().has_summary());
+    }
+  }
 }
 
 TEST(AsyncSession, CancelEndsAnOpenSessionAndFreesItOnTheServer) {

@@ -38,12 +38,14 @@ class FakeTransport final : public StreamTransport {
     if (pending_read_ != nullptr || finished_) ++violations_;
     pending_read_ = request;
     ++reads_started_;
+    operations_.push_back('R');
   }
   void StartWrite(const v1::RefineResponse* response) override {
     absl::MutexLock lock(&mutex_);
     if (pending_write_ != nullptr || finished_) ++violations_;
     pending_write_ = response;
     written_.push_back(*response);
+    operations_.push_back('W');
   }
   void Finish(const absl::Status& status) override {
     absl::MutexLock lock(&mutex_);
@@ -96,6 +98,11 @@ class FakeTransport final : public StreamTransport {
     absl::MutexLock lock(&mutex_);
     return violations_;
   }
+  // Every StartRead ('R') and StartWrite ('W') in call order.
+  std::string operations() {
+    absl::MutexLock lock(&mutex_);
+    return operations_;
+  }
 
  private:
   absl::Mutex mutex_;
@@ -106,6 +113,7 @@ class FakeTransport final : public StreamTransport {
   absl::Status status_ ABSL_GUARDED_BY(mutex_);
   int violations_ ABSL_GUARDED_BY(mutex_) = 0;
   int reads_started_ ABSL_GUARDED_BY(mutex_) = 0;
+  std::string operations_ ABSL_GUARDED_BY(mutex_);
 };
 
 // Answers each frame with a result of the same sequence; can hold the worker
@@ -386,6 +394,45 @@ TEST(SessionStream, ACheapSessionRunsOnTheThreadThatReadItsFrame) {
     EXPECT_EQ(threads[k], std::this_thread::get_id()) << "frame " << k + 1;
   }
   EXPECT_EQ(ResultSequences(f.transport.written()), Range(1, 10));
+  EXPECT_EQ(f.transport.violations(), 0);
+}
+
+// gRPC 1.51 writes a stream's WINDOW_UPDATE as soon as a read is posted with
+// nothing buffered; a write started just before leaves in the same sendmsg
+// (docs/benchmarks.md, "Fewer syscalls per frame"). So an inline run starts
+// the result's write first and posts the next read after it.
+TEST(SessionStream, AnInlineRunStartsTheResultsWriteBeforeTheNextRead) {
+  Fixture f(8, 8, /*run_inline=*/true);
+  for (uint64_t k = 1; k <= 8; ++k) {
+    f.Deliver(k);
+    ASSERT_TRUE(f.WaitUntil([k](const FakeTransport::State& s) {
+      return s.writes_started == static_cast<int>(k) && !s.write_pending && s.read_pending;
+    }));
+    // From frame 3 on the run is inline (ACheapSessionRunsOnTheThreadThatReadItsFrame):
+    // OnReadDone returned with the result's write and then the read started.
+    if (k >= 3) {
+      const std::string operations = f.transport.operations();
+      ASSERT_GE(operations.size(), 2u);
+      EXPECT_EQ(operations.substr(operations.size() - 2), "WR") << "frame " << k;
+    }
+  }
+  f.CloseAndFinish();
+  EXPECT_EQ(ResultSequences(f.transport.written()), Range(1, 8));
+  EXPECT_EQ(f.transport.violations(), 0);
+}
+
+// On the pool the next read is posted at once, before the worker handles the
+// frame, so reading goes on while a DE frame takes milliseconds.
+TEST(SessionStream, OnThePoolTheNextReadIsPostedBeforeTheFrameIsHandled) {
+  Fixture f(8, 8, /*run_inline=*/false);
+  f.control.gate_sequence = 1;
+  f.Deliver(1);
+  f.control.entered_gate.WaitForNotification();  // the worker holds frame 1
+  EXPECT_TRUE(f.transport.state().read_pending);
+  EXPECT_EQ(f.transport.operations(), "RR");  // the first read, then the one after frame 1
+  f.control.open_gate.Notify();
+  f.CloseAndFinish();
+  EXPECT_EQ(ResultSequences(f.transport.written()), Range(1, 1));
   EXPECT_EQ(f.transport.violations(), 0);
 }
 
