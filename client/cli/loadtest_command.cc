@@ -69,6 +69,10 @@ namespace v1 = ::mocap::refine::v1;
 constexpr int kMaxSessions = 5000;        // sessions per step
 constexpr double kMaxDurationS = 3600.0;  // duration_s and ramp_s, each
 constexpr int kMaxSenderThreads = 64;
+// Connections per server: 32 carried 500 sessions on the 2-core machine with
+// the least CPU on both sides and the lowest p99 of 16/32/64/128
+// (docs/benchmarks.md, "Connections, fourth wave").
+constexpr int kDefaultConnections = 32;
 
 int Fail(const absl::Status& status) {
   std::fprintf(stderr, "mocap-refine loadtest: %s\n", std::string(status.message()).c_str());
@@ -739,7 +743,8 @@ int RunLoadtest(int argc, char** argv) {
             "event-loop threads pacing the sends and handling the results (gRPC's epoll "
             "engine has one poller per process: more threads hand completions across)",
             "1");
-  flags.Add("connections", "N", "TCP connections per server the sessions spread over", "64");
+  flags.Add("connections", "N", "TCP connections per server the sessions spread over",
+            absl::StrCat(kDefaultConnections));
   flags.Add("max_reconnects", "N", "attempts to resume a broken session, cycling the servers",
             "20");
   flags.Add("server_pid", "PID", "the local server's process: CPU and RSS from /proc");
@@ -776,7 +781,8 @@ int RunLoadtest(int argc, char** argv) {
   config.duration_s = duration->value_or(10.0);
   config.sender_threads = static_cast<int>(threads->value_or(1));
   config.max_reconnects = static_cast<int>(max_reconnects->value_or(20));
-  if (connections->value_or(64) < 1 || connections->value_or(64) > 1024) {
+  if (connections->value_or(kDefaultConnections) < 1 ||
+      connections->value_or(kDefaultConnections) > 1024) {
     return Fail(absl::InvalidArgumentError("--connections: must be in [1, 1024]"));
   }
   if (config.max_reconnects < 1 || config.max_reconnects > 1000) {
@@ -825,7 +831,8 @@ int RunLoadtest(int argc, char** argv) {
   const client::SessionOptions options = SessionOptionsFor(input, *method, setup.seed, 0);
 
   // Sessions start on the first server; the others take over after a break.
-  Servers servers(*connection, addresses, static_cast<int>(connections->value_or(64)));
+  Servers servers(*connection, addresses,
+                  static_cast<int>(connections->value_or(kDefaultConnections)));
   if (absl::StatusOr<client::RefinerClient*> first =
           servers.Get(0, 0, connection->connect_timeout_s);
       !first.ok()) {
