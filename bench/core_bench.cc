@@ -107,8 +107,11 @@ void BM_FilterBank(benchmark::State& state) {
 }
 BENCHMARK(BM_FilterBank)->ArgsProduct({{0, 1, 2, 3}, {0, 1}});
 
-// A whole Refiner::Push per method on cmu21, at the method's DefaultOptions.
-void BM_Refiner(benchmark::State& state) {
+// A whole Refiner::Push per method on cmu21, at the method's DefaultOptions:
+// into a vector (BM_Refiner, a fresh RefinedFrame per frame), or refilling
+// one caller-owned RefinedFrame as a server session streams
+// (BM_RefinerReusedFrame: 0 allocations per frame for the methods without DE).
+void RefinerPushes(benchmark::State& state, bool reuse_frame) {
   const std::string name = kMethods[state.range(0)];
   const motion::Recording noisy = NoisyWalk("cmu21", 30.0, 10.0);
   const pipeline::MethodChoice choice = OrDie(pipeline::ParseMethodName(name));
@@ -117,42 +120,26 @@ void BM_Refiner(benchmark::State& state) {
   Looper looper(noisy);
   std::vector<pipeline::RefinedFrame> out;
   out.reserve(4);
-  for (int k = 0; k < kWarmupFrames; ++k) {
-    out.clear();
-    OkOrDie(refiner.Push(looper.count() + 1, looper.Next(), out));
-  }
-  const HeapCounts before = CurrentHeap();
-  for (auto _ : state) {
-    out.clear();
-    OkOrDie(refiner.Push(looper.count() + 1, looper.Next(), out));
-    benchmark::DoNotOptimize(out.data());
-  }
-  ReportAllocations(state, before);
-  state.SetLabel(name);
-}
-BENCHMARK(BM_Refiner)->DenseRange(0, 10)->Unit(benchmark::kMicrosecond);
-
-// The same through the Push that refills one caller-owned RefinedFrame, as a
-// server session streams (0 allocations per frame for the methods without DE).
-void BM_RefinerReusedFrame(benchmark::State& state) {
-  const std::string name = kMethods[state.range(0)];
-  const motion::Recording noisy = NoisyWalk("cmu21", 30.0, 10.0);
-  const pipeline::MethodChoice choice = OrDie(pipeline::ParseMethodName(name));
-  pipeline::Refiner refiner =
-      OrDie(pipeline::Refiner::Create(noisy.skeleton, pipeline::DefaultOptions(choice)));
-  Looper looper(noisy);
   pipeline::RefinedFrame result;
-  for (int k = 0; k < kWarmupFrames; ++k) {
-    OkOrDie(refiner.Push(looper.count() + 1, looper.Next(), result).status());
-  }
+  const auto push = [&] {
+    if (reuse_frame) {
+      OkOrDie(refiner.Push(looper.count() + 1, looper.Next(), result).status());
+      benchmark::DoNotOptimize(result.positions_m.data());
+    } else {
+      out.clear();
+      OkOrDie(refiner.Push(looper.count() + 1, looper.Next(), out));
+      benchmark::DoNotOptimize(out.data());
+    }
+  };
+  for (int k = 0; k < kWarmupFrames; ++k) push();
   const HeapCounts before = CurrentHeap();
-  for (auto _ : state) {
-    OkOrDie(refiner.Push(looper.count() + 1, looper.Next(), result).status());
-    benchmark::DoNotOptimize(result.positions_m.data());
-  }
+  for (auto _ : state) push();
   ReportAllocations(state, before);
   state.SetLabel(name);
 }
+void BM_Refiner(benchmark::State& state) { RefinerPushes(state, /*reuse_frame=*/false); }
+void BM_RefinerReusedFrame(benchmark::State& state) { RefinerPushes(state, /*reuse_frame=*/true); }
+BENCHMARK(BM_Refiner)->DenseRange(0, 10)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RefinerReusedFrame)->Arg(8)->Arg(10)->Unit(benchmark::kMicrosecond);
 
 // TKF_G-DE at the paper-like budget: NP = 10·D (Storn's rule, D = 63 for
