@@ -212,22 +212,24 @@ constexpr SpreadTable kSpread;
 // the (random) outside lanes, and the store. Returns the outside lanes.
 template <bool kFull, bool kBounded, RepairRule kRule>
 __attribute__((target("avx512f,popcnt"), always_inline)) inline __mmask8 TrialGroupAvx512(
-    const MutateBlockArgs& args, int k, __mmask8 lanes, __m512d scale, const uint32_t*& redraws) {
+    const double* x1, const double* x2, const double* x3, const double* parent, const double* lower,
+    const double* upper, uint64_t take_all, double* trial, int k, __mmask8 lanes, __m512d scale,
+    const uint32_t*& redraws) {
   const auto load = [&](const double* p) __attribute__((target("avx512f"), always_inline)) {
     return kFull ? _mm512_loadu_pd(p + k) : _mm512_maskz_loadu_pd(lanes, p + k);
   };
   // Masked forms with every lane on where GCC 12 would flag the "undefined"
   // source register of the unmasked intrinsic as uninitialised.
   constexpr __mmask8 kAll = 0xFF;
-  const __m512d v = _mm512_add_pd(
-      load(args.x1), _mm512_mul_pd(scale, _mm512_sub_pd(load(args.x2), load(args.x3))));
-  const auto take = static_cast<__mmask8>(args.take >> k);
-  const __m512d p = load(args.parent);
+  const __m512d v =
+      _mm512_add_pd(load(x1), _mm512_mul_pd(scale, _mm512_sub_pd(load(x2), load(x3))));
+  const auto take = static_cast<__mmask8>(take_all >> k);
+  const __m512d p = load(parent);
   __m512d u = _mm512_mask_blend_pd(take, p, v);
   __mmask8 outside = 0;
   if (kBounded) {
-    const __m512d low = load(args.lower);
-    const __m512d high = load(args.upper);
+    const __m512d low = load(lower);
+    const __m512d high = load(upper);
     const __mmask8 inside = _mm512_mask_cmp_pd_mask(lanes, v, low, _CMP_GE_OQ) &
                             _mm512_mask_cmp_pd_mask(lanes, v, high, _CMP_LE_OQ);
     outside = static_cast<__mmask8>(~inside & take & lanes);
@@ -257,9 +259,9 @@ __attribute__((target("avx512f,popcnt"), always_inline)) inline __mmask8 TrialGr
     }
   }
   if (kFull) {
-    _mm512_storeu_pd(args.trial + k, u);
+    _mm512_storeu_pd(trial + k, u);
   } else {
-    _mm512_mask_storeu_pd(args.trial + k, lanes, u);
+    _mm512_mask_storeu_pd(trial + k, lanes, u);
   }
   return outside;
 }
@@ -270,21 +272,32 @@ __attribute__((target("avx512f,popcnt"), always_inline)) inline __mmask8 TrialGr
 template <bool kBounded, RepairRule kRule>
 __attribute__((target("avx512f,popcnt"))) uint64_t MutateBlockAvx512For(
     const MutateBlockArgs& args) {
-  // A copy in locals: the stores to the trial could alias args.
-  const MutateBlockArgs in = args;
-  const __m512d scale = _mm512_set1_pd(in.scale_factor);
-  const uint32_t* redraws = in.redraws;
+  // Every field read once into a scalar local: the stores to the trial could
+  // alias args. (Not a copy of the struct: GCC copies that with 64-byte
+  // aligned vector stores into the realigned frame, which ASan's fake stack
+  // for use-after-return detection does not align, and the copy faults.)
+  const double* const x1 = args.x1;
+  const double* const x2 = args.x2;
+  const double* const x3 = args.x3;
+  const double* const parent = args.parent;
+  const double* const lower = args.lower;
+  const double* const upper = args.upper;
+  const uint64_t take = args.take;
+  const int width = args.width;
+  double* const trial = args.trial;
+  const __m512d scale = _mm512_set1_pd(args.scale_factor);
+  const uint32_t* redraws = args.redraws;
   uint64_t outside = 0;
-  const int whole = in.width & ~7;
+  const int whole = width & ~7;
   for (int k = 0; k < whole; k += 8) {
-    outside |=
-        static_cast<uint64_t>(TrialGroupAvx512<true, kBounded, kRule>(in, k, 0xFF, scale, redraws))
-        << k;
+    outside |= static_cast<uint64_t>(TrialGroupAvx512<true, kBounded, kRule>(
+                   x1, x2, x3, parent, lower, upper, take, trial, k, 0xFF, scale, redraws))
+               << k;
   }
-  if (whole < in.width) {
-    const auto lanes = static_cast<__mmask8>((1u << (in.width - whole)) - 1);
-    outside |= static_cast<uint64_t>(
-                   TrialGroupAvx512<false, kBounded, kRule>(in, whole, lanes, scale, redraws))
+  if (whole < width) {
+    const auto lanes = static_cast<__mmask8>((1u << (width - whole)) - 1);
+    outside |= static_cast<uint64_t>(TrialGroupAvx512<false, kBounded, kRule>(
+                   x1, x2, x3, parent, lower, upper, take, trial, whole, lanes, scale, redraws))
                << whole;
   }
   return outside;

@@ -41,12 +41,25 @@ void* CountedAllocation(std::size_t size) {
 }
 }  // namespace
 
+// Every form that pairs with the deletes below (the nothrow ones too:
+// std::stable_sort's temporary buffer takes one and returns it through the
+// sized delete; ASan reports the mismatch when only one side is replaced).
+// The aligned forms (AlignedColumns) stay the library's, on both sides.
 void* operator new(std::size_t size) { return CountedAllocation(size); }
 void* operator new[](std::size_t size) { return CountedAllocation(size); }
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
+  if (counting) ++allocations;
+  return std::malloc(size == 0 ? 1 : size);
+}
+void* operator new[](std::size_t size, const std::nothrow_t& tag) noexcept {
+  return operator new(size, tag);
+}
 void operator delete(void* memory) noexcept { std::free(memory); }
 void operator delete[](void* memory) noexcept { std::free(memory); }
 void operator delete(void* memory, std::size_t) noexcept { std::free(memory); }
 void operator delete[](void* memory, std::size_t) noexcept { std::free(memory); }
+void operator delete(void* memory, const std::nothrow_t&) noexcept { std::free(memory); }
+void operator delete[](void* memory, const std::nothrow_t&) noexcept { std::free(memory); }
 
 namespace mocap::optimise {
 namespace {
