@@ -53,11 +53,7 @@ void SessionStream::OnReadDone(bool ok) {
       if (!run_here) MaybeReadLocked();
     }
   }
-  if (run_here) {
-    Run();
-    absl::MutexLock lock(&mutex_);
-    MaybeReadLocked();  // in case Run stopped before it got to the read
-  }
+  if (run_here) Run();  // it posts the next read on every way out
 }
 
 void SessionStream::OnWriteDone(bool ok) {
@@ -115,6 +111,7 @@ void SessionStream::Run() {
       }
       if (step >= max_messages_per_run_) {
         // Yield the worker to other sessions; scheduled_ stays true.
+        MaybeReadLocked();
         auto self = shared_from_this();
         if (!pool_->Submit([self] { self->Run(); })) {
           scheduled_ = false;
@@ -126,6 +123,7 @@ void SessionStream::Run() {
       if (static_cast<int>(outbox_.size()) >= outbox_capacity_) {
         scheduled_ = false;
         paused_for_outbox_ = true;  // OnWriteDone reschedules
+        MaybeReadLocked();          // the inbox may still take frames meanwhile
         return;
       }
       if (!inbox_.empty()) {

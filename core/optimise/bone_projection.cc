@@ -117,25 +117,18 @@ BoneProjection::BoneProjection(const skeleton::Skeleton& skeleton, const Options
   }
   incidence_begin_[joint_count_] = static_cast<int>(incidence_.size());
 
-  // Elimination order of A's Cholesky: bones by the depth of their child
-  // joint, deepest first, so that every bone comes after the bones below it
-  // (no fill-in on a tree). Joints no bone reaches from a root count as roots.
-  std::vector<int> depth(joint_count_, -1);
-  for (int j = 0; j < joint_count_; ++j) {
-    if (std::find(child_.begin(), child_.end(), j) == child_.end()) depth[j] = 0;
+  // Elimination orders of both factorisations: every joint after the joints
+  // below it (the skeleton's topological order reversed), and every bone after
+  // the bones below it (the same order of their child joints), so that
+  // neither fills in on a tree.
+  const std::vector<int>& parents_first = skeleton.topological_order();
+  joint_order_.assign(parents_first.rbegin(), parents_first.rend());
+  std::vector<int> bone_of_child(joint_count_, -1);
+  for (int m = 0; m < bones; ++m) bone_of_child[child_[m]] = m;
+  elimination_order_.clear();
+  for (const int j : joint_order_) {
+    if (bone_of_child[j] >= 0) elimination_order_.push_back(bone_of_child[j]);
   }
-  for (int pass = 0; pass < bones; ++pass) {
-    for (int m = 0; m < bones; ++m) {
-      if (depth[parent_[m]] >= 0 && depth[child_[m]] < 0) depth[child_[m]] = depth[parent_[m]] + 1;
-    }
-  }
-  auto joint_depth = [&depth](int joint) { return std::max(depth[joint], 0); };
-  elimination_order_.resize(bones);
-  for (int m = 0; m < bones; ++m) elimination_order_[m] = m;
-  std::stable_sort(elimination_order_.begin(), elimination_order_.end(),
-                   [&joint_depth, this](int first, int second) {
-                     return joint_depth(child_[first]) > joint_depth(child_[second]);
-                   });
   // A's pattern: bones sharing a joint.
   std::vector<char> bone_pattern(static_cast<size_t>(bones) * bones, 0);
   for (int j = 0; j < joint_count_; ++j) {
@@ -146,13 +139,8 @@ BoneProjection::BoneProjection(const skeleton::Skeleton& skeleton, const Options
     }
   }
   SymbolicCholesky(std::move(bone_pattern), elimination_order_, factor_begin_, factor_rows_);
-  // H's 3×3 block pattern: joints joined by a bone; joints deepest first
-  // (on a tree each joint's column of L then reaches its parent only).
-  joint_order_.resize(joint_count_);
-  for (int j = 0; j < joint_count_; ++j) joint_order_[j] = j;
-  std::stable_sort(joint_order_.begin(), joint_order_.end(), [&joint_depth](int first, int second) {
-    return joint_depth(first) > joint_depth(second);
-  });
+  // H's 3×3 block pattern: joints joined by a bone (on a tree each joint's
+  // column of L then reaches its parent only).
   std::vector<char> joint_pattern(static_cast<size_t>(joint_count_) * joint_count_, 0);
   for (int m = 0; m < bones; ++m) {
     joint_pattern[static_cast<size_t>(parent_[m]) * joint_count_ + child_[m]] = 1;

@@ -42,14 +42,14 @@
 // Both systems are sparse along the skeleton's tree, and both are factorised
 // as L Lᵀ without fill-in:
 //   * A couples two bones only when they share a joint. Eliminating each bone
-//     after the bones below it (deepest first), the bones a bone still reaches
+//     after the bones below it (children before parents), the bones it still reaches
 //     all meet at its upper joint and couple already: O(Σ_m deg_m²), not O(M³).
 //   * H is 3×3 blocks: W is block-diagonal per joint (H = W on the
 //     Gauss–Newton steps), and each bone's curvature and τ JᵀJ terms couple
-//     only its two joints. Eliminating joints deepest first, block k reaches
-//     its parent joint only.
-// The orders and patterns (symbolic, with whatever fill a skeleton that is not
-// a tree needs) are computed once in Create. A pivot that is not > 0 means the
+//     only its two joints. Eliminating each joint after its children, block k
+//     reaches its parent joint only.
+// The orders (the skeleton's topological order reversed) and the patterns
+// (symbolic) are computed once in Create. A pivot that is not > 0 means the
 // matrix is not positive definite: for A a failed solve (as a singular
 // system), for H the SQP's convexification test.
 //
