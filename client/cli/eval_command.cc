@@ -61,7 +61,27 @@ void PrintTable3(const std::vector<MethodResult>& results) {
   std::printf("\n");
 }
 
+// Against a reference by another system: the numbers with each joint's and
+// angle's constant offset removed, and the reference-free bone lengths.
+void PrintPairedTable(const std::vector<MethodResult>& results) {
+  std::printf("\nAgainst the reference (flexion = hip, knee, elbow flexion of both sides; "
+              "debiased = each joint's and angle's constant offset removed)\n");
+  std::printf("%-22s %9s %9s %8s   %9s %9s   %8s %8s %9s\n", "method", "flex °", "debiased",
+              "Δ%", "joint cm", "debiased", "bone SD", "Δ%", "median Δ%");
+  for (const MethodResult& r : results) {
+    const std::string name =
+        r.lag_ms > 0 ? absl::StrCat(r.method, " (lag ", r.lag_ms, " ms)") : r.method;
+    std::printf("%-22s %9.2f %9.2f %8s   %9.2f %9.2f   %8.2f %8s %9.1f\n", name.c_str(),
+                r.flexion_mean_rmse_deg, r.flexion_mean_rmse_debiased_deg,
+                Percent(r.flexion_mean_rmse_debiased_deg, r.raw_flexion_mean_rmse_debiased_deg)
+                    .c_str(),
+                100 * r.joint_rmse_m, 100 * r.joint_rmse_debiased_m, 100 * r.bone_sd_m,
+                Percent(r.bone_sd_m, r.raw_bone_sd_m).c_str(), r.bone_median_change_max_percent);
+  }
+}
+
 std::string ResultsJson(const FlagSet& flags, const EvalSetup& setup,
+                        const std::vector<EvalCase>& cases,
                         const std::vector<MethodResult>& results) {
   JsonWriter json;
   json.BeginObject();
@@ -77,7 +97,32 @@ std::string ResultsJson(const FlagSet& flags, const EvalSetup& setup,
   json.Key("seed").Number(static_cast<double>(setup.seed));
   json.Key("lag_ms").Number(static_cast<double>(results.empty() ? 0 : results.front().lag_ms));
   json.Key("params").String(flags.Get("params").value_or(""));
+  json.Key("truths");
+  json.BeginArray();
+  for (const std::string& truth : setup.truths) json.String(truth);
+  json.EndArray();
+  json.Key("align_time").String(metrics::TimeAlignmentName(setup.alignment.time));
+  json.Key("align_space").String(setup.alignment.rigid ? "rigid" : "none");
   json.EndObject();
+  if (!setup.truths.empty()) {
+    // One entry per input/truth pair: how it was aligned.
+    json.Key("alignment");
+    json.BeginArray();
+    for (const EvalCase& c : cases) {
+      json.BeginObject();
+      json.Key("input").String(c.spec);
+      json.Key("truth").String(c.truth_spec);
+      json.Key("rate_hz").Number(c.alignment.rate_hz);
+      json.Key("lag_s").Number(c.alignment.lag_s);
+      json.Key("residual_cm").Number(100 * c.alignment.residual_m);
+      json.Key("mean_distance_cm").Number(100 * c.alignment.mean_distance_m);
+      json.Key("overlap_frames").Number(c.alignment.overlap_frames);
+      json.Key("frames").Number(c.noisy.frame_count());
+      json.Key("joints_in_common").Number(static_cast<double>(c.alignment.joints.size()));
+      json.EndObject();
+    }
+    json.EndArray();
+  }
   json.Key("results");
   json.BeginArray();
   for (const MethodResult& r : results) {
@@ -97,6 +142,20 @@ std::string ResultsJson(const FlagSet& flags, const EvalSetup& setup,
     for (size_t a = 0; a < r.angle_names.size(); ++a)
       json.Key(r.angle_names[a]).Number(r.angle_rmse_deg[a]);
     json.EndObject();
+    json.Key("joint_rmse_debiased_cm").Number(100 * r.joint_rmse_debiased_m);
+    json.Key("raw_joint_rmse_debiased_cm").Number(100 * r.raw_joint_rmse_debiased_m);
+    json.Key("angle_rmse_debiased_deg").Number(r.angle_mean_rmse_debiased_deg);
+    json.Key("angle_rmse_debiased_by_angle_deg");
+    json.BeginObject();
+    for (size_t a = 0; a < r.angle_names.size(); ++a)
+      json.Key(r.angle_names[a]).Number(r.angle_rmse_debiased_deg[a]);
+    json.EndObject();
+    json.Key("flexion_angle_rmse_deg").Number(r.flexion_mean_rmse_deg);
+    json.Key("flexion_angle_rmse_debiased_deg").Number(r.flexion_mean_rmse_debiased_deg);
+    json.Key("raw_flexion_angle_rmse_deg").Number(r.raw_flexion_mean_rmse_deg);
+    json.Key("raw_flexion_angle_rmse_debiased_deg").Number(r.raw_flexion_mean_rmse_debiased_deg);
+    json.Key("raw_bone_sd_cm").Number(100 * r.raw_bone_sd_m);
+    json.Key("bone_median_change_max_percent").Number(r.bone_median_change_max_percent);
     json.Key("us_per_frame").Number(r.us_per_frame);
     json.EndObject();
   }
@@ -117,6 +176,7 @@ int RunEval(int argc, char** argv) {
       "input", "SPEC",
       "recording spec (repeatable): FILE.bvh, FILE.csv, FILE.tsv, A.asf+M.amc, synthetic[:S]");
   AddNoiseFlags(flags, "awgn", "noise seed (case i uses N + i)");
+  AddTruthFlags(flags);
   flags.Add("methods", "LIST", "comma-separated method names", kDefaultMethods);
   flags.Add("lag_ms", "N", "fixed-lag smoothing for the methods that support it", "0");
   flags.Add("params", "FILE", "method parameters written by `mocap-refine tune`");
@@ -132,6 +192,7 @@ int RunEval(int argc, char** argv) {
   setup.inputs = flags.All("input");
   if (setup.inputs.empty()) return Fail(absl::InvalidArgumentError("--input is required"));
   if (absl::Status read = ReadNoiseFlags(flags, setup); !read.ok()) return Fail(read);
+  if (absl::Status read = ReadTruthFlags(flags, setup); !read.ok()) return Fail(read);
   absl::StatusOr<std::optional<int64_t>> lag = flags.GetInt("lag_ms");
   if (!lag.ok()) return Fail(lag.status());
   const int lag_ms = static_cast<int>(lag->value_or(0));
@@ -149,8 +210,19 @@ int RunEval(int argc, char** argv) {
   if (!cases.ok()) return Fail(cases.status());
   int64_t frames = 0;
   for (const EvalCase& c : *cases) frames += c.clean.frame_count();
-  std::fprintf(stderr, "eval: %zu recording(s), %lld frames, noise %s\n", cases->size(),
-               static_cast<long long>(frames), noise::NoiseModelName(setup.noise.model).c_str());
+  if (setup.truths.empty()) {
+    std::fprintf(stderr, "eval: %zu recording(s), %lld frames, noise %s\n", cases->size(),
+                 static_cast<long long>(frames), noise::NoiseModelName(setup.noise.model).c_str());
+  } else {
+    std::fprintf(stderr, "eval: %zu recording(s) paired with a reference, %lld frames\n",
+                 cases->size(), static_cast<long long>(frames));
+    for (const EvalCase& c : *cases) {
+      std::fprintf(stderr, "eval:   %s: rate %.2f Hz, lag %+.3f s, %d of %d frames overlap, "
+                   "%.1f cm mean distance\n", c.spec.c_str(), c.alignment.rate_hz,
+                   c.alignment.lag_s, c.alignment.overlap_frames, c.noisy.frame_count(),
+                   100 * c.alignment.mean_distance_m);
+    }
+  }
 
   std::vector<MethodResult> results;
   std::vector<std::vector<pipeline::RefinedFrame>> plotted;
@@ -169,8 +241,9 @@ int RunEval(int argc, char** argv) {
 
   PrintTable1(results);
   PrintTable3(results);
+  if (!setup.truths.empty()) PrintPairedTable(results);
   if (std::optional<std::string> path = flags.Get("json")) {
-    std::ofstream(*path) << ResultsJson(flags, setup, results) << "\n";
+    std::ofstream(*path) << ResultsJson(flags, setup, *cases, results) << "\n";
     std::printf("\nJSON: %s\n", path->c_str());
   }
   if (std::optional<std::string> path = flags.Get("report")) {

@@ -16,6 +16,7 @@
 #include "absl/status/statusor.h"
 #include "client/cli/flags.h"
 #include "client/cli/params.h"
+#include "core/metrics/alignment.h"
 #include "core/motion/motion.h"
 #include "core/noise/noise_model.h"
 #include "core/pipeline/refiner.h"
@@ -24,6 +25,15 @@ namespace mocap::cli {
 
 struct EvalSetup {
   std::vector<std::string> inputs;  // recording specs
+  // Reference recordings of the same motions by another system, paired in
+  // order with inputs (empty: the clean inputs are the truth and `noise`
+  // makes the methods' input). With truths, the inputs are refined as they
+  // are (no noise, no decimation) and compared with the aligned reference.
+  std::vector<std::string> truths;
+  metrics::AlignmentOptions alignment;
+  // The sensor profile the methods start from (sensor_profile.h); empty =
+  // each recording's skeleton's own (DefaultSensorFor).
+  std::string sensor;
   double rate_hz = 0.0;             // 0: native; else decimate to this rate (integer factor)
   noise::NoiseOptions noise;        // model and its options
   uint64_t seed = 1;                // case i uses seed + i for its noise
@@ -37,13 +47,24 @@ void AddNoiseFlags(FlagSet& flags, const std::string& default_noise, const std::
 // INVALID_ARGUMENT naming the flag or the bad noise option.
 absl::Status ReadNoiseFlags(const FlagSet& flags, EvalSetup& setup);
 
+// The flags of a paired evaluation: --truth (repeatable), --align_time,
+// --align_space; read into setup.truths and setup.alignment.
+void AddTruthFlags(FlagSet& flags);
+absl::Status ReadTruthFlags(const FlagSet& flags, EvalSetup& setup);
+
 // One recording: its truth and the input the methods see.
 struct EvalCase {
   std::string spec;
-  motion::Recording clean;
-  motion::Recording noisy;
-  Eigen::VectorXd true_bone_lengths_m;  // the clean recording's frame 0
+  motion::Recording clean;  // the truth at the input's frames (paired: confidence 0 = not compared)
+  motion::Recording noisy;  // what the methods refine
+  Eigen::VectorXd true_bone_lengths_m;  // the clean recording's frame 0 (paired: median, NaN unknown)
   Eigen::MatrixXd true_angles_deg;      // K×A, angles of the clean recording
+  // Paired with a reference recording (EvalSetup::truths): its spec and how
+  // it was aligned. Only joint-frames present in both count.
+  bool paired = false;
+  std::string sensor;  // the profile the methods run with
+  std::string truth_spec;
+  metrics::Alignment alignment;
 };
 
 absl::StatusOr<std::vector<EvalCase>> PrepareCases(const EvalSetup& setup);
@@ -58,6 +79,21 @@ struct MethodResult {
   double mpjpe_m = 0.0;
   double bone_rmse_m = 0.0;  // against the true constant lengths
   double bone_sd_m = 0.0;    // mean over bones of each bone's SD over time
+  double raw_bone_sd_m = 0.0;
+  // The largest change of a bone's median length from the raw input's, %.
+  double bone_median_change_max_percent = 0.0;
+  // Each joint's (angle's) constant offset from the truth removed: what is
+  // left when two systems define joint centres differently.
+  double joint_rmse_debiased_m = 0.0;
+  double raw_joint_rmse_debiased_m = 0.0;
+  Eigen::VectorXd angle_rmse_debiased_deg;  // per angle
+  double angle_mean_rmse_debiased_deg = 0.0;  // over the same angles as angle_mean_rmse_deg
+  // Mean over hip, knee and elbow flexion of both sides, where present (the
+  // angles a Kinect-against-optical comparison reports), as is and debiased.
+  double flexion_mean_rmse_deg = 0.0;
+  double flexion_mean_rmse_debiased_deg = 0.0;
+  double raw_flexion_mean_rmse_deg = 0.0;
+  double raw_flexion_mean_rmse_debiased_deg = 0.0;
   std::vector<std::string> angle_names;
   Eigen::VectorXd angle_rmse_deg;    // per angle
   double angle_mean_rmse_deg = 0.0;  // over the six lower-limb angles where present

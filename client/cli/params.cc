@@ -11,6 +11,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "core/pipeline/sensor_profile.h"
 
 namespace mocap::cli {
 
@@ -41,7 +42,10 @@ const std::vector<std::string>& Params::Keys() {
                                                                 "bone_prior_weight",
                                                                 "bone_symmetry_weight",
                                                                 "bone_prior_sigma_m",
-                                                                "bone_gate_m"};
+                                                                "bone_gate_m",
+                                                                "missing_velocity_decay_s",
+                                                                "bone_range_guard",
+                                                                "bone_range_guard_floor"};
   return *kKeys;
 }
 
@@ -85,6 +89,12 @@ absl::Status ApplyParam(const std::string& key, double value, pipeline::Options&
     options.bone_estimator.symmetry_weight = value;
   } else if (key == "bone_prior_sigma_m") {
     options.bone_estimator.prior_sample_sigma_m = value;
+  } else if (key == "bone_range_guard_floor") {
+    options.bone_estimator.range_guard_floor = value;
+  } else if (key == "bone_range_guard") {
+    options.bone_estimator.range_guard = value != 0.0;
+  } else if (key == "missing_velocity_decay_s") {
+    options.filter.missing_velocity_decay_s = value;
   } else if (key == "bone_gate_m") {
     options.bone_estimator.gate_m = value;
   } else if (key == "bone_debias_fraction") {
@@ -173,10 +183,16 @@ std::string Params::Format() const {
   return text;
 }
 
-absl::StatusOr<pipeline::Options> Params::StreamingOptions(const std::string& method) const {
+absl::StatusOr<pipeline::Options> Params::StreamingOptions(const std::string& method,
+                                                           const std::string& sensor) const {
   absl::StatusOr<pipeline::MethodChoice> choice = pipeline::ParseMethodName(method);
   if (!choice.ok()) return choice.status();
   pipeline::Options options = pipeline::DefaultOptions(*choice);
+  if (!sensor.empty()) {
+    if (absl::Status applied = pipeline::ApplySensorProfile(sensor, options); !applied.ok()) {
+      return applied;
+    }
+  }
   for (const auto& [key, value] : Of(method)) {
     if (absl::Status applied = ApplyParam(key, value, options, nullptr); !applied.ok())
       return applied;
@@ -184,10 +200,17 @@ absl::StatusOr<pipeline::Options> Params::StreamingOptions(const std::string& me
   return options;
 }
 
-absl::StatusOr<pipeline::OfflineOptions> Params::OfflineOptions(const std::string& method) const {
+absl::StatusOr<pipeline::OfflineOptions> Params::OfflineOptions(const std::string& method,
+                                                                const std::string& sensor) const {
   absl::StatusOr<pipeline::OfflineMethod> offline = pipeline::ParseOfflineMethodName(method);
   if (!offline.ok()) return offline.status();
   pipeline::OfflineOptions options = pipeline::DefaultOfflineOptions(*offline);
+  if (!sensor.empty() && *offline == pipeline::OfflineMethod::kOffline) {
+    if (absl::Status applied = pipeline::ApplySensorProfile(sensor, options.streaming);
+        !applied.ok()) {
+      return applied;
+    }
+  }
   for (const auto& [key, value] : Of(method)) {
     if (absl::Status applied = ApplyParam(key, value, options.streaming, &options.butterworth);
         !applied.ok()) {

@@ -45,9 +45,13 @@ class Params final {
   std::string Format() const;
 
   // DefaultOptions of the streaming method with its entries applied.
-  absl::StatusOr<pipeline::Options> StreamingOptions(const std::string& method) const;
+  // sensor: a profile of core/pipeline/sensor_profile.h applied to the
+  // method's defaults before the file's values ("" = none, the tuned defaults).
+  absl::StatusOr<pipeline::Options> StreamingOptions(const std::string& method,
+                                                     const std::string& sensor = "") const;
   // The same for the whole-recording methods (offline, rts, butterworth).
-  absl::StatusOr<pipeline::OfflineOptions> OfflineOptions(const std::string& method) const;
+  absl::StatusOr<pipeline::OfflineOptions> OfflineOptions(const std::string& method,
+                                                          const std::string& sensor = "") const;
 
   static const std::vector<std::string>& Keys();
 

@@ -12,10 +12,12 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "client/cli/commands.h"
 #include "client/cli/evaluation.h"
@@ -65,6 +67,12 @@ int RunTune(int argc, char** argv) {
   FlagSet flags("tune", "Searches method parameters on the clips named; writes a --params file.");
   flags.Add("input", "SPEC", "recording spec to tune on (repeatable)");
   AddNoiseFlags(flags, "awgn", "noise seed (case i uses N + i)");
+  AddTruthFlags(flags);
+  flags.Add("objective", "NAME",
+            "what the search minimises: joint_rmse (per-coordinate RMSE against the truth) or, "
+            "with --truth, angle_debiased (flexion-angle RMSE with each angle's offset removed, "
+            "plus the debiased joint RMSE in cm)",
+            "joint_rmse");
   flags.Add("methods", "LIST", "comma-separated methods to tune",
             "kf,tkf,one_euro,rts,butterworth,default,offline");
   flags.Add("lag_ms", "N", "fixed lag for the methods that support it", "0");
@@ -80,6 +88,15 @@ int RunTune(int argc, char** argv) {
   EvalSetup setup;
   setup.inputs = flags.All("input");
   if (absl::Status read = ReadNoiseFlags(flags, setup); !read.ok()) return Fail(read);
+  if (absl::Status read = ReadTruthFlags(flags, setup); !read.ok()) return Fail(read);
+  const std::string objective = flags.Get("objective").value_or("joint_rmse");
+  if (objective != "joint_rmse" && objective != "angle_debiased") {
+    return Fail(absl::InvalidArgumentError(absl::StrCat(
+        "--objective must be joint_rmse or angle_debiased, got '", objective, "'")));
+  }
+  if (objective == "angle_debiased" && setup.truths.empty()) {
+    return Fail(absl::InvalidArgumentError("--objective angle_debiased needs --truth"));
+  }
   absl::StatusOr<std::optional<int64_t>> lag = flags.GetInt("lag_ms");
   absl::StatusOr<std::optional<int64_t>> rounds = flags.GetInt("rounds");
   for (const absl::Status& s : {lag.status(), rounds.status()}) {
@@ -102,7 +119,13 @@ int RunTune(int argc, char** argv) {
     const int lag_ms = lagged ? static_cast<int>(lag->value_or(0)) : 0;
     const auto score = [&](const Params& candidate) {
       absl::StatusOr<MethodResult> result = EvaluateMethod(*cases, method, candidate, lag_ms);
-      return result.ok() && std::isfinite(result->joint_rmse_m) ? result->joint_rmse_m : INFINITY;
+      if (!result.ok()) return std::numeric_limits<double>::infinity();
+      // Both objectives in metres-like units: 1° of angle weighs as 1 cm.
+      const double value =
+          objective == "angle_debiased"
+              ? 0.01 * result->flexion_mean_rmse_debiased_deg + result->joint_rmse_debiased_m
+              : result->joint_rmse_m;
+      return std::isfinite(value) ? value : std::numeric_limits<double>::infinity();
     };
     double best = score(params);
     std::fprintf(stderr, "tune: %s starts at %.3f cm\n", method.c_str(), 100 * best);

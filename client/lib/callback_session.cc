@@ -30,7 +30,7 @@ absl::StatusOr<std::unique_ptr<CallbackSession>> CallbackSession::Open(
     RefinerClient& client, const SessionOptions& options, ResponseCallback callback) {
   return Open(client,
               wire::SessionOpenToProto(options.skeleton, options.refiner,
-                                       options.checkpoint_interval_frames),
+                                       options.checkpoint_interval_frames, options.sensor),
               std::move(callback), Options{});
 }
 

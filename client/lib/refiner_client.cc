@@ -133,7 +133,7 @@ absl::StatusOr<v1::DescribeSkeletonsResponse> RefinerClient::DescribeSkeletons(
 absl::StatusOr<std::unique_ptr<ClientSession>> RefinerClient::Open(const SessionOptions& options,
                                                                    ResponseCallback callback) {
   return Open(wire::SessionOpenToProto(options.skeleton, options.refiner,
-                                       options.checkpoint_interval_frames),
+                                       options.checkpoint_interval_frames, options.sensor),
               std::move(callback));
 }
 

@@ -70,6 +70,7 @@ struct SessionOptions {
   std::string skeleton = "cmu21";
   pipeline::Options refiner;                // only the fields SessionOpen carries are sent
   uint32_t checkpoint_interval_frames = 0;  // 0 = the server's default
+  std::string sensor;                       // SessionOpen.sensor; empty = the skeleton's own
 };
 
 // Called for every response after SessionOpened (results, checkpoints, the

@@ -69,7 +69,8 @@ absl::StatusOr<std::unique_ptr<ResumingSession>> ResumingSession::Open(
   std::unique_ptr<ResumingSession> resuming(
       new ResumingSession(connection, failover,
                           wire::SessionOpenToProto(session.skeleton, session.refiner,
-                                                   session.checkpoint_interval_frames),
+                                                   session.checkpoint_interval_frames,
+                                                   session.sensor),
                           std::move(callback)));
   if (resuming->servers_.empty()) return absl::InvalidArgumentError("no server given");
   if (absl::Status opened = resuming->Reconnect(absl::OkStatus(), /*advance_first=*/false);

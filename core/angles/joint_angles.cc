@@ -18,7 +18,9 @@ using skeleton::kNoJoint;
 using skeleton::Side;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kDegreesPerRadian = 180.0 / 3.14159265358979323846;
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kHalfPi = 0.5 * kPi;
+constexpr double kDegreesPerRadian = 180.0 / kPi;
 // Shorter vectors (metres, or the unit-free up vector) have no direction.
 constexpr double kMinLength = 1e-9;
 
@@ -88,7 +90,12 @@ double HipAngle(const AngleDefinition& angle, const motion::Positions& positions
   const double d_x = d.dot(frame.x);
   const double d_y = d.dot(frame.y);
   const double d_z = d.dot(frame.z);
-  if (angle.kind == AngleKind::kHipFlexion) return std::atan2(d_x, -d_y);  // (A5)
+  if (angle.kind == AngleKind::kHipFlexion) {
+    // (A5) on (−90°, 270°]: a thigh raised past the horizontal goes on
+    // increasing instead of wrapping from +180° to −180°.
+    const double theta = std::atan2(d_x, -d_y);
+    return theta <= -kHalfPi ? theta + 2.0 * kPi : theta;
+  }
   // (A6) lateral is + away from the midline: +z for the right leg, −z for the left.
   const double lateral = angle.side == Side::kLeft ? -d_z : d_z;
   return Secondary(options.abduction, lateral, -d_y);
@@ -102,6 +109,14 @@ double KneeAngle(const AngleDefinition& angle, const motion::Positions& position
       !Direction(positions_m, angle.proximal, angle.middle, &u) ||
       !Direction(positions_m, angle.middle, angle.distal, &w)) {
     return kNaN;
+  }
+  if (angle.sagittal) {
+    // (A7s) u, w projected onto the plane normal to z_p; the signed angle
+    // between them, + flexion.
+    const Eigen::Vector3d us = u - u.dot(frame.z) * frame.z;
+    const Eigen::Vector3d ws = w - w.dot(frame.z) * frame.z;
+    if (us.norm() < kMinLength || ws.norm() < kMinLength) return kNaN;
+    return std::atan2(-us.cross(ws).dot(frame.z), us.dot(ws));
   }
   const double magnitude = std::acos(Clamp(u.dot(w)));
   return -u.cross(w).dot(frame.z) < 0.0 ? -magnitude : magnitude;  // (A7)

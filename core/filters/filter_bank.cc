@@ -49,6 +49,10 @@ absl::Status FilterBank::Options::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat(
         "missing_confidence_threshold must be in [0, 1), got ", missing_confidence_threshold));
   }
+  if (!(missing_velocity_decay_s >= 0.0) || !std::isfinite(missing_velocity_decay_s)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "missing_velocity_decay_s must be finite and >= 0, got ", missing_velocity_decay_s));
+  }
   if (!(max_abs_coordinate_m > 0.0)) {
     return absl::InvalidArgumentError(
         absl::StrCat("max_abs_coordinate_m must be > 0, got ", max_abs_coordinate_m));
@@ -122,6 +126,12 @@ void FilterBank::PushVelocity(JointState& joint, Eigen::Vector3d* window) const 
   if (joint.velocity_window_count < capacity) ++joint.velocity_window_count;
 }
 
+double MissingVelocityDecay(const FilterBank::Options& options, double dt_s) {
+  return options.missing_velocity_decay_s > 0.0
+             ? std::exp(-dt_s / options.missing_velocity_decay_s)
+             : 1.0;
+}
+
 absl::Status FilterBank::Step(const motion::Frame& frame, BankState& state) const {
   if (frame.positions_m.cols() != joint_count_) {
     return absl::InvalidArgumentError(absl::StrCat("frame has ", frame.positions_m.cols(),
@@ -146,6 +156,7 @@ absl::Status FilterBank::Step(const motion::Frame& frame, BankState& state) cons
   const Eigen::Vector3d& variances = options_.measurement_noise.variances_m2;
   const Eigen::Vector3d sigmas = variances.cwiseSqrt();
   const FilterMethod method = options_.method;
+  const double decay = MissingVelocityDecay(options_, dt_s);
 
   for (int j = 0; j < joint_count_; ++j) {
     JointState& joint = state.joints[j];
@@ -185,6 +196,12 @@ absl::Status FilterBank::Step(const motion::Frame& frame, BankState& state) cons
       for (int i = 0; i < 3; ++i) {
         joint.axes[i] = method == FilterMethod::kUnscented ? unscented_.Predict(joint.axes[i], F, Q)
                                                            : PredictAxis(joint.axes[i], F, Q);
+        if (decay < 1.0) {  // x ← D x, P ← D P D with D = diag(1, d)
+          joint.axes[i].x[1] *= decay;
+          joint.axes[i].P(0, 1) *= decay;
+          joint.axes[i].P(1, 0) *= decay;
+          joint.axes[i].P(1, 1) *= decay * decay;
+        }
       }
       ++joint.counters.missing;
       PushVelocity(joint, window);

@@ -122,6 +122,12 @@ class FilterBank final {
     double missing_confidence_threshold = 0.0;
     // A coordinate beyond ±this (m) marks the joint missing (absurd value).
     double max_abs_coordinate_m = 100.0;
+    // τ ≥ 0, seconds: while a joint is missing its velocity decays, each
+    // predict-only step multiplying v̂ by d = exp(−Δt/τ) (F' = diag(1, d) F,
+    // Q' = diag(1, d) Q diag(1, d)), so a joint lost for a second stops
+    // instead of flying off along its last velocity. 0: constant velocity
+    // through the gap (the paper's model, which says nothing of missing data).
+    double missing_velocity_decay_s = 0.0;
 
     absl::Status Validate() const;
   };
@@ -170,6 +176,9 @@ class FilterBank final {
 
 // The filtered positions of all joints (3×J); NaN columns for joints not yet initialised.
 motion::Positions FilteredPositions(const BankState& state);
+
+// d of Options::missing_velocity_decay_s for a step of dt_s (1: no decay).
+double MissingVelocityDecay(const FilterBank::Options& options, double dt_s);
 
 // Sum of every joint's counters.
 JointCounters TotalCounters(const BankState& state);

@@ -53,20 +53,113 @@ constexpr BoneRatio kCmuTuningRatios[] = {
     {"RightHand-RightHandIndex1", 0.00951},
 };
 
-}  // namespace
+// The sensor skeletons' bones as fractions of stature H, from the segment
+// lengths of Winter, "Biomechanics and Motor Control of Human Movement"
+// (4th ed., 2009), Fig. 4.1: joint heights hip 0.530 H, knee 0.285 H, ankle
+// 0.039 H, shoulder 0.818 H, elbow 0.630 H, wrist 0.485 H, chin 0.870 H, eye
+// 0.936 H; shoulder width 0.259 H, hip width 0.191 H, hand 0.108 H, foot
+// 0.152 H. Mapped to the SDK joints (the SDKs publish no definitions): the
+// spine's mid joint halfway between hip and shoulder height, the neck at the
+// chin and the head at the eyes; hip joint centres half the hip width apart;
+// the hand joint 40 % and the thumb 45 % of the hand's length from the wrist;
+// the foot joint 55 % of the foot's length from the ankle. Only the shares
+// matter (E4a fits the scale), so the table is normalised per skeleton.
+constexpr BoneRatio kWinterStatureRatios[] = {
+    // kinect_v2
+    {"SpineBase-SpineMid", 0.144},
+    {"SpineMid-SpineShoulder", 0.144},
+    {"SpineShoulder-Neck", 0.052},
+    {"Neck-Head", 0.066},
+    {"SpineShoulder-ShoulderLeft", 0.1295},
+    {"ShoulderLeft-ElbowLeft", 0.188},
+    {"ElbowLeft-WristLeft", 0.145},
+    {"WristLeft-HandLeft", 0.043},
+    {"HandLeft-HandTipLeft", 0.065},
+    {"WristLeft-ThumbLeft", 0.049},
+    {"SpineBase-HipLeft", 0.048},
+    {"HipLeft-KneeLeft", 0.245},
+    {"KneeLeft-AnkleLeft", 0.246},
+    {"AnkleLeft-FootLeft", 0.084},
+    {"SpineShoulder-ShoulderRight", 0.1295},
+    {"ShoulderRight-ElbowRight", 0.188},
+    {"ElbowRight-WristRight", 0.145},
+    {"WristRight-HandRight", 0.043},
+    {"HandRight-HandTipRight", 0.065},
+    {"WristRight-ThumbRight", 0.049},
+    {"SpineBase-HipRight", 0.048},
+    {"HipRight-KneeRight", 0.245},
+    {"KneeRight-AnkleRight", 0.246},
+    {"AnkleRight-FootRight", 0.084},
+    // azure_kinect: the same segments, its spine in three parts and the
+    // clavicles from the chest to the shoulder (half the shoulder width).
+    {"PELVIS-SPINE_NAVEL", 0.096},
+    {"SPINE_NAVEL-SPINE_CHEST", 0.096},
+    {"SPINE_CHEST-NECK", 0.148},
+    {"NECK-HEAD", 0.066},
+    {"HEAD-NOSE", 0.050},
+    {"HEAD-EYE_LEFT", 0.045},
+    {"HEAD-EAR_LEFT", 0.045},
+    {"HEAD-EYE_RIGHT", 0.045},
+    {"HEAD-EAR_RIGHT", 0.045},
+    {"SPINE_CHEST-CLAVICLE_LEFT", 0.030},
+    {"CLAVICLE_LEFT-SHOULDER_LEFT", 0.1},
+    {"SHOULDER_LEFT-ELBOW_LEFT", 0.188},
+    {"ELBOW_LEFT-WRIST_LEFT", 0.145},
+    {"WRIST_LEFT-HAND_LEFT", 0.043},
+    {"HAND_LEFT-HANDTIP_LEFT", 0.065},
+    {"WRIST_LEFT-THUMB_LEFT", 0.049},
+    {"PELVIS-HIP_LEFT", 0.048},
+    {"HIP_LEFT-KNEE_LEFT", 0.245},
+    {"KNEE_LEFT-ANKLE_LEFT", 0.246},
+    {"ANKLE_LEFT-FOOT_LEFT", 0.084},
+    {"SPINE_CHEST-CLAVICLE_RIGHT", 0.030},
+    {"CLAVICLE_RIGHT-SHOULDER_RIGHT", 0.1},
+    {"SHOULDER_RIGHT-ELBOW_RIGHT", 0.188},
+    {"ELBOW_RIGHT-WRIST_RIGHT", 0.145},
+    {"WRIST_RIGHT-HAND_RIGHT", 0.043},
+    {"HAND_RIGHT-HANDTIP_RIGHT", 0.065},
+    {"WRIST_RIGHT-THUMB_RIGHT", 0.049},
+    {"PELVIS-HIP_RIGHT", 0.048},
+    {"HIP_RIGHT-KNEE_RIGHT", 0.245},
+    {"KNEE_RIGHT-ANKLE_RIGHT", 0.246},
+    {"ANKLE_RIGHT-FOOT_RIGHT", 0.084},
+    // lower6: the hip joint centres' distance, thighs, shanks.
+    {"LeftHip-RightHip", 0.096},
+    {"LeftHip-LeftKnee", 0.245},
+    {"LeftKnee-LeftAnkle", 0.246},
+    {"RightHip-RightKnee", 0.245},
+    {"RightKnee-RightAnkle", 0.246},
+};
 
-std::vector<double> BoneLengthEstimator::BuiltInBoneRatios(const skeleton::Skeleton& skeleton) {
+// The entries of `table` for the skeleton's bones, normalised to shares of
+// their sum when asked; empty when the table knows none.
+template <size_t N>
+std::vector<double> RatiosFrom(const skeleton::Skeleton& skeleton, const BoneRatio (&table)[N],
+                               bool normalise) {
   std::vector<double> ratios(skeleton.bone_count(), std::numeric_limits<double>::quiet_NaN());
-  bool any = false;
+  double sum = 0.0;
   for (int m = 0; m < skeleton.bone_count(); ++m) {
-    for (const BoneRatio& entry : kCmuTuningRatios) {
+    for (const BoneRatio& entry : table) {
       if (skeleton.bones()[m].name == entry.bone) {
         ratios[m] = entry.ratio;
-        any = true;
+        sum += entry.ratio;
       }
     }
   }
-  if (!any) ratios.clear();
+  if (sum == 0.0) return {};
+  if (normalise) {
+    for (double& ratio : ratios) ratio /= sum;
+  }
+  return ratios;
+}
+
+}  // namespace
+
+std::vector<double> BoneLengthEstimator::BuiltInBoneRatios(const skeleton::Skeleton& skeleton) {
+  // The measured CMU proportions where they apply (cmu21), else Winter's.
+  // (The CMU table holds shares already.)
+  std::vector<double> ratios = RatiosFrom(skeleton, kCmuTuningRatios, /*normalise=*/false);
+  if (ratios.empty()) ratios = RatiosFrom(skeleton, kWinterStatureRatios, /*normalise=*/true);
   return ratios;
 }
 
@@ -93,6 +186,10 @@ absl::Status BoneLengthEstimator::Options::Validate() const {
   if (!(symmetry_weight >= 0.0 && std::isfinite(symmetry_weight))) {
     return absl::InvalidArgumentError(
         absl::StrCat("symmetry_weight must be finite and >= 0, got ", symmetry_weight));
+  }
+  if (!(range_guard_floor >= 0.0 && range_guard_floor < 1.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("range_guard_floor must be in [0, 1), got ", range_guard_floor));
   }
   if (!(prior_sample_sigma_m > 0.0 && std::isfinite(prior_sample_sigma_m))) {
     return absl::InvalidArgumentError(
@@ -131,6 +228,8 @@ BoneLengthEstimator::BoneLengthEstimator(const skeleton::Skeleton& skeleton, con
                                            std::numeric_limits<double>::quiet_NaN())),
       sum_squared_m2_(Eigen::VectorXd::Zero(skeleton.bone_count())),
       sum_count_(skeleton.bone_count(), 0),
+      raw_moments_(Eigen::MatrixXd::Zero(3, skeleton.bone_count())),
+      guard_scratch_(Eigen::VectorXd::Zero(skeleton.bone_count())),
       scratch_(Eigen::VectorXd::Zero(window)),
       present_(skeleton.joint_count(), 0),
       ratio_(Eigen::VectorXd::Constant(skeleton.bone_count(),
@@ -238,11 +337,62 @@ void BoneLengthEstimator::Reset() {
   sum_squared_m2_.setZero();
   std::fill(sum_count_.begin(), sum_count_.end(), 0);
   lengths_m_.setConstant(std::numeric_limits<double>::quiet_NaN());
+  raw_moments_.setZero();
   calibrated_bones_ = 0;
 }
 
+double BoneLengthEstimator::BoneNoise(int bone) const {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  const double n = raw_moments_(2, bone);
+  if (n < window_frames() || n < 2) return kNaN;
+  const double mean = raw_moments_(0, bone) / n;
+  const double variance = std::max(0.0, raw_moments_(1, bone) / n - mean * mean);
+  const double discriminant = 16.0 * mean * mean - 24.0 * variance;
+  return discriminant > 0.0 ? (4.0 * mean - std::sqrt(discriminant)) / 12.0 : mean / 3.0;  // (E5)
+}
+
+double BoneLengthEstimator::PooledNoise() const {
+  int n = 0;
+  for (int m = 0; m < bone_count(); ++m) {
+    const double v = BoneNoise(m);
+    if (std::isfinite(v)) guard_scratch_[n++] = v;
+  }
+  if (n == 0) return std::numeric_limits<double>::quiet_NaN();
+  return MedianInPlace(guard_scratch_.data(), n);
+}
+
+std::pair<double, double> BoneLengthEstimator::SupportedRange(int bone) const {
+  return SupportedRange(bone, PooledNoise());
+}
+
+std::pair<double, double> BoneLengthEstimator::SupportedRange(int bone, double pooled_v) const {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  const double n = raw_moments_(2, bone);
+  if (n < window_frames() || n < 2 || !std::isfinite(pooled_v)) return {kNaN, kNaN};
+  const double mean = raw_moments_(0, bone) / n;
+  const double variance = std::max(0.0, raw_moments_(1, bone) / n - mean * mean);
+  const double floor = options_.range_guard_floor * options_.range_guard_floor * mean;
+  // The mean's own sampling error, 2 SD, widens the range while samples are few.
+  const double sampling = 2.0 * std::sqrt(variance / n);
+  const double lower_m2 =
+      std::max(mean - 3.0 * kGuardNoiseMargin * pooled_v - sampling, floor);  // (E6)
+  const double upper_m2 = mean + 2.0 * std::sqrt(variance) + sampling;
+  return {std::sqrt(std::max(lower_m2, 0.0)), std::sqrt(std::max(upper_m2, 0.0))};
+}
+
+void BoneLengthEstimator::Guard() {
+  if (!options_.range_guard) return;
+  const double pooled_v = PooledNoise();
+  if (!std::isfinite(pooled_v)) return;
+  for (int m = 0; m < bone_count(); ++m) {
+    if (!std::isfinite(lengths_m_[m])) continue;
+    const auto [lower, upper] = SupportedRange(m, pooled_v);
+    if (std::isfinite(lower)) lengths_m_[m] = std::clamp(lengths_m_[m], lower, upper);
+  }
+}
+
 BoneLengthEstimator::State BoneLengthEstimator::ExportState() const {
-  return State{window_m_, count_, lengths_m_, sum_squared_m2_, sum_count_};
+  return State{window_m_, count_, lengths_m_, sum_squared_m2_, sum_count_, raw_moments_};
 }
 
 absl::Status BoneLengthEstimator::ImportState(const State& state) {
@@ -250,7 +400,8 @@ absl::Status BoneLengthEstimator::ImportState(const State& state) {
   const int window = window_frames();
   if (state.window_m.rows() != window || state.window_m.cols() != bones ||
       static_cast<int>(state.count.size()) != bones || state.lengths_m.size() != bones ||
-      state.sum_squared_m2.size() != bones || static_cast<int>(state.sum_count.size()) != bones) {
+      state.sum_squared_m2.size() != bones || static_cast<int>(state.sum_count.size()) != bones ||
+      state.raw_moments.rows() != 3 || state.raw_moments.cols() != bones) {
     return absl::InvalidArgumentError("BoneLengthEstimator state: shapes do not fit");
   }
   int calibrated = 0;
@@ -259,14 +410,33 @@ absl::Status BoneLengthEstimator::ImportState(const State& state) {
       return absl::InvalidArgumentError("BoneLengthEstimator state: count out of range");
     }
     if (state.count[m] == window) ++calibrated;
+    if (!state.raw_moments.col(m).allFinite() || state.raw_moments(2, m) < 0 ||
+        state.raw_moments(0, m) < 0 || state.raw_moments(1, m) < 0) {
+      return absl::InvalidArgumentError("BoneLengthEstimator state: raw moments out of range");
+    }
   }
   window_m_ = state.window_m;
   count_ = state.count;
   lengths_m_ = state.lengths_m;
   sum_squared_m2_ = state.sum_squared_m2;
   sum_count_ = state.sum_count;
+  raw_moments_ = state.raw_moments;
   calibrated_bones_ = calibrated;
   return absl::OkStatus();
+}
+
+void BoneLengthEstimator::AddRawMoments(int bone, double raw_squared_m2) {
+  raw_moments_(0, bone) += raw_squared_m2;
+  raw_moments_(1, bone) += raw_squared_m2 * raw_squared_m2;
+  raw_moments_(2, bone) += 1.0;
+}
+
+void BoneLengthEstimator::ObserveRaw(const motion::Positions& positions_m) {
+  assert(positions_m.cols() == joint_count_);
+  for (int m = 0; m < bone_count(); ++m) {
+    const Eigen::Vector3d difference = positions_m.col(parent_[m]) - positions_m.col(child_[m]);
+    if (difference.allFinite()) AddRawMoments(m, difference.squaredNorm());
+  }
 }
 
 void BoneLengthEstimator::AddBone(int bone, double squared_m2) {
@@ -306,9 +476,11 @@ void BoneLengthEstimator::Add(const motion::Positions& positions_m) {
   for (int m = 0; m < bone_count(); ++m) {
     const Eigen::Vector3d difference = positions_m.col(parent_[m]) - positions_m.col(child_[m]);
     if (!difference.allFinite()) continue;  // a joint of this bone is missing
+    AddRawMoments(m, difference.squaredNorm());
     AddBone(m, difference.squaredNorm());
   }
   if (uses_prior_) UpdatePrior();
+  Guard();
 }
 
 void BoneLengthEstimator::Add(const motion::Positions& positions_m,
@@ -323,6 +495,7 @@ void BoneLengthEstimator::Add(const motion::Positions& positions_m,
     AddBone(m, difference.squaredNorm() - bias_m2);
   }
   if (uses_prior_) UpdatePrior();
+  Guard();
 }
 
 void BoneLengthEstimator::Add(const motion::Frame& frame) {
@@ -334,10 +507,13 @@ void BoneLengthEstimator::Add(const motion::Frame& frame) {
   }
   for (int m = 0; m < bone_count(); ++m) {
     if (!present_[parent_[m]] || !present_[child_[m]]) continue;
-    AddBone(m,
-            (frame.positions_m.col(parent_[m]) - frame.positions_m.col(child_[m])).squaredNorm());
+    const double squared_m2 =
+        (frame.positions_m.col(parent_[m]) - frame.positions_m.col(child_[m])).squaredNorm();
+    AddRawMoments(m, squared_m2);
+    AddBone(m, squared_m2);
   }
   if (uses_prior_) UpdatePrior();
+  Guard();
 }
 
 }  // namespace mocap::optimise

@@ -49,7 +49,26 @@
 // independent errors of covariances P_a, P_b, E‖x_a + e_a − x_b − e_b‖² =
 // L² + tr(P_a + P_b). Add with covariances therefore uses the debiased squared
 // length s = ‖x_a − x_b‖² − tr(P_a + P_b) (clamped at 0) in place of L²; the
-// plain Add uses s = L². The window is a fixed-capacity buffer (N × M) sized in Create; Add
+// plain Add uses s = L².
+//
+// The range guard keeps every L̄_m inside what the bone's own samples support,
+// whatever the covariances handed in claim. With u = ‖x_a − x_b‖² the raw
+// (not debiased) squared length, m_u its mean and V_u its variance over the
+// samples, a rigid bone under isotropic noise has m_u = L² + 3v and
+// V_u = 4L²v + 6v² (v per coordinate, as above), so the data's own noise is
+//
+//   (E5) v̂ = (4 m_u − sqrt(16 m_u² − 24 V_u)) / 12     (v̂ = m_u / 3 when the root is complex)
+//
+// per bone. One bone's v̂ is unstable where noise dominates its length (the
+// root is then nearly double), but the noise is the sensor's, the same for
+// every joint: v̄ = the median of v̂ over the bones with N samples. Then
+//
+//   (E6) max(m_u − 3 · 1.5 v̄ − e, floor² · m_u) ≤ L̄_m² ≤ m_u + 2 sqrt(V_u) + e,
+//        e = 2 sqrt(V_u / n) (the sampling error of m_u over n samples)
+//
+// (floor = range_guard_floor): debiasing by a σ far above the sensor's (7 cm
+// assumed, 1 cm real) can no longer shrink a bone to nothing, and a prior can
+// not stretch one past its data. The window is a fixed-capacity buffer (N × M) sized in Create; Add
 // allocates nothing and the whole state is a copyable value (a checkpoint).
 //
 //   absl::StatusOr<BoneLengthEstimator> lengths = BoneLengthEstimator::Create(skeleton, {}, 30.0);
@@ -59,6 +78,7 @@
 #define MOCAP_CORE_OPTIMISE_BONE_LENGTH_ESTIMATOR_H_
 
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "Eigen/Core"
@@ -94,6 +114,10 @@ class BoneLengthEstimator final {
     // (E4d-e) ≥ 0, the same for left/right pooling (c/τ_sym²); 0: none.
     double symmetry_weight = 0.0;
     double prior_sample_sigma_m = 0.07;  // σ_s > 0, metres: a joint's per-coordinate error
+    // (E5)-(E6) the range guard; range_guard_floor in [0, 1) is the smallest
+    // L̄_m as a fraction of the raw RMS length.
+    bool range_guard = true;
+    double range_guard_floor = 0.1;
 
     // INVALID_ARGUMENT naming the first bad field.
     absl::Status Validate() const;
@@ -115,6 +139,19 @@ class BoneLengthEstimator final {
   // when the covariances overstate the errors).
   void Add(const motion::Positions& positions_m, absl::Span<const Eigen::Matrix3d> covariances_m2,
            double bias_scale = 1.0);
+  // (E5) The moments of the range guard come from the raw input: the plain
+  // Add and Add(frame) take theirs from the poses they are given (raw data);
+  // the Add with covariances, fed filtered poses, takes none, and the caller
+  // hands the raw input here (the filtered poses' lengths are smoothed, and
+  // with the projection fed back pulled towards L̄, so they understate the
+  // noise). A joint with a non-finite coordinate is missing.
+  void ObserveRaw(const motion::Positions& positions_m);
+  // (E6) the range the bone's raw samples support for L̄_m, metres: [lower,
+  // upper], or NaN both while it has fewer than N samples.
+  std::pair<double, double> SupportedRange(int bone) const;
+  // (E5) v̂ of one bone, and the median over the bones with N samples (NaN: none yet).
+  double BoneNoise(int bone) const;
+  double PooledNoise() const;
   // Back to the state right after Create.
   void Reset();
 
@@ -146,6 +183,7 @@ class BoneLengthEstimator final {
     Eigen::VectorXd lengths_m;       // L̄_m, NaN until calibrated
     Eigen::VectorXd sum_squared_m2;  // (E3) Σ s per bone, m²
     std::vector<int64_t> sum_count;  // (E3) n_m per bone, ≥ 0
+    Eigen::MatrixXd raw_moments;     // (E5) 3 × M: Σ u, Σ u², samples per bone
   };
   State ExportState() const;
   // INVALID_ARGUMENT (and nothing changes) when a shape differs from this
@@ -157,6 +195,14 @@ class BoneLengthEstimator final {
 
   // One sample of bone m: its (debiased) squared length, m².
   void AddBone(int bone, double squared_m2);
+  // (E5) one raw squared length of bone m into its moments.
+  void AddRawMoments(int bone, double raw_squared_m2);
+  // (E6) on every bone.
+  void Guard();
+  std::pair<double, double> SupportedRange(int bone, double pooled_v) const;
+  // (E6) the pooled v̂ counts this many times: a joint's noise differs from
+  // the median bone's, and an overestimate only widens the range.
+  static constexpr double kGuardNoiseMargin = 1.5;
   // (E4) One sample of bone m in prior mode, then UpdatePrior once per frame.
   void AddPriorBone(int bone, double squared_m2);
   void UpdatePrior();
@@ -172,6 +218,8 @@ class BoneLengthEstimator final {
   Eigen::VectorXd lengths_m_;       // L̄_m, NaN until calibrated
   Eigen::VectorXd sum_squared_m2_;  // (E3) Σ s over the samples taken
   std::vector<int64_t> sum_count_;  // (E3) n_m
+  Eigen::MatrixXd raw_moments_;     // (E5) 3 × M: Σ u, Σ u², count
+  mutable Eigen::VectorXd guard_scratch_;  // M, the pooled median's working copy
   Eigen::VectorXd scratch_;         // N, the median's working copy
   std::vector<char> present_;       // per joint, for the frame being added
   int calibrated_bones_ = 0;

@@ -12,6 +12,7 @@
 #include "core/filters/rts_smoother.h"
 #include "core/optimise/bone_length_estimator.h"
 #include "core/optimise/bone_projection.h"
+#include "core/pipeline/joint_placement.h"
 #include "core/pipeline/refined_frame.h"
 
 namespace mocap::pipeline {
@@ -47,28 +48,73 @@ Eigen::VectorXd MedianBoneLengths(const skeleton::Skeleton& skeleton,
   return lengths;
 }
 
-// Results of a peer smoother: positions only, a constant σ.
-absl::StatusOr<std::vector<RefinedFrame>> FromPositions(const motion::Recording& smoothed,
+// Which joints each input frame measured (the rule of the filter bank).
+std::vector<bool> ObservedJoints(const filters::FilterBank& bank, const motion::Frame& frame) {
+  std::vector<bool> observed(frame.joint_count());
+  for (int j = 0; j < frame.joint_count(); ++j) observed[j] = !bank.IsMissing(frame, j);
+  return observed;
+}
+
+// Results of a peer smoother: positions only, a constant σ; joints it never
+// saw placed from the skeleton (at their parents: no bone lengths are known).
+absl::StatusOr<std::vector<RefinedFrame>> FromPositions(const motion::Recording& input,
+                                                        const motion::Recording& smoothed,
                                                         const Options& options) {
   absl::StatusOr<angles::JointAngles> joint_angles =
       angles::JointAngles::Create(smoothed.skeleton, options.angles);
   if (!joint_angles.ok()) return joint_angles.status();
+  absl::StatusOr<filters::FilterBank> bank =
+      filters::FilterBank::Create(input.skeleton.joint_count(), options.filter);
+  if (!bank.ok()) return bank.status();
   const int J = smoothed.skeleton.joint_count();
   const std::vector<Eigen::Matrix3d> covariances(
       J, Eigen::Matrix3d::Identity() * options.filter.measurement_noise.variances_m2.mean());
   const Eigen::VectorXd unknown = Eigen::VectorXd::Constant(smoothed.skeleton.bone_count(), kNaN);
+  JointPlacement placement(smoothed.skeleton);
   std::vector<RefinedFrame> out(smoothed.frames.size());
   for (size_t k = 0; k < smoothed.frames.size(); ++k) {
     out[k].sequence = k;
     out[k].capture_time_us = smoothed.frames[k].capture_time_us;
-    FillRefinedFrame(smoothed.skeleton, *joint_angles, smoothed.frames[k].positions_m, covariances,
-                     unknown, out[k]);
+    motion::Positions pose = smoothed.frames[k].positions_m;
+    std::vector<Eigen::Matrix3d> frame_covariances = covariances;
+    for (int j = 0; j < J; ++j) {
+      if (!pose.col(j).allFinite()) {
+        frame_covariances[j] = Eigen::Matrix3d::Identity() * kPlacedJointSigmaM * kPlacedJointSigmaM;
+      }
+    }
+    placement.Place(unknown, pose);
+    FillRefinedFrame(smoothed.skeleton, *joint_angles, pose, frame_covariances, unknown, out[k]);
+    out[k].joint_observed = ObservedJoints(*bank, input.frames[k]);
   }
   return out;
 }
 
-// Ours: forward TKF + projection feedback, full RTS, projection of the
-// smoothed poses onto whole-recording bone lengths.
+// One frame of the forward pass as the backward pass needs it: per frame the
+// shared F and Q, per joint axis x_{k|k}, P_{k|k} and whether it restarted.
+struct ForwardHistory {
+  int axes = 0;
+  std::vector<Eigen::Matrix2d> transition, process_noise;  // per frame
+  std::vector<filters::AxisState> filtered;                // frame-major, K × axes
+  std::vector<char> restart, initialized;                  // K × axes, K × J
+
+  void Record(const filters::BankState& state) {
+    transition.push_back(state.last_transition);
+    process_noise.push_back(state.last_process_noise);
+    for (const filters::JointState& joint : state.joints) {
+      initialized.push_back(joint.initialized);
+      for (int i = 0; i < 3; ++i) {
+        filtered.push_back(joint.axes[i]);
+        restart.push_back(joint.restarted || !joint.initialized);
+      }
+    }
+  }
+};
+
+// Ours: the Refiner's own forward pass (the `default` filter, its bone-length
+// rule and projection, no feedback unless asked), recorded frame by frame;
+// the exact RTS smoother per joint axis over it, which bridges the frames a
+// joint was missing; every smoothed pose projected onto bone lengths from
+// the whole smoothed recording (median), weighted by the smoothed covariances.
 absl::StatusOr<std::vector<RefinedFrame>> Offline(const motion::Recording& recording,
                                                   const Options& streaming) {
   const skeleton::Skeleton& skeleton = recording.skeleton;
@@ -77,100 +123,89 @@ absl::StatusOr<std::vector<RefinedFrame>> Offline(const motion::Recording& recor
   Options options = streaming;
   options.method = Method::kDefault;
   options.lag_ms = 0;
-  if (absl::Status valid = options.Validate(skeleton); !valid.ok()) return valid;
-  options.filter.model.nominal_rate_hz = options.nominal_rate_hz;
-  options.filter.method = options.default_filter;
-  absl::StatusOr<filters::FilterBank> bank = filters::FilterBank::Create(J, options.filter);
-  if (!bank.ok()) return bank.status();
+  absl::StatusOr<Refiner> refiner = Refiner::Create(skeleton, options);
+  if (!refiner.ok()) return refiner.status();
   absl::StatusOr<optimise::BoneProjection> projection =
       optimise::BoneProjection::Create(skeleton, options.projection);
   if (!projection.ok()) return projection.status();
-  absl::StatusOr<optimise::BoneLengthEstimator> estimator = optimise::BoneLengthEstimator::Create(
-      skeleton, options.bone_estimator, options.nominal_rate_hz);
-  if (!estimator.ok()) return estimator.status();
   absl::StatusOr<angles::JointAngles> joint_angles =
       angles::JointAngles::Create(skeleton, options.angles);
   if (!joint_angles.ok()) return joint_angles.status();
 
-  Eigen::VectorXd given = Eigen::VectorXd::Constant(skeleton.bone_count(), kNaN);
-  if (options.bone_lengths == BoneLengthSource::kGiven) {
-    given = Eigen::Map<const Eigen::VectorXd>(options.reference_bone_lengths_m.data(),
-                                              skeleton.bone_count());
-  }
-
-  // Forward pass, keeping every joint axis's filter history.
-  std::vector<std::vector<filters::AxisFilterStep>> history(
-      3 * J, std::vector<filters::AxisFilterStep>(K));
-  std::vector<char> initialized(K * J, 0);
-  filters::BankState state = bank->InitialState();
-  std::vector<Eigen::Matrix3d> covariances(J);
-  motion::Positions masked(3, J);
+  // Forward pass.
+  ForwardHistory history;
+  history.axes = 3 * J;
+  history.filtered.reserve(K * 3 * J);
+  history.restart.reserve(K * 3 * J);
+  history.initialized.reserve(K * J);
+  std::vector<std::vector<bool>> observed(K);
   std::vector<motion::Positions> raw_poses;
+  RefinedFrame forward;
   for (size_t k = 0; k < K; ++k) {
-    const motion::Frame& frame = recording.frames[k];
-    if (absl::Status stepped = bank->Step(frame, state); !stepped.ok()) return stepped;
-    motion::Positions estimate = filters::FilteredPositions(state);
-    for (int j = 0; j < J; ++j) covariances[j] = state.joints[j].position_covariance_m2();
-    for (int j = 0; j < J; ++j) {
-      masked.col(j) = bank->IsMissing(frame, j) ? Eigen::Vector3d::Constant(kNaN)
-                      : options.bone_lengths == BoneLengthSource::kFromRaw
-                          ? Eigen::Vector3d(frame.positions_m.col(j))
-                          : Eigen::Vector3d(estimate.col(j));
-    }
-    if (options.bone_lengths == BoneLengthSource::kFromRaw) raw_poses.push_back(masked);
-    if (options.debias_bone_lengths && options.bone_lengths == BoneLengthSource::kFromFilter) {
-      estimator->Add(masked, covariances);
-    } else {
-      estimator->Add(masked);
-    }
-    const Eigen::VectorXd& reference =
-        options.bone_lengths == BoneLengthSource::kGiven ? given : estimator->lengths_m();
-    if (options.projection_feedback && reference.array().isFinite().any() &&
-        estimate.array().isFinite().all()) {
-      projection->Project(estimate, covariances, reference, &estimate);
-      (void)bank->SetPositions(estimate, state);
-    }
-    for (int j = 0; j < J; ++j) {
-      const filters::JointState& joint = state.joints[j];
-      initialized[k * J + j] = joint.initialized;
-      for (int i = 0; i < 3; ++i) {
-        filters::AxisFilterStep& step = history[3 * j + i][k];
-        step.filtered = joint.axes[i];
-        step.transition = state.last_transition;
-        step.process_noise = state.last_process_noise;
-        step.restart = joint.restarted || !joint.initialized;
+    absl::StatusOr<bool> pushed = refiner->Push(k, recording.frames[k], forward);
+    if (!pushed.ok()) return pushed.status();
+    history.Record(*refiner->filter_state());
+    observed[k] = forward.joint_observed;
+    if (options.bone_lengths == BoneLengthSource::kFromRaw) {
+      motion::Positions masked = recording.frames[k].positions_m;
+      for (int j = 0; j < J; ++j) {
+        if (!observed[k][j]) masked.col(j).setConstant(kNaN);
       }
+      raw_poses.push_back(std::move(masked));
     }
   }
 
   // Backward pass: the exact RTS smoother per joint axis.
   std::vector<motion::Positions> poses(K, motion::Positions::Constant(3, J, kNaN));
   std::vector<std::vector<Eigen::Matrix3d>> pose_covariances(
-      K, std::vector<Eigen::Matrix3d>(J, Eigen::Matrix3d::Zero()));
-  for (int j = 0; j < J; ++j) {
-    for (int i = 0; i < 3; ++i) {
-      const std::vector<filters::AxisState> smoothed = filters::RtsSmoothAxis(history[3 * j + i]);
-      for (size_t k = 0; k < K; ++k) {
-        if (!initialized[k * J + j]) continue;
-        poses[k](i, j) = smoothed[k].x[0];
-        pose_covariances[k][j](i, i) = smoothed[k].P(0, 0);
+      K, std::vector<Eigen::Matrix3d>(
+             J, Eigen::Matrix3d::Identity() * kPlacedJointSigmaM * kPlacedJointSigmaM));
+  std::vector<filters::AxisFilterStep> axis(K);
+  for (int a = 0; a < 3 * J; ++a) {
+    const int j = a / 3, i = a % 3;
+    for (size_t k = 0; k < K; ++k) {
+      axis[k].filtered = history.filtered[k * 3 * J + a];
+      axis[k].transition = history.transition[k];
+      axis[k].process_noise = history.process_noise[k];
+      axis[k].restart = history.restart[k * 3 * J + a];
+      if (!observed[k][j]) {
+        // A predict-only step decayed the velocity: F' = D F, Q' = D Q D (filter_bank.h).
+        const double d =
+            filters::MissingVelocityDecay(options.filter, history.transition[k](0, 1));
+        const Eigen::Matrix2d D = Eigen::Vector2d(1.0, d).asDiagonal();
+        axis[k].transition = D * axis[k].transition;
+        axis[k].process_noise = D * axis[k].process_noise * D;
       }
+    }
+    const std::vector<filters::AxisState> smoothed = filters::RtsSmoothAxis(axis);
+    for (size_t k = 0; k < K; ++k) {
+      if (!history.initialized[k * J + j]) continue;
+      if (i == 0) pose_covariances[k][j].setZero();
+      poses[k](i, j) = smoothed[k].x[0];
+      pose_covariances[k][j](i, i) = smoothed[k].P(0, 0);
     }
   }
 
-  // Bone lengths from the whole recording, then every pose projected.
-  const Eigen::VectorXd reference = options.bone_lengths == BoneLengthSource::kGiven ? given
-                                    : options.bone_lengths == BoneLengthSource::kFromRaw
-                                        ? MedianBoneLengths(skeleton, raw_poses)
-                                        : MedianBoneLengths(skeleton, poses);
+  // Bone lengths from the whole recording, then every pose projected and
+  // the joints never seen placed.
+  const Eigen::VectorXd reference =
+      options.bone_lengths == BoneLengthSource::kGiven
+          ? Eigen::Map<const Eigen::VectorXd>(options.reference_bone_lengths_m.data(),
+                                              skeleton.bone_count())
+                .eval()
+      : options.bone_lengths == BoneLengthSource::kFromRaw ? MedianBoneLengths(skeleton, raw_poses)
+                                                           : MedianBoneLengths(skeleton, poses);
+  JointPlacement placement(skeleton);
   std::vector<RefinedFrame> out(K);
   for (size_t k = 0; k < K; ++k) {
-    if (poses[k].array().isFinite().all() && reference.array().isFinite().any()) {
+    if (reference.array().isFinite().any()) {
       projection->Project(poses[k], pose_covariances[k], reference, &poses[k]);
     }
+    placement.Place(reference, poses[k]);
     out[k].sequence = k;
     out[k].capture_time_us = recording.frames[k].capture_time_us;
     FillRefinedFrame(skeleton, *joint_angles, poses[k], pose_covariances[k], reference, out[k]);
+    out[k].joint_observed = std::move(observed[k]);
   }
   return out;
 }
@@ -225,19 +260,20 @@ absl::StatusOr<std::vector<RefinedFrame>> RefineOffline(const motion::Recording&
     case OfflineMethod::kRts: {
       filters::FilterBank::Options filter = options.streaming.filter;
       filter.method = filters::FilterMethod::kKalman;
+      filter.missing_velocity_decay_s = 0.0;  // the peer as published: its RTS assumes one F
       filter.model.nominal_rate_hz = options.streaming.nominal_rate_hz;
       absl::StatusOr<filters::FilterBank> bank =
           filters::FilterBank::Create(recording.skeleton.joint_count(), filter);
       if (!bank.ok()) return bank.status();
       absl::StatusOr<motion::Recording> smoothed = filters::RtsSmoothRecording(*bank, recording);
       if (!smoothed.ok()) return smoothed.status();
-      return FromPositions(*smoothed, options.streaming);
+      return FromPositions(recording, *smoothed, options.streaming);
     }
     case OfflineMethod::kButterworth: {
       absl::StatusOr<motion::Recording> smoothed =
           filters::ButterworthFiltFiltRecording(recording, options.butterworth);
       if (!smoothed.ok()) return smoothed.status();
-      return FromPositions(*smoothed, options.streaming);
+      return FromPositions(recording, *smoothed, options.streaming);
     }
   }
   return absl::InvalidArgumentError("unknown offline method");
@@ -254,7 +290,12 @@ motion::Recording ToRecording(const std::vector<RefinedFrame>& frames,
     motion::Frame frame;
     frame.capture_time_us = refined.capture_time_us;
     frame.positions_m = refined.positions_m;
+    // Confidence 1 where the joint was measured in that frame, 0 where it was
+    // predicted or placed (RefinedFrame::joint_observed; all 1 without it).
     frame.confidence = Eigen::VectorXd::Ones(refined.positions_m.cols());
+    for (size_t j = 0; j < refined.joint_observed.size(); ++j) {
+      if (!refined.joint_observed[j]) frame.confidence[static_cast<Eigen::Index>(j)] = 0.0;
+    }
     out.frames.push_back(std::move(frame));
   }
   return out;

@@ -118,6 +118,7 @@ constexpr double kTunedExtendedBandMargin = 2.4;           // ekf, ukf
 constexpr double kTunedTobitBandMargin = 2.8;              // tkf and the TKF of the DE rows
 constexpr double kTunedProjectionPeerProcessNoise = 84.0;  // kf+projection
 constexpr double kTunedDefaultProcessNoise = 119.0;        // default (KF + fed-back projection)
+constexpr double kMissingVelocityDecayS = 0.2;
 constexpr double kTunedOneEuroMinCutoffHz = 0.5;
 constexpr double kTunedOneEuroBeta = 2.7;
 
@@ -126,6 +127,10 @@ Options DefaultOptions(MethodChoice choice) {
   options.method = choice.method;
   options.bone_lengths = choice.bone_lengths;
   options.filter.model.process_noise = kTunedKalmanProcessNoise;
+  // Through a dropout the velocity decays (filter_bank.h): the paper does not
+  // say what a filter does without a measurement, and coasting at the last
+  // velocity for up to a second (the dmocap dropouts) flies far off.
+  options.filter.missing_velocity_decay_s = kMissingVelocityDecayS;
   switch (choice.method) {
     case Method::kExtendedKalman:
     case Method::kUnscentedKalman:

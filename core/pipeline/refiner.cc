@@ -154,6 +154,9 @@ const skeleton::Skeleton& Refiner::skeleton() const { return state_->skeleton; }
 const Options& Refiner::options() const { return state_->options; }
 int64_t Refiner::frames_pushed() const { return state_->frames_pushed; }
 int Refiner::lag_frames() const { return state_->lag_frames; }
+const filters::BankState* Refiner::filter_state() const {
+  return UsesBank(state_->options.method) ? &state_->bank_state : nullptr;
+}
 
 absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options options) {
   if (absl::Status valid = options.Validate(skeleton); !valid.ok()) return valid;
@@ -178,6 +181,10 @@ absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options opt
   }
   state->ring_sequence.assign(state->lag_frames + 1, 0);
   state->ring_report.assign(state->lag_frames + 1, FrameReport{});
+  state->ring_observed = Eigen::MatrixXd::Zero(J, state->lag_frames + 1);
+  state->placement = JointPlacement(skeleton);
+  state->output_m = motion::Positions::Zero(3, J);
+  state->observed.assign(J, false);
 
   absl::StatusOr<optimise::BoneLengthEstimator> estimator = optimise::BoneLengthEstimator::Create(
       skeleton, options.bone_estimator, options.nominal_rate_hz);
@@ -239,7 +246,10 @@ absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options opt
 void Refiner::State::RunEvolution(const motion::Frame& frame, FrameReport& report) {
   const int J = joint_count();
   const Eigen::VectorXd& reference = ReferenceLengths();
-  if (!reference.array().isFinite().any() || !estimate_m.array().isFinite().all()) return;
+  if (!reference.array().isFinite().any()) return;
+  // Joints the filter has not seen yet join the search where the skeleton
+  // places them (with σ = kPlacedJointSigmaM); they are placed anew after it.
+  placement.Place(reference, estimate_m);
   if (!objective->SetReferenceLengths(reference).ok()) return;
   // S' (§3.1): the data term pulls the pose towards the filter's χ_j, weighted by P_j⁻¹.
   if (options.objective.data_weight_m > 0.0 &&
@@ -323,14 +333,26 @@ void Refiner::State::RunEvolution(const motion::Frame& frame, FrameReport& repor
   } else {
     estimate_m = best;
   }
+  for (int j = 0; j < J; ++j) {
+    if (!bank_state.joints[j].initialized) estimate_m.col(j).setConstant(kNaN);
+  }
 }
 
 void Refiner::State::Finish(const motion::Positions& positions_m, uint64_t sequence,
-                            int64_t time_us, const FrameReport& report, RefinedFrame& out) const {
+                            int64_t time_us, const FrameReport& report,
+                            const std::vector<bool>& observed_joints, RefinedFrame& out) {
   out.sequence = sequence;
   out.capture_time_us = time_us;
   out.report = report;
-  FillRefinedFrame(skeleton, *angles, positions_m, covariances_m2, ReferenceLengths(), out);
+  output_m = positions_m;
+  placement.Place(ReferenceLengths(), output_m);
+  for (int j = 0; j < joint_count(); ++j) {
+    if (!positions_m.col(j).allFinite()) {
+      covariances_m2[j] = Eigen::Matrix3d::Identity() * (kPlacedJointSigmaM * kPlacedJointSigmaM);
+    }
+  }
+  FillRefinedFrame(skeleton, *angles, output_m, covariances_m2, ReferenceLengths(), out);
+  out.joint_observed = observed_joints;
 }
 
 absl::Status Refiner::Push(uint64_t sequence, const motion::Frame& frame,
@@ -357,7 +379,8 @@ absl::StatusOr<bool> Refiner::Push(uint64_t sequence, const motion::Frame& frame
   }
   FrameReport report;
   for (int j = 0; j < J; ++j) {
-    if (s.bank->IsMissing(frame, j)) {
+    s.observed[j] = !s.bank->IsMissing(frame, j);
+    if (!s.observed[j]) {
       ++report.missing_joints;
       s.masked_m.col(j).setConstant(kNaN);
     } else {
@@ -381,7 +404,7 @@ absl::StatusOr<bool> Refiner::Push(uint64_t sequence, const motion::Frame& frame
     const double sigma_m2 = s.options.filter.measurement_noise.variances_m2.mean();
     for (int j = 0; j < J; ++j) s.covariances_m2[j] = Eigen::Matrix3d::Identity() * sigma_m2;
     if (s.options.bone_lengths == BoneLengthSource::kFromRaw) s.estimator->Add(s.masked_m);
-    s.Finish(s.held_m, sequence, frame.capture_time_us, report, out);
+    s.Finish(s.held_m, sequence, frame.capture_time_us, report, s.observed, out);
     return true;
   }
 
@@ -403,6 +426,8 @@ absl::StatusOr<bool> Refiner::Push(uint64_t sequence, const motion::Frame& frame
   // Reference bone lengths: from the raw input or the filter output, each
   // with the frame's missing joints left out.
   if (NeedsReference(method) && s.options.bone_lengths != BoneLengthSource::kGiven) {
+    // The range guard's moments come from the raw input (bone_length_estimator.h, E5).
+    if (s.options.debias_bone_lengths) s.estimator->ObserveRaw(s.masked_m);
     if (s.options.bone_lengths == BoneLengthSource::kFromFilter) {
       for (int j = 0; j < J; ++j) {
         if (std::isfinite(s.masked_m(0, j))) s.masked_m.col(j) = s.estimate_m.col(j);
@@ -430,8 +455,10 @@ absl::StatusOr<bool> Refiner::Push(uint64_t sequence, const motion::Frame& frame
     // With a lag the projection runs on the smoothed pose below instead: the
     // smoother needs the filter's own estimates (feeding a projection back
     // into them biased the fixed-lag RTS, measured in docs/methods.md).
+    // Joints not seen yet stay out of the projection (bone_projection.h) and
+    // are placed from the skeleton when the result is made.
     const Eigen::VectorXd& reference = s.ReferenceLengths();
-    if (reference.array().isFinite().any() && s.estimate_m.array().isFinite().all()) {
+    if (reference.array().isFinite().any()) {
       const optimise::BoneProjection::Summary projected =
           s.projection->Project(s.estimate_m, s.covariances_m2, reference, &s.estimate_m);
       report.optimiser_generations = projected.iterations;
@@ -442,7 +469,7 @@ absl::StatusOr<bool> Refiner::Push(uint64_t sequence, const motion::Frame& frame
   }
 
   if (s.lag_frames == 0) {
-    s.Finish(s.estimate_m, sequence, frame.capture_time_us, report, out);
+    s.Finish(s.estimate_m, sequence, frame.capture_time_us, report, s.observed, out);
     return true;
   }
 
@@ -451,6 +478,7 @@ absl::StatusOr<bool> Refiner::Push(uint64_t sequence, const motion::Frame& frame
   const int slot = static_cast<int>((s.frames_pushed - 1) % slots);
   s.ring_sequence[slot] = sequence;
   s.ring_report[slot] = report;
+  for (int j = 0; j < J; ++j) s.ring_observed(j, slot) = s.observed[j] ? 1.0 : 0.0;
   if (absl::Status pushed = s.smoother->Push(s.bank_state, s.lag_state); !pushed.ok()) {
     return pushed;
   }
@@ -461,13 +489,13 @@ absl::StatusOr<bool> Refiner::Push(uint64_t sequence, const motion::Frame& frame
   }
   if (Projects(method)) {
     const Eigen::VectorXd& reference = s.ReferenceLengths();
-    if (reference.array().isFinite().any() && s.estimate_m.array().isFinite().all()) {
+    if (reference.array().isFinite().any()) {
       s.projection->Project(s.estimate_m, s.covariances_m2, reference, &s.estimate_m);
     }
   }
   const int output_slot = static_cast<int>(s.lag_state.output_frame_index % slots);
   s.Finish(s.estimate_m, s.ring_sequence[output_slot], s.lag_state.output_capture_time_us,
-           s.ring_report[output_slot], out);
+           s.ring_report[output_slot], s.RingObserved(output_slot), out);
   return true;
 }
 
@@ -486,7 +514,7 @@ void Refiner::Flush(std::vector<RefinedFrame>& out) {
     s.estimate_m = window[w];
     if (Projects(s.options.method)) {
       const Eigen::VectorXd& reference = s.ReferenceLengths();
-      if (reference.array().isFinite().any() && s.estimate_m.array().isFinite().all()) {
+      if (reference.array().isFinite().any()) {
         s.projection->Project(s.estimate_m, s.covariances_m2, reference, &s.estimate_m);
       }
     }
@@ -496,7 +524,7 @@ void Refiner::Flush(std::vector<RefinedFrame>& out) {
         static_cast<int>((s.lag_state.newest - (window.size() - 1 - w) + slots) % slots);
     out.emplace_back();
     s.Finish(s.estimate_m, s.ring_sequence[slot], s.lag_state.capture_time_us[time_slot],
-             s.ring_report[slot], out.back());
+             s.ring_report[slot], s.RingObserved(slot), out.back());
   }
   // Nothing is held any more: a second Flush emits nothing.
   s.lag_state = s.smoother->InitialState();

@@ -150,6 +150,11 @@ struct RefinedFrame {
   Eigen::VectorXd position_sigma_m;  // J: sqrt(trace(P_j)/3), metres
   Eigen::VectorXd bone_lengths_m;    // per skeleton bone, metres
   Eigen::VectorXd angles_deg;        // per skeleton angle definition, degrees (NaN: undefined)
+  // J: the joint was measured in this frame (confidence above the threshold,
+  // finite, not absurd). An unobserved joint is predicted by its filter, or,
+  // never seen yet, placed from the skeleton with σ = kPlacedJointSigmaM
+  // (joint_placement.h): positions are never NaN.
+  std::vector<bool> joint_observed;
   FrameReport report;
 };
 
@@ -186,6 +191,10 @@ class Refiner final {
   int64_t frames_pushed() const;
   // Frames the lag window holds back (lag in frames; 0 without lag).
   int lag_frames() const;
+  // The filter bank's state after the last Push (nullptr for the methods
+  // without a filter: raw, one_euro): what a whole-recording smoother
+  // records of the forward pass (batch.h, `offline`).
+  const filters::BankState* filter_state() const;
 
   // The whole session state as compact bytes (versioned, checksummed, bound
   // to the skeleton and options): what a checkpoint carries.

@@ -34,7 +34,9 @@ namespace mocap::pipeline {
 namespace {
 
 constexpr absl::string_view kMagic = "MRRS";
-constexpr uint32_t kStateVersion = 1;
+// 2: the lag ring keeps which joints each held frame measured; the bone-length
+// estimator its raw moments (range guard).
+constexpr uint32_t kStateVersion = 2;
 constexpr uint64_t kFnvOffset = 0xcbf29ce484222325ULL;
 constexpr uint64_t kFnvPrime = 0x100000001b3ULL;
 
@@ -425,6 +427,7 @@ void PutEstimator(const optimise::BoneLengthEstimator::State& e, Writer& w) {
   w.Dense(e.lengths_m);
   w.Dense(e.sum_squared_m2);
   PutI64s(e.sum_count, w);
+  w.Dense(e.raw_moments);
 }
 
 void GetEstimator(Reader& r, optimise::BoneLengthEstimator::State& e) {
@@ -434,6 +437,7 @@ void GetEstimator(Reader& r, optimise::BoneLengthEstimator::State& e) {
   r.Dense(e.lengths_m);
   r.Dense(e.sum_squared_m2);
   GetI64s(r, e.sum_count, 0);
+  r.Dense(e.raw_moments);
 }
 
 // The engine's words as its own stream form writes them, stored as binary.
@@ -508,6 +512,7 @@ std::string Refiner::SerializeState() const {
   for (uint64_t sequence : s.ring_sequence) payload.U64(sequence);
   payload.U32(static_cast<uint32_t>(s.ring_report.size()));
   for (const FrameReport& report : s.ring_report) PutReport(report, payload);
+  payload.Dense(s.ring_observed);
   payload.I64(s.frames_pushed);
 
   Writer out;
@@ -582,6 +587,11 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
   }
   if (r.Count(s.ring_report.size())) {
     for (FrameReport& report : s.ring_report) GetReport(r, report);
+  }
+  r.Dense(s.ring_observed);
+  for (Eigen::Index i = 0; i < s.ring_observed.size(); ++i) {
+    const double flag = s.ring_observed.data()[i];
+    if (flag != 0.0 && flag != 1.0) r.Fail();
   }
   s.frames_pushed = r.I64();
   if (s.frames_pushed < 0) r.Fail();

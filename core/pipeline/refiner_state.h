@@ -17,6 +17,7 @@
 #include "core/optimise/bone_objective.h"
 #include "core/optimise/bone_projection.h"
 #include "core/optimise/differential_evolution.h"
+#include "core/pipeline/joint_placement.h"
 #include "core/pipeline/refiner.h"
 
 namespace mocap::pipeline {
@@ -54,6 +55,13 @@ struct Refiner::State {
   // Lag ring: per frame slot, the sequence and report of the input frame.
   std::vector<uint64_t> ring_sequence;
   std::vector<FrameReport> ring_report;
+  Eigen::MatrixXd ring_observed;  // J × slots: 1 where the joint was measured
+
+  // Joints not known to the filter (never observed yet) placed from the
+  // skeleton, and this frame's measured joints.
+  JointPlacement placement;
+  motion::Positions output_m;        // the pose a result is made of (placed copy)
+  std::vector<bool> observed;        // J, this frame
   int64_t frames_pushed = 0;
 
   int joint_count() const { return skeleton.joint_count(); }
@@ -64,15 +72,26 @@ struct Refiner::State {
     return estimator->lengths_m();
   }
 
+  // P_j of every joint; a joint the filter has not seen yet is placed from
+  // the skeleton and gets σ = kPlacedJointSigmaM per axis.
   void CollectCovariances() {
     for (int j = 0; j < joint_count(); ++j) {
-      covariances_m2[j] = bank_state.joints[j].position_covariance_m2();
+      covariances_m2[j] = bank_state.joints[j].initialized
+                              ? bank_state.joints[j].position_covariance_m2()
+                              : Eigen::Matrix3d::Identity() * (kPlacedJointSigmaM * kPlacedJointSigmaM);
     }
   }
 
+  // The measured joints of the frame in lag slot `slot` (into `observed`).
+  const std::vector<bool>& RingObserved(int slot) {
+    for (int j = 0; j < joint_count(); ++j) observed[j] = ring_observed(j, slot) != 0.0;
+    return observed;
+  }
+
   void RunEvolution(const motion::Frame& frame, FrameReport& report);
+  // The result of a pose: unknown joints placed (into output_m), every field filled.
   void Finish(const motion::Positions& positions_m, uint64_t sequence, int64_t time_us,
-              const FrameReport& report, RefinedFrame& out) const;
+              const FrameReport& report, const std::vector<bool>& observed, RefinedFrame& out);
 };
 
 }  // namespace mocap::pipeline

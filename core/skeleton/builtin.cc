@@ -112,6 +112,14 @@ Skeleton Lower6() {
   return s;
 }
 
+// Depth-sensor skeletons put a straight knee a few degrees off the thigh's
+// line sideways; their knee flexion is read in the sagittal plane (A7s).
+void UseSagittalKnees(Skeleton& s) {
+  std::vector<AngleDefinition> angles = s.angles();
+  for (AngleDefinition& angle : angles) angle.sagittal = angle.kind == AngleKind::kKneeFlexion;
+  if (!s.SetAngles(std::move(angles)).ok()) std::abort();
+}
+
 Skeleton KinectV2() {
   // Kinect for Windows SDK 2.0 JointType enumeration, 0..24.
   Skeleton s = Build("kinect_v2", {{"SpineBase", ""},
@@ -144,6 +152,7 @@ Skeleton KinectV2() {
   const char* wrists[2] = {"WristLeft", "WristRight"};
   AddAngles(s, "HipLeft", "HipRight", "SpineMid", "KneeLeft", "KneeRight", "AnkleLeft",
             "AnkleRight", shoulders, elbows, wrists, "SpineBase", "SpineShoulder");
+  UseSagittalKnees(s);
   return s;
 }
 
@@ -186,6 +195,7 @@ Skeleton AzureKinect() {
   const char* wrists[2] = {"WRIST_LEFT", "WRIST_RIGHT"};
   AddAngles(s, "HIP_LEFT", "HIP_RIGHT", "SPINE_NAVEL", "KNEE_LEFT", "KNEE_RIGHT", "ANKLE_LEFT",
             "ANKLE_RIGHT", shoulders, elbows, wrists, "PELVIS", "NECK");
+  UseSagittalKnees(s);
   return s;
 }
 

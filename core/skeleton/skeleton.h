@@ -60,6 +60,11 @@ struct AngleDefinition {
   int proximal = kNoJoint;
   int middle = kNoJoint;
   int distal = kNoJoint;
+  // Knee flexion only: measured in the pelvis' sagittal plane (thigh and
+  // shank projected onto the plane normal to the hip line) instead of in 3-D,
+  // so that a straight leg with a valgus or varus tilt, common in depth-sensor
+  // skeletons, reads 0 rather than ± the tilt. The sensor skeletons use it.
+  bool sagittal = false;
 };
 
 class Skeleton final {

@@ -121,6 +121,7 @@ void RefinedFrameToProto(const pipeline::RefinedFrame& refined, v1::RefinedFrame
   for (Eigen::Index a = 0; a < refined.angles_deg.size(); ++a) {
     out->add_angles_deg(static_cast<float>(refined.angles_deg[a]));
   }
+  for (const bool observed : refined.joint_observed) out->add_joint_observed(observed);
   v1::RefinerReport* report = out->mutable_report();
   report->set_missing_joints(static_cast<uint32_t>(refined.report.missing_joints));
   report->set_coasting_joints(static_cast<uint32_t>(refined.report.coasting_joints));
@@ -151,6 +152,7 @@ pipeline::RefinedFrame RefinedFrameFromProto(const v1::RefinedFrame& refined) {
   }
   out.angles_deg.resize(refined.angles_deg_size());
   for (int a = 0; a < refined.angles_deg_size(); ++a) out.angles_deg[a] = refined.angles_deg(a);
+  out.joint_observed.assign(refined.joint_observed().begin(), refined.joint_observed().end());
   const v1::RefinerReport& report = refined.report();
   out.report.missing_joints = static_cast<int>(report.missing_joints());
   out.report.coasting_joints = static_cast<int>(report.coasting_joints());

@@ -5,6 +5,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "core/pipeline/sensor_profile.h"
 #include "core/skeleton/builtin.h"
 
 namespace mocap::wire {
@@ -128,11 +129,17 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
     if (!source.ok()) return source.status();
     choice.bone_lengths = *source;
   }
-  // The method's tuned stage options; the client sets only what the proto carries.
+  // The method's tuned stage options and the sensor's profile; the client
+  // sets only what the proto carries.
   config.options = pipeline::DefaultOptions(choice);
   pipeline::Options& options = config.options;
   options.method = choice.method;
   options.bone_lengths = choice.bone_lengths;
+  config.sensor =
+      open.sensor().empty() ? pipeline::DefaultSensorFor(config.skeleton) : open.sensor();
+  if (absl::Status applied = pipeline::ApplySensorProfile(config.sensor, options); !applied.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("SessionOpen.sensor: ", applied.message()));
+  }
 
   const int bone_count = config.skeleton.bone_count();
   if (open.reference_bone_lengths_m_size() > 0 &&
@@ -181,9 +188,11 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
 
 v1::SessionOpen SessionOpenToProto(const std::string& skeleton_name,
                                    const pipeline::Options& options,
-                                   uint32_t checkpoint_interval_frames) {
+                                   uint32_t checkpoint_interval_frames,
+                                   const std::string& sensor) {
   v1::SessionOpen open;
   open.set_skeleton(skeleton_name);
+  open.set_sensor(sensor);
   open.set_method(MethodToProto(options.method));
   open.set_bone_lengths(BoneLengthSourceToProto(options.bone_lengths));
   for (double length_m : options.reference_bone_lengths_m) {
@@ -233,6 +242,7 @@ v1::SessionOpened DescribeSession(const SessionConfig& config, const std::string
   opened.set_lag_ms(static_cast<uint32_t>(options.lag_ms));
   opened.set_checkpoint_interval_frames(config.checkpoint_interval_frames);
   opened.set_inbox_capacity(inbox_capacity);
+  opened.set_sensor(config.sensor);
   return opened;
 }
 

@@ -46,6 +46,7 @@ struct SessionConfig {
   pipeline::Options options;
   uint32_t checkpoint_interval_frames = 0;  // 0 = no periodic checkpoints
   std::string resume_checkpoint;            // Checkpoint.state to resume from; empty = fresh
+  std::string sensor;  // the sensor profile applied (sensor_profile.h), never empty
 };
 
 // INVALID_ARGUMENT for an unknown skeleton, an unknown enum value, a
@@ -58,7 +59,8 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
 // SessionConfigFromProto for resolved options).
 v1::SessionOpen SessionOpenToProto(const std::string& skeleton_name,
                                    const pipeline::Options& options,
-                                   uint32_t checkpoint_interval_frames = 0);
+                                   uint32_t checkpoint_interval_frames = 0,
+                                   const std::string& sensor = "");
 
 // The resolved description the server answers with.
 v1::SessionOpened DescribeSession(const SessionConfig& config, const std::string& session_id,

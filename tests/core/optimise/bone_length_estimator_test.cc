@@ -411,3 +411,83 @@ TEST(BoneLengthEstimator, CreateRejectsBadPriorOptions) {
 
 }  // namespace
 }  // namespace mocap::optimise
+
+namespace mocap::optimise {
+namespace {
+
+// Item 3 of the real-data work: a real Kinect's skeleton (1 cm of jitter)
+// debiased with the covariances of a filter that assumes 7 cm shrank feet,
+// hands and thumbs by 98-99 %. The range guard (E5)-(E6) makes that
+// impossible: every bone stays within the range its own samples support,
+// close to its true length, however large the covariances handed in.
+TEST(BoneLengthEstimator, TheRangeGuardStopsDebiasingFromCollapsingShortBones) {
+  const skeleton::Skeleton skeleton = *skeleton::BuiltIn("kinect_v2");
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> jitter(0.0, 0.01);
+  Eigen::VectorXd lengths = Eigen::VectorXd::Constant(skeleton.bone_count(), 0.25);
+  for (int m = 0; m < skeleton.bone_count(); ++m) {
+    const std::string& name = skeleton.bones()[m].name;
+    if (name.find("Thumb") != std::string::npos || name.find("HandTip") != std::string::npos ||
+        name.find("Foot") != std::string::npos) {
+      lengths[m] = 0.05;
+    }
+  }
+  const std::vector<Eigen::Matrix3d> claimed(skeleton.joint_count(),
+                                             Eigen::Matrix3d::Identity() * 0.07 * 0.07);
+  for (bool guard : {false, true}) {
+    Options options;
+    options.window_frames = 10;
+    options.after_calibration = BoneLengthEstimator::AfterCalibration::kRunningMean;
+    options.gate_m = 1.0;
+    options.range_guard = guard;
+    BoneLengthEstimator estimator = *BoneLengthEstimator::Create(skeleton, options);
+    for (int k = 0; k < 300; ++k) {
+      motion::Positions pose = PoseWithLengths(skeleton, lengths, rng);
+      for (int j = 0; j < pose.cols(); ++j) {
+        for (int i = 0; i < 3; ++i) pose(i, j) += jitter(rng);
+      }
+      estimator.ObserveRaw(pose);
+      estimator.Add(pose, claimed, 1.0);
+    }
+    for (int m = 0; m < skeleton.bone_count(); ++m) {
+      if (lengths[m] != 0.05) continue;
+      if (!guard) {
+        // Without it the claimed 2·3·(7 cm)² exceeds the 5 cm bone's square: 0.
+        EXPECT_LT(estimator.lengths_m()[m], 0.01) << skeleton.bones()[m].name;
+        continue;
+      }
+      const auto [lower, upper] = estimator.SupportedRange(m);
+      EXPECT_GE(estimator.lengths_m()[m], lower - 1e-12);
+      EXPECT_LE(estimator.lengths_m()[m], upper + 1e-12);
+      // (E5) recovers the true 1 cm: L² ≈ m_u − 3v, so the 5 cm bone comes
+      // back within its sampling error (a few mm over 300 frames).
+      EXPECT_NEAR(estimator.lengths_m()[m], 0.05, 0.006) << skeleton.bones()[m].name;
+    }
+  }
+}
+
+TEST(BoneLengthEstimator, EverySensorSkeletonHasAPublishedProportionPrior) {
+  // Winter's segment-to-stature table covers every bone of the sensor
+  // skeletons; the shares sum to 1 and the thigh is the longest segment.
+  for (const char* name : {"kinect_v2", "azure_kinect", "lower6"}) {
+    const skeleton::Skeleton skeleton = *skeleton::BuiltIn(name);
+    const std::vector<double> ratios = BoneLengthEstimator::BuiltInBoneRatios(skeleton);
+    ASSERT_EQ(static_cast<int>(ratios.size()), skeleton.bone_count()) << name;
+    double sum = 0.0, longest = 0.0;
+    std::string longest_bone;
+    for (int m = 0; m < skeleton.bone_count(); ++m) {
+      ASSERT_TRUE(std::isfinite(ratios[m])) << name << " " << skeleton.bones()[m].name;
+      sum += ratios[m];
+      if (ratios[m] > longest) {
+        longest = ratios[m];
+        longest_bone = skeleton.bones()[m].name;
+      }
+    }
+    EXPECT_NEAR(sum, 1.0, 1e-12) << name;
+    EXPECT_THAT(longest_bone, ::testing::AnyOf(::testing::HasSubstr("Knee"),
+                                               ::testing::HasSubstr("KNEE"))) << name;
+  }
+}
+
+}  // namespace
+}  // namespace mocap::optimise

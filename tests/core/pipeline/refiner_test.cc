@@ -9,6 +9,7 @@
 #include "core/metrics/position_errors.h"
 #include "core/noise/noise_model.h"
 #include "core/pipeline/batch.h"
+#include "core/pipeline/joint_placement.h"
 #include "core/skeleton/builtin.h"
 #include "core/synth/walk.h"
 #include "gmock/gmock.h"
@@ -115,6 +116,79 @@ TEST(Refiner, NonFiniteAndAbsurdCoordinatesAreMissingNotFatal) {
   ASSERT_THAT(refiner->Push(10, bad, out), IsOk());
   EXPECT_EQ(out.back().report.missing_joints, 2);
   EXPECT_TRUE(out.back().positions_m.allFinite());
+}
+
+// A joint the input never measures (as the hand tips of a Kinect export)
+// comes out finite, flagged unobserved, with the placed joint's σ; the other
+// joints keep their bone constraint.
+TEST(Refiner, AJointNeverObservedIsPlacedFromTheSkeletonAndFlagged) {
+  Take take = MakeTake("cmu21", 6);
+  const int hand_tip = take.noisy.skeleton.FindJoint("LeftHandIndex1");
+  for (motion::Frame& frame : take.noisy.frames) frame.confidence[hand_tip] = 0.0;
+  for (const char* method : {"raw", "kf", "tkf", "default", "tkf_g-de_tkf", "one_euro"}) {
+    Options options = OptionsFor(method, take.noisy);
+    if (std::string(method) == "default") options.lag_ms = 100;
+    absl::StatusOr<std::vector<RefinedFrame>> out = RefineRecording(take.noisy, options);
+    ASSERT_THAT(out, IsOk()) << method;
+    ASSERT_EQ(out->size(), take.noisy.frames.size());
+    for (const RefinedFrame& frame : *out) {
+      ASSERT_TRUE(frame.positions_m.allFinite()) << method << " frame " << frame.sequence;
+      ASSERT_TRUE(frame.position_sigma_m.allFinite()) << method;
+      ASSERT_EQ(frame.joint_observed.size(), 21u);
+      EXPECT_FALSE(frame.joint_observed[hand_tip]) << method;
+      EXPECT_TRUE(frame.joint_observed[0]) << method;
+      EXPECT_EQ(frame.position_sigma_m[hand_tip], kPlacedJointSigmaM) << method;
+    }
+  }
+  // The projection still runs on the bones it can constrain: `default`'s
+  // other bones keep their lengths (SD over time far below the raw input's).
+  absl::StatusOr<std::vector<RefinedFrame>> raw =
+      RefineRecording(take.noisy, OptionsFor("raw", take.noisy));
+  absl::StatusOr<std::vector<RefinedFrame>> refined =
+      RefineRecording(take.noisy, OptionsFor("default", take.noisy));
+  ASSERT_THAT(refined, IsOk());
+  const int forearm = take.noisy.skeleton.FindJoint("LeftHand") - 1;  // bone ending at LeftHand
+  auto sd = [&](const std::vector<RefinedFrame>& frames) {
+    double sum = 0, squared = 0;
+    for (size_t k = 30; k < frames.size(); ++k) {
+      sum += frames[k].bone_lengths_m[forearm];
+      squared += frames[k].bone_lengths_m[forearm] * frames[k].bone_lengths_m[forearm];
+    }
+    const double n = frames.size() - 30;
+    return std::sqrt(squared / n - (sum / n) * (sum / n));
+  };
+  EXPECT_LT(sd(*refined), 0.2 * sd(*raw));
+}
+
+TEST(Refiner, AJointMissingOnTheFirstFramesIsNeverNaN) {
+  // A sensor that starts without a joint (confidence 0 on frame 0): finite
+  // from the first frame, measured once it is seen.
+  Take take = MakeTake("lower6", 7);
+  for (int k = 0; k < 5; ++k) take.noisy.frames[k].confidence[4] = 0.0;
+  for (const char* method : {"kf", "tkf", "default", "offline"}) {
+    absl::StatusOr<std::vector<RefinedFrame>> out =
+        std::string(method) == "offline"
+            ? RefineOffline(take.noisy, DefaultOfflineOptions(OfflineMethod::kOffline))
+            : RefineRecording(take.noisy, OptionsFor(method, take.noisy));
+    ASSERT_THAT(out, IsOk()) << method;
+    for (const RefinedFrame& frame : *out) {
+      ASSERT_TRUE(frame.positions_m.allFinite()) << method << " frame " << frame.sequence;
+    }
+    EXPECT_FALSE((*out)[0].joint_observed[4]) << method;
+    EXPECT_TRUE((*out)[5].joint_observed[4]) << method;
+  }
+}
+
+TEST(Refiner, AFrameWithNoObservedJointIsPredictedAndFlagged) {
+  Take take = MakeTake("lower6", 8);
+  take.noisy.frames[20].confidence.setZero();
+  absl::StatusOr<std::vector<RefinedFrame>> out =
+      RefineRecording(take.noisy, OptionsFor("default", take.noisy));
+  ASSERT_THAT(out, IsOk());
+  const RefinedFrame& blind = (*out)[20];
+  EXPECT_TRUE(blind.positions_m.allFinite());
+  EXPECT_EQ(blind.report.missing_joints, 6);
+  for (bool observed : blind.joint_observed) EXPECT_FALSE(observed);
 }
 
 TEST(Refiner, SameSeedGivesBitIdenticalResults) {

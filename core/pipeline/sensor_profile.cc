@@ -1,0 +1,60 @@
+#include "core/pipeline/sensor_profile.h"
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "core/filters/filter_bank.h"
+
+namespace mocap::pipeline {
+
+const std::vector<SensorProfile>& SensorProfiles() {
+  static const auto* const kProfiles = new std::vector<SensorProfile>{
+      {"awgn", false, 0.07, 71.0, 119.0, 0.7,
+       "the paper's evaluation noise: white, 7 cm per axis (the tuned defaults)"},
+      {"kinect_v2", true, 0.03, 30.0, 30.0, 0.3,
+       "learned on UI-PRMD subject 1 episode 2 (Kinect v2 against Vicon), docs/methods.md"},
+      {"azure_kinect", true, 0.02, 30.0, 30.0, 0.3,
+       "stated: about half the Kinect v2's joint jitter (Azure Kinect Body Tracking); not learned"},
+      {"orbbec", true, 0.03, 30.0, 30.0, 0.3,
+       "stated: as kinect_v2 (structured-light and ToF skeletons of the same class); not learned"},
+      {"optical", true, 0.003, 3000.0, 3000.0, 1.0,
+       "stated: marker-based joint centres, millimetre jitter; not learned"},
+  };
+  return *kProfiles;
+}
+
+std::vector<std::string> SensorProfileNames() {
+  std::vector<std::string> names;
+  for (const SensorProfile& profile : SensorProfiles()) names.push_back(profile.name);
+  return names;
+}
+
+absl::StatusOr<SensorProfile> FindSensorProfile(absl::string_view name) {
+  for (const SensorProfile& profile : SensorProfiles()) {
+    if (profile.name == name) return profile;
+  }
+  return absl::InvalidArgumentError(absl::StrCat("unknown sensor profile '", name,
+                                                 "'; known: ",
+                                                 absl::StrJoin(SensorProfileNames(), ", ")));
+}
+
+std::string DefaultSensorFor(const skeleton::Skeleton& skeleton) {
+  if (skeleton.name() == "kinect_v2") return "kinect_v2";
+  if (skeleton.name() == "azure_kinect") return "azure_kinect";
+  return "awgn";
+}
+
+absl::Status ApplySensorProfile(absl::string_view name, Options& options) {
+  absl::StatusOr<SensorProfile> profile = FindSensorProfile(name);
+  if (!profile.ok()) return profile.status();
+  if (!profile->changes_defaults) return absl::OkStatus();
+  options.filter.measurement_noise = filters::MeasurementNoise::FromSigma(profile->measurement_sigma_m);
+  options.bone_estimator.prior_sample_sigma_m = profile->measurement_sigma_m;
+  const bool projects =
+      options.method == Method::kDefault || options.method == Method::kKalmanProjection;
+  options.filter.model.process_noise =
+      projects ? profile->projection_process_noise : profile->process_noise;
+  options.bone_debias_fraction = profile->bone_debias_fraction;
+  return absl::OkStatus();
+}
+
+}  // namespace mocap::pipeline

@@ -1,0 +1,61 @@
+// Sensor profiles: what the filters assume about a sensor's noise before
+// they have seen a frame. The project's tuned defaults (DefaultOptions) are
+// for the paper's evaluation noise, white σ = 7 cm per axis ("awgn"); a real
+// depth sensor's skeleton jitters by about a centimetre and drifts slowly by
+// several, and filters tuned for 7 cm of white noise lag behind it. A
+// profile sets, on top of a method's defaults:
+//
+//   measurement σ per axis   R = σ² I of every filter, the band's κσ, the
+//                            bone prior's sample σ (bone_length_estimator.h)
+//   process noise q          of the method's constant-velocity model, m²/s⁴
+//                            (one for the plain filters, one for the methods
+//                            with the fed-back projection)
+//   bone debias fraction     of the filter covariance's trace (refiner.h)
+//
+// "awgn" changes nothing. The kinect_v2 values were learned from paired data
+// with `mocap-refine tune --truth` on the UI-PRMD episode-2 trials
+// (docs/methods.md, "Sensor profiles", has the command); the others are
+// stated from the sensors' published jitter and marked so there.
+//
+//   pipeline::Options options = DefaultOptions(choice);
+//   absl::Status applied = ApplySensorProfile("kinect_v2", options);
+#ifndef MOCAP_CORE_PIPELINE_SENSOR_PROFILE_H_
+#define MOCAP_CORE_PIPELINE_SENSOR_PROFILE_H_
+
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "core/pipeline/refiner.h"
+#include "core/skeleton/skeleton.h"
+
+namespace mocap::pipeline {
+
+struct SensorProfile {
+  std::string name;
+  bool changes_defaults = true;  // false: the tuned defaults as they are (awgn)
+  double measurement_sigma_m = 0.07;
+  double process_noise = 71.0;             // kf, ekf, ukf, tkf and the DE rows' TKF
+  double projection_process_noise = 119.0;  // default, kf+projection, offline
+  double bone_debias_fraction = 0.7;
+  std::string source;  // where the values come from (one line)
+};
+
+// The built-in profiles, and one by name (INVALID_ARGUMENT listing them).
+const std::vector<SensorProfile>& SensorProfiles();
+absl::StatusOr<SensorProfile> FindSensorProfile(absl::string_view name);
+std::vector<std::string> SensorProfileNames();
+
+// The profile a skeleton's sessions use when none is named: kinect_v2 and
+// azure_kinect their sensor's, every other skeleton "awgn".
+std::string DefaultSensorFor(const skeleton::Skeleton& skeleton);
+
+// Sets the profile's values into options (whose method must already be set;
+// DefaultOptions does that). INVALID_ARGUMENT for an unknown name.
+absl::Status ApplySensorProfile(absl::string_view name, Options& options);
+
+}  // namespace mocap::pipeline
+
+#endif  // MOCAP_CORE_PIPELINE_SENSOR_PROFILE_H_
