@@ -31,7 +31,8 @@ target_link_libraries(mocap_server PUBLIC
   absl::flat_hash_map absl::span)
 mocap_set_warnings(mocap_server)
 
-add_executable(mocap-refine-server main.cc)
+add_executable(mocap-refine-server main.cc command_line.cc command_line.h)
 target_link_libraries(mocap-refine-server PRIVATE mocap::server absl::flags absl::flags_parse
-  absl::flags_usage)
+  absl::flags_usage absl::flags_reflection mocap::cli_flags)
 mocap_set_warnings(mocap-refine-server)
+install(TARGETS mocap-refine-server RUNTIME DESTINATION bin)

@@ -11,6 +11,7 @@
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
 #include "absl/synchronization/mutex.h"
+#include "server/command_line.h"
 #include "server/json_logger.h"
 #include "server/refiner_server.h"
 
@@ -42,9 +43,25 @@ ABSL_FLAG(double, drain_timeout_s, 10.0,
           "seconds from SIGTERM until open calls are cancelled and the server exits");
 
 int main(int argc, char** argv) {
-  absl::SetProgramUsageMessage(
-      "mocap-refine-server [flags]: refines depth-sensor motion capture streamed over gRPC");
+  constexpr const char* kUsage =
+      "mocap-refine-server [flags]: refines depth-sensor motion capture streamed over gRPC";
+  absl::SetProgramUsageMessage(kUsage);
+  if (mocap::server::HelpRequested(argc, argv)) {
+    std::fputs(mocap::server::FlagsHelp(kUsage).c_str(), stdout);
+    return 0;
+  }
+  if (absl::Status names = mocap::server::CheckFlagNames(argc, argv); !names.ok()) {
+    std::fprintf(stderr, "mocap-refine-server: %s\n", std::string(names.message()).c_str());
+    return 2;
+  }
   absl::ParseCommandLine(argc, argv);
+  if (absl::Status valid = mocap::server::CheckListenFlags(absl::GetFlag(FLAGS_listen),
+                                                           absl::GetFlag(FLAGS_health_listen),
+                                                           absl::GetFlag(FLAGS_metrics_address));
+      !valid.ok()) {
+    std::fprintf(stderr, "mocap-refine-server: %s\n", std::string(valid.message()).c_str());
+    return 2;
+  }
   // Debian's absl checks every Mutex acquisition for lock-order cycles
   // (GraphCycles, ~2 % of the server's CPU under load); the lock order is
   // fixed by design (session_stream.h, refiner_service.cc), so skip it.

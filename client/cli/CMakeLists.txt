@@ -19,3 +19,4 @@ add_executable(mocap-refine main.cc convert_command.cc eval_command.cc tune_comm
 target_link_libraries(mocap-refine PRIVATE mocap::cli_offline mocap::cli_flags mocap::core
   mocap::client)
 mocap_set_warnings(mocap-refine)
+install(TARGETS mocap-refine RUNTIME DESTINATION bin)

@@ -126,7 +126,9 @@ absl::StatusOr<std::vector<EvalCase>> PrepareCases(const EvalSetup& setup) {
   for (size_t i = 0; i < setup.inputs.size(); ++i) {
     EvalCase c;
     c.spec = setup.inputs[i];
-    absl::StatusOr<motion::Recording> clean = io::LoadRecording(c.spec);
+    io::LoadOptions load;
+    load.skeleton = setup.skeleton;
+    absl::StatusOr<motion::Recording> clean = io::LoadRecording(c.spec, load);
     if (!clean.ok()) return clean.status();
     c.clean = *std::move(clean);
     if (setup.rate_hz > 0.0 && c.clean.nominal_rate_hz > 0.0) {

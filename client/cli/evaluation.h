@@ -27,6 +27,9 @@ struct EvalSetup {
   double rate_hz = 0.0;             // 0: native; else decimate to this rate (integer factor)
   noise::NoiseOptions noise;        // model and its options
   uint64_t seed = 1;                // case i uses seed + i for its noise
+  // The built-in skeleton of CSV inputs (empty: inferred from the header)
+  // and of the synthetic walk (empty: cmu21); io::LoadOptions::skeleton.
+  std::string skeleton;
 };
 
 // The flags that turn clean recordings into an EvalSetup's inputs: --rate,

@@ -1,5 +1,6 @@
 #include "client/cli/flags.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -10,6 +11,27 @@
 #include "absl/strings/strip.h"
 
 namespace mocap::cli {
+namespace {
+
+// Optimal string alignment distance: insertions, deletions, substitutions and
+// transpositions of neighbours ("inptu" -> "input") cost 1.
+size_t EditDistance(const std::string& a, const std::string& b) {
+  std::vector<std::vector<size_t>> d(a.size() + 1, std::vector<size_t>(b.size() + 1));
+  for (size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
+  for (size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    for (size_t j = 1; j <= b.size(); ++j) {
+      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1,
+                          d[i - 1][j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) {
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+      }
+    }
+  }
+  return d[a.size()][b.size()];
+}
+
+}  // namespace
 
 FlagSet::FlagSet(std::string command, std::string summary)
     : command_(std::move(command)), summary_(std::move(summary)) {}
@@ -34,7 +56,7 @@ absl::Status FlagSet::Parse(int argc, char** argv) {
     }
     if (!absl::ConsumePrefix(&argument, "--")) {
       return absl::InvalidArgumentError(
-          absl::StrCat(command_, ": unexpected argument '", argument, "' (flags start with --)"));
+          absl::StrCat("unexpected argument '", argument, "' (flags start with --)"));
     }
     std::string name(argument);
     std::optional<std::string> value;
@@ -44,19 +66,22 @@ absl::Status FlagSet::Parse(int argc, char** argv) {
     }
     auto definition = definitions_.find(name);
     if (definition == definitions_.end()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(command_, ": unknown flag --", name, " (see --help)"));
+      const std::string nearest = NearestName(name);
+      return absl::InvalidArgumentError(absl::StrCat(
+          "unknown flag --", name,
+          nearest.empty() ? std::string(" (see --help)")
+                          : absl::StrCat(" (did you mean --", nearest, "? see --help)")));
     }
     if (definition->second.value_name.empty()) {
       if (value) {
-        return absl::InvalidArgumentError(absl::StrCat(command_, ": --", name, " takes no value"));
+        return absl::InvalidArgumentError(absl::StrCat("--", name, " takes no value"));
       }
       values_[name].push_back("");
       continue;
     }
     if (!value) {
       if (i + 1 >= argc) {
-        return absl::InvalidArgumentError(absl::StrCat(command_, ": --", name, " needs a value (",
+        return absl::InvalidArgumentError(absl::StrCat("--", name, " needs a value (",
                                                        definition->second.value_name, ")"));
       }
       value = argv[++i];
@@ -65,6 +90,27 @@ absl::Status FlagSet::Parse(int argc, char** argv) {
   }
   return absl::OkStatus();
 }
+
+std::string Nearest(const std::string& name, const std::vector<std::string>& candidates) {
+  // A typo: at most a third of the name's letters wrong (and at least one
+  // allowed); or the unknown name is a prefix of exactly one candidate.
+  const size_t allowed = std::max<size_t>(1, name.size() / 3);
+  std::string best;
+  size_t best_distance = allowed + 1;
+  std::vector<std::string> prefixed;
+  for (const std::string& candidate : candidates) {
+    const size_t distance = EditDistance(name, candidate);
+    if (distance < best_distance) {
+      best_distance = distance;
+      best = candidate;
+    }
+    if (!name.empty() && candidate.compare(0, name.size(), name) == 0) prefixed.push_back(candidate);
+  }
+  if (!best.empty()) return best;
+  return prefixed.size() == 1 ? prefixed.front() : "";
+}
+
+std::string FlagSet::NearestName(const std::string& name) const { return Nearest(name, order_); }
 
 std::string FlagSet::Usage() const {
   std::string usage =
@@ -104,7 +150,7 @@ absl::StatusOr<std::optional<double>> FlagSet::GetDouble(const std::string& name
   double value = 0.0;
   if (!absl::SimpleAtod(*text, &value) || !std::isfinite(value)) {
     return absl::InvalidArgumentError(
-        absl::StrCat(command_, ": --", name, " expects a number, got '", *text, "'"));
+        absl::StrCat("--", name, " expects a number, got '", *text, "'"));
   }
   return std::optional<double>(value);
 }
@@ -115,7 +161,7 @@ absl::StatusOr<std::optional<int64_t>> FlagSet::GetInt(const std::string& name) 
   int64_t value = 0;
   if (!absl::SimpleAtoi(*text, &value)) {
     return absl::InvalidArgumentError(
-        absl::StrCat(command_, ": --", name, " expects an integer, got '", *text, "'"));
+        absl::StrCat("--", name, " expects an integer, got '", *text, "'"));
   }
   return std::optional<int64_t>(value);
 }

@@ -3,7 +3,8 @@
 // Each subcommand declares the flags it accepts with a help line; Parse reads
 // `--name=value`, `--name value` and bare `--switch`, keeps repeated flags in
 // order, and rejects unknown flags and missing values with a message naming
-// the flag.
+// the flag (and, for an unknown one, the nearest known flag: "did you mean
+// --input?"). Messages do not repeat the command; ReportFailure prefixes it.
 //
 //   FlagSet flags("eval", "Evaluates methods offline on recordings.");
 //   flags.Add("input", "SPEC", "recording spec; repeatable");
@@ -36,11 +37,14 @@ class FlagSet final {
   void AddSwitch(const std::string& name, const std::string& help);
 
   // INVALID_ARGUMENT for unknown flags, missing values, positional arguments.
-  // "--help" sets help_requested().
+  // "--help" or "-h" sets help_requested().
   absl::Status Parse(int argc, char** argv);
 
   bool help_requested() const { return help_requested_; }
   std::string Usage() const;
+  // The declared flag nearest to an unknown name (a typo or a unique
+  // prefix); empty when none is close.
+  std::string NearestName(const std::string& name) const;
 
   bool Has(const std::string& name) const;
   // The last value given, or the default; nullopt when neither exists.
@@ -66,6 +70,10 @@ class FlagSet final {
   std::map<std::string, std::vector<std::string>> values_;
   bool help_requested_ = false;
 };
+
+// The candidate nearest to `name`: a typo (at most a third of its letters
+// wrong) or a prefix of exactly one candidate; empty when none is close.
+std::string Nearest(const std::string& name, const std::vector<std::string>& candidates);
 
 // Prints "mocap-refine <command>: <message>" on stderr and returns the exit
 // code: 2 for a bad argument (INVALID_ARGUMENT), 1 for anything else.

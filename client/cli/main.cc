@@ -2,9 +2,11 @@
 // subcommands; `mocap-refine SUBCOMMAND --help` shows a subcommand's flags.
 #include <cstdio>
 #include <cstring>
+#include <string>
 #include <vector>
 
 #include "client/cli/commands.h"
+#include "client/cli/flags.h"
 
 namespace mocap::cli {
 namespace {
@@ -42,7 +44,11 @@ int main(int argc, char** argv) {
   for (const mocap::cli::Command& command : Commands()) {
     if (std::strcmp(argv[1], command.name) == 0) return command.run(argc - 1, argv + 1);
   }
-  std::fprintf(stderr, "mocap-refine: unknown subcommand '%s'\n\n", argv[1]);
+  std::vector<std::string> names;
+  for (const mocap::cli::Command& command : Commands()) names.emplace_back(command.name);
+  const std::string nearest = mocap::cli::Nearest(argv[1], names);
+  std::fprintf(stderr, "mocap-refine: unknown subcommand '%s'%s\n\n", argv[1],
+               nearest.empty() ? "" : (" (did you mean " + nearest + "?)").c_str());
   mocap::cli::PrintHelp(stderr);
   return 2;
 }

@@ -26,6 +26,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "absl/synchronization/mutex.h"
 #include "client/cli/commands.h"
 #include "client/cli/evaluation.h"
@@ -157,6 +158,9 @@ int RunStream(int argc, char** argv) {
             "none");
   flags.Add("sigma", "M", "AWGN standard deviation per axis, metres", "0.07");
   flags.Add("seed", "N", "noise seed, and the session's seed", "1");
+  flags.Add("skeleton", "NAME",
+            "built-in skeleton the input's joints are (CSV columns, synthetic: cmu21 | lower6); "
+            "default: inferred from a CSV header, cmu21 for the others");
   flags.Add("method", "NAME", "refinement method (the eval names)", "default");
   flags.Add("lag_ms", "N", "fixed-lag smoothing for the methods that support it", "0");
   flags.Add("output", "FILE", "refined positions, .csv or .trc (OpenSim)");
@@ -178,8 +182,27 @@ int RunStream(int argc, char** argv) {
     return 0;
   }
 
+  // The whole-recording methods need every frame before the first result:
+  // they are not a stream's.
+  if (pipeline::IsOfflineMethodName(*flags.Get("method"))) {
+    return Fail(absl::InvalidArgumentError(absl::StrCat(
+        "--method ", *flags.Get("method"),
+        " is a whole-recording method, not a streaming one: it is available through "
+        "`mocap-refine refine --method ",
+        *flags.Get("method"), "`")));
+  }
+
   EvalSetup setup;
   setup.inputs = {*flags.Get("input")};
+  if (flags.Has("skeleton")) {
+    const std::string name = *flags.Get("skeleton");
+    if (!skeleton::BuiltIn(name).ok()) {
+      return Fail(absl::InvalidArgumentError(
+          absl::StrCat("--skeleton ", name, ": not a built-in skeleton (",
+                       absl::StrJoin(skeleton::BuiltInNames(), ", "), ")")));
+    }
+    setup.skeleton = name;
+  }
   absl::StatusOr<std::optional<double>> rate = flags.GetDouble("rate");
   absl::StatusOr<std::optional<double>> sigma = flags.GetDouble("sigma");
   absl::StatusOr<std::optional<int64_t>> seed = flags.GetInt("seed");
@@ -228,6 +251,9 @@ int RunStream(int argc, char** argv) {
   failover.servers = client::SplitServers(connection.server);
   failover.max_attempts = static_cast<int>(max_reconnects->value_or(20));
   failover.connect_timeout_s = std::min(connection.connect_timeout_s, failover.connect_timeout_s);
+  // --connect_timeout_s bounds the whole of the first connection, over every
+  // attempt and server.
+  failover.open_timeout_s = connection.connect_timeout_s;
   failover.jitter_seed = setup.seed;
 
   const int frame_count = noisy.frame_count();

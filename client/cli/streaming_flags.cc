@@ -7,6 +7,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "client/lib/resuming_session.h"
 
 namespace mocap::cli {
 
@@ -17,7 +18,8 @@ void AddConnectionFlags(FlagSet& flags) {
   flags.Add("tls_cert", "FILE", "PEM client certificate (mutual TLS)");
   flags.Add("tls_key", "FILE", "PEM client private key (mutual TLS)");
   flags.Add("tls_server_name", "NAME", "name to expect on the server certificate");
-  flags.Add("connect_timeout_s", "S", "give up connecting after this long", "10");
+  flags.Add("connect_timeout_s", "S",
+            "give up reaching a server (every one of a --server list) after this long", "10");
 }
 
 absl::StatusOr<client::ConnectionOptions> ConnectionFromFlags(const FlagSet& flags) {
@@ -25,6 +27,16 @@ absl::StatusOr<client::ConnectionOptions> ConnectionFromFlags(const FlagSet& fla
   if (!connect_timeout.ok()) return connect_timeout.status();
   client::ConnectionOptions connection;
   connection.server = *flags.Get("server");
+  const std::vector<std::string> servers = client::SplitServers(connection.server);
+  if (servers.empty()) return absl::InvalidArgumentError("--server: HOST:PORT is needed");
+  for (const std::string& server : servers) {
+    if (absl::Status address = client::CheckServerAddress(server); !address.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat("--", address.message()));
+    }
+  }
+  if (!(connection.connect_timeout_s > 0.0)) {
+    return absl::InvalidArgumentError("--connect_timeout_s: must be a positive number of seconds");
+  }
   connection.connect_timeout_s = connect_timeout->value_or(10.0);
   if (flags.Has("token_file")) {
     absl::StatusOr<std::string> token = ReadToken(*flags.Get("token_file"));

@@ -6,6 +6,10 @@
 #include <sstream>
 #include <utility>
 
+#include "absl/algorithm/container.h"
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "grpc/grpc.h"
 #include "grpcpp/create_channel.h"
@@ -44,8 +48,36 @@ absl::string_view Hint(absl::StatusCode code) {
 
 }  // namespace
 
+absl::Status CheckServerAddress(absl::string_view address) {
+  if (address.empty()) return absl::InvalidArgumentError("server: HOST:PORT is needed");
+  // gRPC target URIs (unix:, dns:///, ipv4:...) and bracketed IPv6 without
+  // a port are gRPC's to judge; HOST:DIGITS is ours.
+  if (absl::StartsWith(address, "unix:") || absl::StrContains(address, "://")) {
+    return absl::OkStatus();
+  }
+  const size_t colon = address.rfind(':');
+  if (colon == absl::string_view::npos) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("server '", address, "': expected HOST:PORT (no port given)"));
+  }
+  const absl::string_view port = address.substr(colon + 1);
+  if (port.empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("server '", address, "': expected HOST:PORT (the port is empty)"));
+  }
+  if (!absl::c_all_of(port, [](char c) { return absl::ascii_isdigit(c); })) {
+    return absl::OkStatus();
+  }
+  int value = 0;
+  if (port.size() > 5 || !absl::SimpleAtoi(port, &value) || value < 1 || value > 65535) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("server '", address, "': port ", port, " is outside 1-65535"));
+  }
+  return absl::OkStatus();
+}
+
 absl::Status ConnectionOptions::Validate() const {
-  if (server.empty()) return absl::InvalidArgumentError("server: HOST:PORT is needed");
+  if (absl::Status address = CheckServerAddress(server); !address.ok()) return address;
   if (tls_cert_file.empty() != tls_key_file.empty()) {
     return absl::InvalidArgumentError("tls_cert and tls_key: give both or neither");
   }

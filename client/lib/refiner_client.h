@@ -64,6 +64,10 @@ struct ConnectionOptions {
   absl::Status Validate() const;
 };
 
+// INVALID_ARGUMENT unless `address` is HOST:PORT with a port in 1-65535
+// (gRPC target URIs such as unix:PATH or dns:///HOST:PORT pass unchecked).
+absl::Status CheckServerAddress(absl::string_view address);
+
 // What Open sends besides the frames: a built-in skeleton and the refiner's
 // options (method, bone lengths, seed, nominal rate, lag).
 struct SessionOptions {

@@ -8,6 +8,7 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "proto/wire/frame_conversion.h"
 #include "proto/wire/session_config.h"
@@ -23,6 +24,8 @@ absl::Status FailoverOptions::Validate() const {
     return absl::InvalidArgumentError("jitter must be in [0, 1]");
   if (!(connect_timeout_s > 0.0))
     return absl::InvalidArgumentError("connect_timeout_s must be > 0");
+  if (!(open_timeout_s >= 0.0) || !std::isfinite(open_timeout_s))
+    return absl::InvalidArgumentError("open_timeout_s must be >= 0 (0: no bound)");
   return absl::OkStatus();
 }
 
@@ -72,7 +75,8 @@ absl::StatusOr<std::unique_ptr<ResumingSession>> ResumingSession::Open(
                                                    session.checkpoint_interval_frames),
                           std::move(callback)));
   if (resuming->servers_.empty()) return absl::InvalidArgumentError("no server given");
-  if (absl::Status opened = resuming->Reconnect(absl::OkStatus(), /*advance_first=*/false);
+  if (absl::Status opened = resuming->Reconnect(absl::OkStatus(), /*advance_first=*/false,
+                                                failover.open_timeout_s);
       !opened.ok()) {
     return opened;
   }
@@ -97,12 +101,15 @@ void ResumingSession::OnResponse(const v1::RefineResponse& response) {
   if (callback_) callback_(response);
 }
 
-absl::Status ResumingSession::TryOnce(const std::string& server) {
+absl::Status ResumingSession::TryOnce(const std::string& server, double connect_timeout_s,
+                                      bool* connected) {
   ConnectionOptions connection = connection_;
   connection.server = server;
-  connection.connect_timeout_s = failover_.connect_timeout_s;
+  connection.connect_timeout_s = connect_timeout_s;
+  *connected = false;
   absl::StatusOr<std::unique_ptr<RefinerClient>> client = RefinerClient::Connect(connection);
   if (!client.ok()) return client.status();
+  *connected = true;
   v1::SessionOpen open = open_;
   std::deque<v1::Frame> resend;
   {
@@ -128,20 +135,42 @@ absl::Status ResumingSession::TryOnce(const std::string& server) {
   return absl::OkStatus();
 }
 
-absl::Status ResumingSession::Reconnect(const absl::Status& why, bool advance_first) {
+absl::Status ResumingSession::Reconnect(const absl::Status& why, bool advance_first,
+                                        double timeout_s) {
+  using Clock = std::chrono::steady_clock;
   session_.reset();
   client_.reset();
   absl::Status last = why;
+  bool ever_connected = false;
   double backoff_s = failover_.initial_backoff_s;
   std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const Clock::time_point deadline =
+      Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                         std::chrono::duration<double>(timeout_s > 0.0 ? timeout_s : 0.0));
+  auto remaining_s = [&] {
+    return std::chrono::duration<double>(deadline - Clock::now()).count();
+  };
+  bool timed_out = false;
   for (int attempt = 0; attempt < failover_.max_attempts; ++attempt) {
     if (attempt > 0) {
-      const double wait_s = backoff_s * (1.0 - failover_.jitter * unit(jitter_rng_));
+      double wait_s = backoff_s * (1.0 - failover_.jitter * unit(jitter_rng_));
+      if (timeout_s > 0.0) wait_s = std::min(wait_s, std::max(0.0, remaining_s()));
       std::this_thread::sleep_for(std::chrono::duration<double>(wait_s));
       backoff_s = std::min(failover_.max_backoff_s, 2.0 * backoff_s);
     }
+    double connect_timeout_s = failover_.connect_timeout_s;
+    if (timeout_s > 0.0) {
+      // Below a millisecond left there is no attempt worth making.
+      if (remaining_s() < 1e-3) {
+        timed_out = true;
+        break;
+      }
+      connect_timeout_s = std::min(connect_timeout_s, remaining_s());
+    }
     if (advance_first || attempt > 0) server_index_ = (server_index_ + 1) % servers_.size();
-    last = TryOnce(servers_[server_index_]);
+    bool connected = false;
+    last = TryOnce(servers_[server_index_], connect_timeout_s, &connected);
+    ever_connected = ever_connected || connected;
     if (last.ok()) {
       if (!why.ok()) ++reconnects_;
       return absl::OkStatus();
@@ -149,6 +178,16 @@ absl::Status ResumingSession::Reconnect(const absl::Status& why, bool advance_fi
     session_.reset();
     client_.reset();
     if (!IsRetryable(last.code())) return last;
+  }
+  timed_out = timed_out || (timeout_s > 0.0 && remaining_s() < 1e-3);
+  if (!ever_connected && timed_out) {
+    // Not one connection: say what was tried and what to check, once.
+    const bool tls = !connection_.tls_ca_file.empty();
+    return absl::UnavailableError(absl::StrCat(
+        "cannot connect to mocap-refine-server at ", absl::StrJoin(servers_, ", "), " within ",
+        timeout_s, " s (", tls ? "TLS" : "plaintext",
+        "): check that the server is running there and listening on that port",
+        tls ? ", and the CA and tls_server_name" : ", and whether it expects TLS"));
   }
   return absl::Status(last.code(),
                       absl::StrCat("gave up after ", failover_.max_attempts,

@@ -46,6 +46,10 @@ struct FailoverOptions {
   double max_backoff_s = 2.0;       // cap of the doubling wait, seconds, ≥ initial_backoff_s
   double jitter = 0.5;              // fraction of each wait drawn away at random, in [0, 1]
   double connect_timeout_s = 2.0;   // per attempt, seconds, > 0
+  // Open gives up once this long has passed without a session, over every
+  // attempt and server, seconds; 0 = only max_attempts bounds it. A resume
+  // after a break is bounded by max_attempts alone.
+  double open_timeout_s = 0.0;
   uint64_t jitter_seed = 1;         // seeds the jitter draws
 
   // INVALID_ARGUMENT naming the field.
@@ -65,7 +69,9 @@ class ResumingSession final {
   ~ResumingSession();
 
   // Connects to the first reachable server and opens the session (retrying
-  // as after a break). A refusal that is not retryable comes back as is.
+  // as after a break, within failover.open_timeout_s). A refusal that is not
+  // retryable comes back as is; no server reached in time is UNAVAILABLE
+  // with one line naming the servers tried and what to check.
   static absl::StatusOr<std::unique_ptr<ResumingSession>> Open(const ConnectionOptions& connection,
                                                                const FailoverOptions& failover,
                                                                const SessionOptions& session,
@@ -90,8 +96,9 @@ class ResumingSession final {
                   ResponseCallback callback);
   // Opens a stream on some server (resuming if a checkpoint is known) and
   // resends the kept frames; up to max_attempts tries.
-  absl::Status Reconnect(const absl::Status& why, bool advance_first);
-  absl::Status TryOnce(const std::string& server);
+  // timeout_s > 0 bounds the whole of it (Open).
+  absl::Status Reconnect(const absl::Status& why, bool advance_first, double timeout_s = 0.0);
+  absl::Status TryOnce(const std::string& server, double connect_timeout_s, bool* connected);
   void OnResponse(const v1::RefineResponse& response);
 
   const ConnectionOptions connection_;

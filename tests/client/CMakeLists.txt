@@ -35,3 +35,13 @@ mocap_test(offline_commands_test
 target_compile_definitions(offline_commands_test PRIVATE
   MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
 add_dependencies(offline_commands_test mocap-refine)
+
+# Both binaries' command lines: --help, ports, an unreachable server, typos.
+mocap_test(command_line_test
+  SOURCES command_line_test.cc
+  DEPS mocap_server_test_support
+  LABELS service)
+target_compile_definitions(command_line_test PRIVATE
+  MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>"
+  MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>")
+add_dependencies(command_line_test mocap-refine mocap-refine-server)
