@@ -44,6 +44,10 @@ if(MOCAP_BUILD_SERVICE)
   endforeach()
 endif()
 
+# cmake --install: find_package(mocap_refine COMPONENTS core client), the
+# binaries in bin/ (cmake/MocapInstall.cmake).
+include(MocapInstall)
+
 if(MOCAP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
