@@ -20,7 +20,8 @@ status code and message, from the constructor, send(), poll(), receive() or
 close(), whichever comes first.
 
 One reader thread per session receives the responses; send() never waits for
-the server (frames queue in memory).
+the server (frames queue in memory). The sessions of a process share one gRPC
+channel per server.
 """
 import collections
 import queue
@@ -85,6 +86,36 @@ def channel_for(server, token=None, tls_ca=None, tls_cert=None, tls_key=None,
     if tls_server_name:
         channel_options.append(("grpc.ssl_target_name_override", tls_server_name))
     return grpc.secure_channel(server, credentials, options=channel_options)
+
+
+class _ChannelPool:
+    """One channel per server and connection options, shared by every Session of the
+    process (gRPC multiplexes their streams over one connection; a channel each would
+    cost a polling thread each). Closed when the last user releases it."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._channels = {}  # key -> [channel, users]
+
+    def acquire(self, server, connection):
+        key = (server,) + tuple(sorted(connection.items()))
+        with self._lock:
+            entry = self._channels.get(key)
+            if entry is None:
+                entry = self._channels[key] = [channel_for(server, **connection), 0]
+            entry[1] += 1
+            return key, entry[0]
+
+    def release(self, key):
+        with self._lock:
+            entry = self._channels[key]
+            entry[1] -= 1
+            if entry[1] == 0:
+                del self._channels[key]
+                entry[0].close()
+
+
+_CHANNELS = _ChannelPool()
 
 
 def _metadata(token, tls_ca):
@@ -434,7 +465,7 @@ class Session:
 
         None as the error with opened: the stream ended cleanly; without the summary
         that is a break too (UNAVAILABLE)."""
-        channel = channel_for(server, **self._connection)
+        key, channel = _CHANNELS.acquire(server, self._connection)
         requests = queue.Queue()
         try:
             try:
@@ -497,7 +528,7 @@ class Session:
                     self._requests = None
                 self._call = None
             requests.put(None)  # frees gRPC's request-reading thread
-            channel.close()
+            _CHANNELS.release(key)
 
     def _on_result(self, result):
         with self._changed:
