@@ -13,7 +13,6 @@ this measures the transport's cost, not the failover.
 import argparse
 import asyncio
 import json
-import math
 import sys
 import time
 

@@ -1,6 +1,5 @@
 """mocap_refine.Session and describe_skeletons against real mocap-refine-server processes."""
 import math
-import os
 import threading
 import time
 

@@ -153,9 +153,46 @@ TEST(FailoverOptions, SplitsServerListsAndValidates) {
   bad = {};
   bad.jitter = 1.5;
   EXPECT_FALSE(bad.Validate().ok());
+  bad = {};
+  bad.open_timeout_s = -1.0;
+  EXPECT_FALSE(bad.Validate().ok());
   EXPECT_TRUE(FailoverOptions{}.Validate().ok());
   EXPECT_TRUE(IsRetryable(absl::StatusCode::kUnavailable));
   EXPECT_FALSE(IsRetryable(absl::StatusCode::kInvalidArgument));
+}
+
+TEST(ResumingSession, OpenTimeoutBoundsEveryAttemptAndSaysWhatWasTried) {
+  // Nobody listens on ports 1 and 2; 20 attempts of 2 s would take 40 s, the
+  // open timeout ends them after 0.5 s with one message for both servers.
+  ConnectionOptions connection;
+  connection.server = "127.0.0.1:1,127.0.0.1:2";
+  FailoverOptions failover;
+  failover.open_timeout_s = 0.5;
+  absl::StatusOr<std::unique_ptr<ResumingSession>> session =
+      ResumingSession::Open(connection, failover, SessionOptions{}, nullptr);
+  ASSERT_FALSE(session.ok());
+  EXPECT_EQ(session.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(session.status().message(),
+            "cannot connect to mocap-refine-server at 127.0.0.1:1, 127.0.0.1:2 within 0.5 s "
+            "(plaintext): check that the server is running there and listening on that port, "
+            "and whether it expects TLS");
+}
+
+TEST(ConnectionOptions, ServerNeedsAPortInRange) {
+  EXPECT_TRUE(CheckServerAddress("127.0.0.1:50051").ok());
+  EXPECT_TRUE(CheckServerAddress("[::1]:1").ok());
+  EXPECT_TRUE(CheckServerAddress("unix:/tmp/socket").ok());  // gRPC's to judge
+  EXPECT_TRUE(CheckServerAddress("dns:///example.org:443").ok());
+  EXPECT_EQ(CheckServerAddress("127.0.0.1:99999").message(),
+            "server '127.0.0.1:99999': port 99999 is outside 1-65535");
+  EXPECT_FALSE(CheckServerAddress("127.0.0.1:0").ok());
+  EXPECT_FALSE(CheckServerAddress("127.0.0.1:65536").ok());
+  EXPECT_FALSE(CheckServerAddress("127.0.0.1:").ok());
+  EXPECT_FALSE(CheckServerAddress("localhost").ok());
+  EXPECT_FALSE(CheckServerAddress("").ok());
+  ConnectionOptions options;
+  options.server = "127.0.0.1:70000";
+  EXPECT_EQ(options.Validate().code(), absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace
