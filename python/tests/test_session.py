@@ -197,3 +197,22 @@ def test_on_result_gets_every_frame_in_order_on_the_reader_thread(server):
         assert session.poll() == []  # nothing queued: the callback took every frame
     assert received == list(range(1, 31))
     assert threads == {"mocap-refine-session"}
+
+
+def test_bearer_token_is_sent_and_a_wrong_one_is_the_servers_refusal(start_server, tmp_path):
+    tokens = tmp_path / "tokens.txt"
+    tokens.write_text("station-secret\n")
+    server = start_server("--auth_tokens_file=%s" % tokens)
+    with pytest.raises(mocap_refine.RefinerError) as raised:
+        mocap_refine.Session(server.address, skeleton="lower6", token="wrong")
+    assert raised.value.code == grpc.StatusCode.UNAUTHENTICATED
+    with pytest.raises(mocap_refine.RefinerError) as raised:
+        mocap_refine.describe_skeletons(server.address)
+    assert raised.value.code == grpc.StatusCode.UNAUTHENTICATED
+    with mocap_refine.Session(server.address, skeleton="lower6", method="raw",
+                              token="station-secret") as session:
+        session.send(pose(0), capture_time_us=0)
+        assert session.close().frames_refined == 1
+    names = [s.name for s in mocap_refine.describe_skeletons(server.address,
+                                                             token="station-secret").skeletons]
+    assert "lower6" in names
