@@ -95,14 +95,14 @@ class SkeletonDescription(collections.namedtuple(
 
 class Opened(collections.namedtuple(
         "Opened", "session_id skeleton method_name nominal_rate_hz lag_ms seed "
-                  "checkpoint_interval_frames inbox_capacity")):
+                  "checkpoint_interval_frames inbox_capacity sensor")):
     """What the server resolved at the open (SessionOpened)."""
 
     @classmethod
     def from_proto(cls, message):
         return cls(message.session_id, SkeletonDescription.from_proto(message.skeleton),
                    message.method_name, message.nominal_rate_hz, message.lag_ms, message.seed,
-                   message.checkpoint_interval_frames, message.inbox_capacity)
+                   message.checkpoint_interval_frames, message.inbox_capacity, message.sensor)
 
 
 class Summary(collections.namedtuple(
@@ -119,10 +119,12 @@ class Summary(collections.namedtuple(
 
 class RefinedFrame(collections.namedtuple(
         "RefinedFrame", "sequence capture_time_us positions_m position_sigma_m bone_lengths_m "
-                        "angles_deg queue_us processing_us")):
+                        "angles_deg queue_us processing_us joint_observed")):
     """One refined frame: positions_m J x 3 metres, position_sigma_m per joint,
     bone_lengths_m per bone, angles_deg per angle (NaN = undefined), in the orders
-    of Session.opened.skeleton; queue_us and processing_us the server's timing."""
+    of Session.opened.skeleton; queue_us and processing_us the server's timing;
+    joint_observed per joint, whether the sensor measured it in this frame (an
+    unobserved joint is predicted, or placed from the skeleton with a large sigma)."""
 
 
 def frame_from_proto(message, as_numpy):
@@ -132,10 +134,12 @@ def frame_from_proto(message, as_numpy):
         sigma = numpy.asarray(message.position_sigma_m, dtype=numpy.float64)
         bones = numpy.asarray(message.bone_lengths_m, dtype=numpy.float64)
         angles = numpy.asarray(message.angles_deg, dtype=numpy.float64)
+        observed = numpy.asarray(message.joint_observed, dtype=bool)
     else:
         positions = [values[i:i + 3] for i in range(0, len(values), 3)]
         sigma = list(message.position_sigma_m)
         bones = list(message.bone_lengths_m)
         angles = [a if not math.isnan(a) else math.nan for a in message.angles_deg]
+        observed = list(message.joint_observed)
     return RefinedFrame(message.sequence, message.capture_time_us, positions, sigma, bones,
-                        angles, message.timing.queue_us, message.timing.processing_us)
+                        angles, message.timing.queue_us, message.timing.processing_us, observed)

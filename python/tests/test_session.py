@@ -118,14 +118,30 @@ def test_whole_recording_methods_point_at_refine():
         mocap_refine.Session("127.0.0.1:1", skeleton="lower6", method="tkff")
 
 
-def test_sensor_is_sent_where_the_api_has_the_field(server):
-    if "sensor" in refiner_pb2.SessionOpen.DESCRIPTOR.fields_by_name:
-        session = mocap_refine.Session(server.address, skeleton="lower6", sensor="kinect_v2")
-        session.close()
-    else:
-        with pytest.warns(UserWarning, match="no sensor field"):
-            session = mocap_refine.Session(server.address, skeleton="lower6", sensor="kinect_v2")
-        session.close()
+def test_the_sensor_profile_is_sent_and_an_unknown_one_refused(server):
+    session = mocap_refine.Session(server.address, skeleton="lower6", sensor="kinect_v2")
+    session.send(pose(0), capture_time_us=0)
+    assert session.opened.sensor == "kinect_v2"
+    session.close()
+    with pytest.raises(mocap_refine.RefinerError) as error:
+        bad = mocap_refine.Session(server.address, skeleton="lower6", sensor="kinect_v9")
+        bad.send(pose(0), capture_time_us=0)
+        bad.close()
+    assert error.value.code == grpc.StatusCode.INVALID_ARGUMENT
+    assert "unknown sensor profile 'kinect_v9'" in error.value.details
+
+
+def test_every_result_says_which_joints_were_measured(server):
+    session = mocap_refine.Session(server.address, skeleton="lower6", method="default")
+    confidences = [1, 1, 0, 1, 1, 1]  # LeftAnkle lost from the start
+    for k in range(5):
+        session.send(pose(k), confidences=confidences, capture_time_us=k * 33_333)
+    session.close()
+    results = list(session)
+    assert len(results) == 5
+    for frame in results:
+        assert frame.joint_observed == [True, True, False, True, True, True]
+        assert all(math.isfinite(c) for xyz in frame.positions_m for c in xyz)
 
 
 def stream(session, frames, results, first, last):

@@ -20,7 +20,7 @@ DESCRIPTOR = _descriptor.FileDescriptor(
   name='mocap/refine/v1/refiner.proto',
   package='mocap.refine.v1',
   syntax='proto3',
-  serialized_pb=_b('\n\x1dmocap/refine/v1/refiner.proto\x12\x0fmocap.refine.v1\"n\n\rRefineRequest\x12,\n\x04open\x18\x01 \x01(\x0b\x32\x1c.mocap.refine.v1.SessionOpenH\x00\x12\'\n\x05\x66rame\x18\x02 \x01(\x0b\x32\x16.mocap.refine.v1.FrameH\x00\x42\x06\n\x04kind\"\x99\x02\n\x0bSessionOpen\x12\x10\n\x08skeleton\x18\x01 \x01(\t\x12\'\n\x06method\x18\x02 \x01(\x0e\x32\x17.mocap.refine.v1.Method\x12\x17\n\x0fnominal_rate_hz\x18\x03 \x01(\x01\x12\x37\n\x0c\x62one_lengths\x18\x04 \x01(\x0e\x32!.mocap.refine.v1.BoneLengthSource\x12 \n\x18reference_bone_lengths_m\x18\x05 \x03(\x02\x12\x0c\n\x04seed\x18\x06 \x01(\x04\x12\x0e\n\x06lag_ms\x18\x07 \x01(\r\x12\x19\n\x11resume_checkpoint\x18\x08 \x01(\x0c\x12\"\n\x1a\x63heckpoint_interval_frames\x18\t \x01(\r\"[\n\x05\x46rame\x12\x10\n\x08sequence\x18\x01 \x01(\x04\x12\x17\n\x0f\x63\x61pture_time_us\x18\x02 \x01(\x03\x12\x13\n\x0bpositions_m\x18\x03 \x03(\x02\x12\x12\n\nconfidence\x18\x04 \x03(\x02\"(\n\x18\x44\x65scribeSkeletonsRequest\x12\x0c\n\x04name\x18\x01 \x01(\t\"\xe2\x01\n\x0eRefineResponse\x12\x30\n\x06opened\x18\x01 \x01(\x0b\x32\x1e.mocap.refine.v1.SessionOpenedH\x00\x12/\n\x06result\x18\x02 \x01(\x0b\x32\x1d.mocap.refine.v1.RefinedFrameH\x00\x12\x31\n\ncheckpoint\x18\x03 \x01(\x0b\x32\x1b.mocap.refine.v1.CheckpointH\x00\x12\x32\n\x07summary\x18\x04 \x01(\x0b\x32\x1f.mocap.refine.v1.SessionSummaryH\x00\x42\x06\n\x04kind\"3\n\x04\x42one\x12\x0c\n\x04name\x18\x01 \x01(\t\x12\x0e\n\x06parent\x18\x02 \x01(\x05\x12\r\n\x05\x63hild\x18\x03 \x01(\x05\"\x84\x01\n\x13SkeletonDescription\x12\x0c\n\x04name\x18\x01 \x01(\t\x12\x13\n\x0bjoint_names\x18\x02 \x03(\t\x12\x0f\n\x07parents\x18\x03 \x03(\x05\x12$\n\x05\x62ones\x18\x04 \x03(\x0b\x32\x15.mocap.refine.v1.Bone\x12\x13\n\x0b\x61ngle_names\x18\x05 \x03(\t\"\xa5\x03\n\rSessionOpened\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x36\n\x08skeleton\x18\x02 \x01(\x0b\x32$.mocap.refine.v1.SkeletonDescription\x12\x15\n\rposition_unit\x18\x03 \x01(\t\x12\x12\n\nangle_unit\x18\x04 \x01(\t\x12\x11\n\ttime_unit\x18\x05 \x01(\t\x12\'\n\x06method\x18\x06 \x01(\x0e\x32\x17.mocap.refine.v1.Method\x12\x13\n\x0bmethod_name\x18\x07 \x01(\t\x12\x37\n\x0c\x62one_lengths\x18\x08 \x01(\x0e\x32!.mocap.refine.v1.BoneLengthSource\x12 \n\x18reference_bone_lengths_m\x18\t \x03(\x02\x12\x0c\n\x04seed\x18\n \x01(\x04\x12\x17\n\x0fnominal_rate_hz\x18\x0b \x01(\x01\x12\x0e\n\x06lag_ms\x18\x0c \x01(\r\x12\"\n\x1a\x63heckpoint_interval_frames\x18\r \x01(\r\x12\x16\n\x0einbox_capacity\x18\x0e \x01(\r\"\x9e\x01\n\rInputProblems\x12\x18\n\x10nonfinite_joints\x18\x01 \x01(\r\x12\x15\n\rabsurd_joints\x18\x02 \x01(\r\x12\x1e\n\x16zero_confidence_joints\x18\x03 \x01(\r\x12\x1f\n\x17\x63onfidence_out_of_range\x18\x04 \x01(\r\x12\x1b\n\x13time_not_increasing\x18\x05 \x01(\x08\"\xab\x01\n\rRefinerReport\x12\x16\n\x0emissing_joints\x18\x01 \x01(\r\x12\x17\n\x0f\x63oasting_joints\x18\x02 \x01(\r\x12\x15\n\rcensored_axes\x18\x03 \x01(\r\x12\x1d\n\x15optimiser_generations\x18\x04 \x01(\r\x12\x1d\n\x15optimiser_evaluations\x18\x05 \x01(\r\x12\x14\n\x0c\x62one_error_m\x18\x06 \x01(\x01\"1\n\x06Timing\x12\x10\n\x08queue_us\x18\x01 \x01(\x03\x12\x15\n\rprocessing_us\x18\x02 \x01(\x03\"\x9c\x02\n\x0cRefinedFrame\x12\x10\n\x08sequence\x18\x01 \x01(\x04\x12\x17\n\x0f\x63\x61pture_time_us\x18\x02 \x01(\x03\x12\x13\n\x0bpositions_m\x18\x03 \x03(\x02\x12\x18\n\x10position_sigma_m\x18\x04 \x03(\x02\x12\x16\n\x0e\x62one_lengths_m\x18\x05 \x03(\x02\x12\x12\n\nangles_deg\x18\x06 \x03(\x02\x12\'\n\x06timing\x18\x07 \x01(\x0b\x32\x17.mocap.refine.v1.Timing\x12.\n\x06report\x18\x08 \x01(\x0b\x32\x1e.mocap.refine.v1.RefinerReport\x12-\n\x05input\x18\t \x01(\x0b\x32\x1e.mocap.refine.v1.InputProblems\"2\n\nCheckpoint\x12\x15\n\rlast_sequence\x18\x01 \x01(\x04\x12\r\n\x05state\x18\x02 \x01(\x0c\"\xb9\x01\n\x0eSessionSummary\x12\x17\n\x0f\x66rames_received\x18\x01 \x01(\x04\x12\x16\n\x0e\x66rames_refined\x18\x02 \x01(\x04\x12\x1a\n\x12\x64uplicates_ignored\x18\x03 \x01(\x04\x12\"\n\x1a\x66rames_with_input_problems\x18\x04 \x01(\x04\x12\x1c\n\x14missing_joint_frames\x18\x05 \x01(\x04\x12\x18\n\x10\x63heckpoints_sent\x18\x06 \x01(\x04\"\x9b\x01\n\x19\x44\x65scribeSkeletonsResponse\x12\x37\n\tskeletons\x18\x01 \x03(\x0b\x32$.mocap.refine.v1.SkeletonDescription\x12\x14\n\x0cmethod_names\x18\x02 \x03(\t\x12/\n\x0e\x64\x65\x66\x61ult_method\x18\x03 \x01(\x0e\x32\x17.mocap.refine.v1.Method*\xf4\x01\n\x06Method\x12\x16\n\x12METHOD_UNSPECIFIED\x10\x00\x12\x0e\n\nMETHOD_RAW\x10\x01\x12\r\n\tMETHOD_KF\x10\x02\x12\x0e\n\nMETHOD_EKF\x10\x03\x12\x0e\n\nMETHOD_UKF\x10\x04\x12\x0e\n\nMETHOD_TKF\x10\x05\x12\x16\n\x12METHOD_TKF_PLUS_DE\x10\x06\x12\x13\n\x0fMETHOD_TKF_U_DE\x10\x07\x12\x13\n\x0fMETHOD_TKF_G_DE\x10\x08\x12\x12\n\x0eMETHOD_DEFAULT\x10\t\x12\x13\n\x0fMETHOD_ONE_EURO\x10\n\x12\x18\n\x14METHOD_KF_PROJECTION\x10\x0b*\x81\x01\n\x10\x42oneLengthSource\x12\x1c\n\x18\x42ONE_LENGTHS_UNSPECIFIED\x10\x00\x12\x19\n\x15\x42ONE_LENGTHS_FROM_RAW\x10\x01\x12\x1c\n\x18\x42ONE_LENGTHS_FROM_FILTER\x10\x02\x12\x16\n\x12\x42ONE_LENGTHS_GIVEN\x10\x03\x32\xc4\x01\n\x07Refiner\x12M\n\x06Refine\x12\x1e.mocap.refine.v1.RefineRequest\x1a\x1f.mocap.refine.v1.RefineResponse(\x01\x30\x01\x12j\n\x11\x44\x65scribeSkeletons\x12).mocap.refine.v1.DescribeSkeletonsRequest\x1a*.mocap.refine.v1.DescribeSkeletonsResponseb\x06proto3')
+  serialized_pb=_b('\n\x1dmocap/refine/v1/refiner.proto\x12\x0fmocap.refine.v1\"n\n\rRefineRequest\x12,\n\x04open\x18\x01 \x01(\x0b\x32\x1c.mocap.refine.v1.SessionOpenH\x00\x12\'\n\x05\x66rame\x18\x02 \x01(\x0b\x32\x16.mocap.refine.v1.FrameH\x00\x42\x06\n\x04kind\"\xa9\x02\n\x0bSessionOpen\x12\x10\n\x08skeleton\x18\x01 \x01(\t\x12\'\n\x06method\x18\x02 \x01(\x0e\x32\x17.mocap.refine.v1.Method\x12\x17\n\x0fnominal_rate_hz\x18\x03 \x01(\x01\x12\x37\n\x0c\x62one_lengths\x18\x04 \x01(\x0e\x32!.mocap.refine.v1.BoneLengthSource\x12 \n\x18reference_bone_lengths_m\x18\x05 \x03(\x02\x12\x0c\n\x04seed\x18\x06 \x01(\x04\x12\x0e\n\x06lag_ms\x18\x07 \x01(\r\x12\x19\n\x11resume_checkpoint\x18\x08 \x01(\x0c\x12\"\n\x1a\x63heckpoint_interval_frames\x18\t \x01(\r\x12\x0e\n\x06sensor\x18\n \x01(\t\"[\n\x05\x46rame\x12\x10\n\x08sequence\x18\x01 \x01(\x04\x12\x17\n\x0f\x63\x61pture_time_us\x18\x02 \x01(\x03\x12\x13\n\x0bpositions_m\x18\x03 \x03(\x02\x12\x12\n\nconfidence\x18\x04 \x03(\x02\"(\n\x18\x44\x65scribeSkeletonsRequest\x12\x0c\n\x04name\x18\x01 \x01(\t\"\xe2\x01\n\x0eRefineResponse\x12\x30\n\x06opened\x18\x01 \x01(\x0b\x32\x1e.mocap.refine.v1.SessionOpenedH\x00\x12/\n\x06result\x18\x02 \x01(\x0b\x32\x1d.mocap.refine.v1.RefinedFrameH\x00\x12\x31\n\ncheckpoint\x18\x03 \x01(\x0b\x32\x1b.mocap.refine.v1.CheckpointH\x00\x12\x32\n\x07summary\x18\x04 \x01(\x0b\x32\x1f.mocap.refine.v1.SessionSummaryH\x00\x42\x06\n\x04kind\"3\n\x04\x42one\x12\x0c\n\x04name\x18\x01 \x01(\t\x12\x0e\n\x06parent\x18\x02 \x01(\x05\x12\r\n\x05\x63hild\x18\x03 \x01(\x05\"\x84\x01\n\x13SkeletonDescription\x12\x0c\n\x04name\x18\x01 \x01(\t\x12\x13\n\x0bjoint_names\x18\x02 \x03(\t\x12\x0f\n\x07parents\x18\x03 \x03(\x05\x12$\n\x05\x62ones\x18\x04 \x03(\x0b\x32\x15.mocap.refine.v1.Bone\x12\x13\n\x0b\x61ngle_names\x18\x05 \x03(\t\"\xb5\x03\n\rSessionOpened\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x36\n\x08skeleton\x18\x02 \x01(\x0b\x32$.mocap.refine.v1.SkeletonDescription\x12\x15\n\rposition_unit\x18\x03 \x01(\t\x12\x12\n\nangle_unit\x18\x04 \x01(\t\x12\x11\n\ttime_unit\x18\x05 \x01(\t\x12\'\n\x06method\x18\x06 \x01(\x0e\x32\x17.mocap.refine.v1.Method\x12\x13\n\x0bmethod_name\x18\x07 \x01(\t\x12\x37\n\x0c\x62one_lengths\x18\x08 \x01(\x0e\x32!.mocap.refine.v1.BoneLengthSource\x12 \n\x18reference_bone_lengths_m\x18\t \x03(\x02\x12\x0c\n\x04seed\x18\n \x01(\x04\x12\x17\n\x0fnominal_rate_hz\x18\x0b \x01(\x01\x12\x0e\n\x06lag_ms\x18\x0c \x01(\r\x12\"\n\x1a\x63heckpoint_interval_frames\x18\r \x01(\r\x12\x16\n\x0einbox_capacity\x18\x0e \x01(\r\x12\x0e\n\x06sensor\x18\x0f \x01(\t\"\x9e\x01\n\rInputProblems\x12\x18\n\x10nonfinite_joints\x18\x01 \x01(\r\x12\x15\n\rabsurd_joints\x18\x02 \x01(\r\x12\x1e\n\x16zero_confidence_joints\x18\x03 \x01(\r\x12\x1f\n\x17\x63onfidence_out_of_range\x18\x04 \x01(\r\x12\x1b\n\x13time_not_increasing\x18\x05 \x01(\x08\"\xab\x01\n\rRefinerReport\x12\x16\n\x0emissing_joints\x18\x01 \x01(\r\x12\x17\n\x0f\x63oasting_joints\x18\x02 \x01(\r\x12\x15\n\rcensored_axes\x18\x03 \x01(\r\x12\x1d\n\x15optimiser_generations\x18\x04 \x01(\r\x12\x1d\n\x15optimiser_evaluations\x18\x05 \x01(\r\x12\x14\n\x0c\x62one_error_m\x18\x06 \x01(\x01\"1\n\x06Timing\x12\x10\n\x08queue_us\x18\x01 \x01(\x03\x12\x15\n\rprocessing_us\x18\x02 \x01(\x03\"\xb4\x02\n\x0cRefinedFrame\x12\x10\n\x08sequence\x18\x01 \x01(\x04\x12\x17\n\x0f\x63\x61pture_time_us\x18\x02 \x01(\x03\x12\x13\n\x0bpositions_m\x18\x03 \x03(\x02\x12\x18\n\x10position_sigma_m\x18\x04 \x03(\x02\x12\x16\n\x0e\x62one_lengths_m\x18\x05 \x03(\x02\x12\x12\n\nangles_deg\x18\x06 \x03(\x02\x12\'\n\x06timing\x18\x07 \x01(\x0b\x32\x17.mocap.refine.v1.Timing\x12.\n\x06report\x18\x08 \x01(\x0b\x32\x1e.mocap.refine.v1.RefinerReport\x12-\n\x05input\x18\t \x01(\x0b\x32\x1e.mocap.refine.v1.InputProblems\x12\x16\n\x0ejoint_observed\x18\n \x03(\x08\"2\n\nCheckpoint\x12\x15\n\rlast_sequence\x18\x01 \x01(\x04\x12\r\n\x05state\x18\x02 \x01(\x0c\"\xb9\x01\n\x0eSessionSummary\x12\x17\n\x0f\x66rames_received\x18\x01 \x01(\x04\x12\x16\n\x0e\x66rames_refined\x18\x02 \x01(\x04\x12\x1a\n\x12\x64uplicates_ignored\x18\x03 \x01(\x04\x12\"\n\x1a\x66rames_with_input_problems\x18\x04 \x01(\x04\x12\x1c\n\x14missing_joint_frames\x18\x05 \x01(\x04\x12\x18\n\x10\x63heckpoints_sent\x18\x06 \x01(\x04\"\x9b\x01\n\x19\x44\x65scribeSkeletonsResponse\x12\x37\n\tskeletons\x18\x01 \x03(\x0b\x32$.mocap.refine.v1.SkeletonDescription\x12\x14\n\x0cmethod_names\x18\x02 \x03(\t\x12/\n\x0e\x64\x65\x66\x61ult_method\x18\x03 \x01(\x0e\x32\x17.mocap.refine.v1.Method*\xf4\x01\n\x06Method\x12\x16\n\x12METHOD_UNSPECIFIED\x10\x00\x12\x0e\n\nMETHOD_RAW\x10\x01\x12\r\n\tMETHOD_KF\x10\x02\x12\x0e\n\nMETHOD_EKF\x10\x03\x12\x0e\n\nMETHOD_UKF\x10\x04\x12\x0e\n\nMETHOD_TKF\x10\x05\x12\x16\n\x12METHOD_TKF_PLUS_DE\x10\x06\x12\x13\n\x0fMETHOD_TKF_U_DE\x10\x07\x12\x13\n\x0fMETHOD_TKF_G_DE\x10\x08\x12\x12\n\x0eMETHOD_DEFAULT\x10\t\x12\x13\n\x0fMETHOD_ONE_EURO\x10\n\x12\x18\n\x14METHOD_KF_PROJECTION\x10\x0b*\x81\x01\n\x10\x42oneLengthSource\x12\x1c\n\x18\x42ONE_LENGTHS_UNSPECIFIED\x10\x00\x12\x19\n\x15\x42ONE_LENGTHS_FROM_RAW\x10\x01\x12\x1c\n\x18\x42ONE_LENGTHS_FROM_FILTER\x10\x02\x12\x16\n\x12\x42ONE_LENGTHS_GIVEN\x10\x03\x32\xc4\x01\n\x07Refiner\x12M\n\x06Refine\x12\x1e.mocap.refine.v1.RefineRequest\x1a\x1f.mocap.refine.v1.RefineResponse(\x01\x30\x01\x12j\n\x11\x44\x65scribeSkeletons\x12).mocap.refine.v1.DescribeSkeletonsRequest\x1a*.mocap.refine.v1.DescribeSkeletonsResponseb\x06proto3')
 )
 
 _METHOD = _descriptor.EnumDescriptor(
@@ -80,8 +80,8 @@ _METHOD = _descriptor.EnumDescriptor(
   ],
   containing_type=None,
   options=None,
-  serialized_start=2494,
-  serialized_end=2738,
+  serialized_start=2550,
+  serialized_end=2794,
 )
 _sym_db.RegisterEnumDescriptor(_METHOD)
 
@@ -111,8 +111,8 @@ _BONELENGTHSOURCE = _descriptor.EnumDescriptor(
   ],
   containing_type=None,
   options=None,
-  serialized_start=2741,
-  serialized_end=2870,
+  serialized_start=2797,
+  serialized_end=2926,
 )
 _sym_db.RegisterEnumDescriptor(_BONELENGTHSOURCE)
 
@@ -247,6 +247,13 @@ _SESSIONOPEN = _descriptor.Descriptor(
       message_type=None, enum_type=None, containing_type=None,
       is_extension=False, extension_scope=None,
       options=None, file=DESCRIPTOR),
+    _descriptor.FieldDescriptor(
+      name='sensor', full_name='mocap.refine.v1.SessionOpen.sensor', index=9,
+      number=10, type=9, cpp_type=9, label=1,
+      has_default_value=False, default_value=_b("").decode('utf-8'),
+      message_type=None, enum_type=None, containing_type=None,
+      is_extension=False, extension_scope=None,
+      options=None, file=DESCRIPTOR),
   ],
   extensions=[
   ],
@@ -260,7 +267,7 @@ _SESSIONOPEN = _descriptor.Descriptor(
   oneofs=[
   ],
   serialized_start=163,
-  serialized_end=444,
+  serialized_end=460,
 )
 
 
@@ -311,8 +318,8 @@ _FRAME = _descriptor.Descriptor(
   extension_ranges=[],
   oneofs=[
   ],
-  serialized_start=446,
-  serialized_end=537,
+  serialized_start=462,
+  serialized_end=553,
 )
 
 
@@ -342,8 +349,8 @@ _DESCRIBESKELETONSREQUEST = _descriptor.Descriptor(
   extension_ranges=[],
   oneofs=[
   ],
-  serialized_start=539,
-  serialized_end=579,
+  serialized_start=555,
+  serialized_end=595,
 )
 
 
@@ -397,8 +404,8 @@ _REFINERESPONSE = _descriptor.Descriptor(
       name='kind', full_name='mocap.refine.v1.RefineResponse.kind',
       index=0, containing_type=None, fields=[]),
   ],
-  serialized_start=582,
-  serialized_end=808,
+  serialized_start=598,
+  serialized_end=824,
 )
 
 
@@ -442,8 +449,8 @@ _BONE = _descriptor.Descriptor(
   extension_ranges=[],
   oneofs=[
   ],
-  serialized_start=810,
-  serialized_end=861,
+  serialized_start=826,
+  serialized_end=877,
 )
 
 
@@ -501,8 +508,8 @@ _SKELETONDESCRIPTION = _descriptor.Descriptor(
   extension_ranges=[],
   oneofs=[
   ],
-  serialized_start=864,
-  serialized_end=996,
+  serialized_start=880,
+  serialized_end=1012,
 )
 
 
@@ -611,6 +618,13 @@ _SESSIONOPENED = _descriptor.Descriptor(
       message_type=None, enum_type=None, containing_type=None,
       is_extension=False, extension_scope=None,
       options=None, file=DESCRIPTOR),
+    _descriptor.FieldDescriptor(
+      name='sensor', full_name='mocap.refine.v1.SessionOpened.sensor', index=14,
+      number=15, type=9, cpp_type=9, label=1,
+      has_default_value=False, default_value=_b("").decode('utf-8'),
+      message_type=None, enum_type=None, containing_type=None,
+      is_extension=False, extension_scope=None,
+      options=None, file=DESCRIPTOR),
   ],
   extensions=[
   ],
@@ -623,8 +637,8 @@ _SESSIONOPENED = _descriptor.Descriptor(
   extension_ranges=[],
   oneofs=[
   ],
-  serialized_start=999,
-  serialized_end=1420,
+  serialized_start=1015,
+  serialized_end=1452,
 )
 
 
@@ -682,8 +696,8 @@ _INPUTPROBLEMS = _descriptor.Descriptor(
   extension_ranges=[],
   oneofs=[
   ],
-  serialized_start=1423,
-  serialized_end=1581,
+  serialized_start=1455,
+  serialized_end=1613,
 )
 
 
@@ -748,8 +762,8 @@ _REFINERREPORT = _descriptor.Descriptor(
   extension_ranges=[],
   oneofs=[
   ],
-  serialized_start=1584,
-  serialized_end=1755,
+  serialized_start=1616,
+  serialized_end=1787,
 )
 
 
@@ -786,8 +800,8 @@ _TIMING = _descriptor.Descriptor(
   extension_ranges=[],
   oneofs=[
   ],
-  serialized_start=1757,
-  serialized_end=1806,
+  serialized_start=1789,
+  serialized_end=1838,
 )
 
 
@@ -861,6 +875,13 @@ _REFINEDFRAME = _descriptor.Descriptor(
       message_type=None, enum_type=None, containing_type=None,
       is_extension=False, extension_scope=None,
       options=None, file=DESCRIPTOR),
+    _descriptor.FieldDescriptor(
+      name='joint_observed', full_name='mocap.refine.v1.RefinedFrame.joint_observed', index=9,
+      number=10, type=8, cpp_type=7, label=3,
+      has_default_value=False, default_value=[],
+      message_type=None, enum_type=None, containing_type=None,
+      is_extension=False, extension_scope=None,
+      options=None, file=DESCRIPTOR),
   ],
   extensions=[
   ],
@@ -873,8 +894,8 @@ _REFINEDFRAME = _descriptor.Descriptor(
   extension_ranges=[],
   oneofs=[
   ],
-  serialized_start=1809,
-  serialized_end=2093,
+  serialized_start=1841,
+  serialized_end=2149,
 )
 
 
@@ -911,8 +932,8 @@ _CHECKPOINT = _descriptor.Descriptor(
   extension_ranges=[],
   oneofs=[
   ],
-  serialized_start=2095,
-  serialized_end=2145,
+  serialized_start=2151,
+  serialized_end=2201,
 )
 
 
@@ -977,8 +998,8 @@ _SESSIONSUMMARY = _descriptor.Descriptor(
   extension_ranges=[],
   oneofs=[
   ],
-  serialized_start=2148,
-  serialized_end=2333,
+  serialized_start=2204,
+  serialized_end=2389,
 )
 
 
@@ -1022,8 +1043,8 @@ _DESCRIBESKELETONSRESPONSE = _descriptor.Descriptor(
   extension_ranges=[],
   oneofs=[
   ],
-  serialized_start=2336,
-  serialized_end=2491,
+  serialized_start=2392,
+  serialized_end=2547,
 )
 
 _REFINEREQUEST.fields_by_name['open'].message_type = _SESSIONOPEN
@@ -1193,8 +1214,8 @@ _REFINER = _descriptor.ServiceDescriptor(
   file=DESCRIPTOR,
   index=0,
   options=None,
-  serialized_start=2873,
-  serialized_end=3069,
+  serialized_start=2929,
+  serialized_end=3125,
   methods=[
   _descriptor.MethodDescriptor(
     name='Refine',
