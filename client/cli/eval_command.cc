@@ -156,6 +156,11 @@ std::string ResultsJson(const FlagSet& flags, const EvalSetup& setup,
     json.Key("raw_flexion_angle_rmse_debiased_deg").Number(r.raw_flexion_mean_rmse_debiased_deg);
     json.Key("raw_bone_sd_cm").Number(100 * r.raw_bone_sd_m);
     json.Key("bone_median_change_max_percent").Number(r.bone_median_change_max_percent);
+    json.Key("bone_median_change_percent");
+    json.BeginObject();
+    for (size_t m = 0; m < r.bone_names.size(); ++m)
+      json.Key(r.bone_names[m]).Number(r.bone_median_change_percent[m]);
+    json.EndObject();
     json.Key("us_per_frame").Number(r.us_per_frame);
     json.EndObject();
   }

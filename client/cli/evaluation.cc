@@ -505,10 +505,18 @@ absl::StatusOr<MethodResult> EvaluateMethod(const std::vector<EvalCase>& cases,
     joint_debiased.AddRms(masked.joint_rmse_debiased_m, frames);
     raw_joint_debiased.AddRms(raw_masked.joint_rmse_debiased_m, frames);
     raw_bone_sd.AddMean(raw->bone_sd_m, frames);
+    if (result.bone_names.empty()) {
+      for (const skeleton::Bone& b : c.noisy.skeleton.bones()) result.bone_names.push_back(b.name);
+      result.bone_median_change_percent = Eigen::VectorXd::Zero(c.noisy.skeleton.bone_count());
+    }
     for (int m = 0; m < masked.bone_median_m.size(); ++m) {
       const double change =
-          std::abs(masked.bone_median_m[m] / raw_masked.bone_median_m[m] - 1.0) * 100.0;
-      if (std::isfinite(change)) median_change = std::max(median_change, change);
+          (masked.bone_median_m[m] / raw_masked.bone_median_m[m] - 1.0) * 100.0;
+      if (!std::isfinite(change) || m >= result.bone_median_change_percent.size()) continue;
+      median_change = std::max(median_change, std::abs(change));
+      if (std::abs(change) > std::abs(result.bone_median_change_percent[m])) {
+        result.bone_median_change_percent[m] = change;
+      }
     }
     if (angle_debiased_pools.empty()) {
       angle_debiased_pools.resize(masked.angle_rmse_deg.size());

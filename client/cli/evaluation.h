@@ -85,6 +85,8 @@ struct MethodResult {
   double raw_bone_sd_m = 0.0;
   // The largest change of a bone's median length from the raw input's, %.
   double bone_median_change_max_percent = 0.0;
+  std::vector<std::string> bone_names;
+  Eigen::VectorXd bone_median_change_percent;  // per bone, the largest over the cases
   // Each joint's (angle's) constant offset from the truth removed: what is
   // left when two systems define joint centres differently.
   double joint_rmse_debiased_m = 0.0;

@@ -374,8 +374,8 @@ std::pair<double, double> BoneLengthEstimator::SupportedRange(int bone, double p
   const double floor = options_.range_guard_floor * options_.range_guard_floor * mean;
   // The mean's own sampling error, 2 SD, widens the range while samples are few.
   const double sampling = 2.0 * std::sqrt(variance / n);
-  const double lower_m2 =
-      std::max(mean - 3.0 * kGuardNoiseMargin * pooled_v - sampling, floor);  // (E6)
+  const double spread = std::max(3.0 * kGuardNoiseMargin * pooled_v, std::sqrt(variance));
+  const double lower_m2 = std::max(mean - spread - sampling, floor);  // (E6)
   const double upper_m2 = mean + 2.0 * std::sqrt(variance) + sampling;
   return {std::sqrt(std::max(lower_m2, 0.0)), std::sqrt(std::max(upper_m2, 0.0))};
 }

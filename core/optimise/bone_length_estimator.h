@@ -63,9 +63,11 @@
 // root is then nearly double), but the noise is the sensor's, the same for
 // every joint: v̄ = the median of v̂ over the bones with N samples. Then
 //
-//   (E6) max(m_u − 3 · 1.5 v̄ − e, floor² · m_u) ≤ L̄_m² ≤ m_u + 2 sqrt(V_u) + e,
+//   (E6) max(m_u − max(3 · 1.5 v̄, sqrt(V_u)) − e, floor² · m_u) ≤ L̄_m² ≤ m_u + 2 sqrt(V_u) + e,
 //        e = 2 sqrt(V_u / n) (the sampling error of m_u over n samples)
 //
+// (a bone whose length really varies, as a depth sensor's foot does with the
+// pose, has a wide V_u and so a wide range: its mean square is no floor for it)
 // (floor = range_guard_floor): debiasing by a σ far above the sensor's (7 cm
 // assumed, 1 cm real) can no longer shrink a bone to nothing, and a prior can
 // not stretch one past its data. The window is a fixed-capacity buffer (N × M) sized in Create; Add

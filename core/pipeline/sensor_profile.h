@@ -11,6 +11,7 @@
 //                            (one for the plain filters, one for the methods
 //                            with the fed-back projection)
 //   bone debias fraction     of the filter covariance's trace (refiner.h)
+//   bone prior weight        of the whole-skeleton prior (default only)
 //
 // "awgn" changes nothing. The kinect_v2 values were learned from paired data
 // with `mocap-refine tune --truth` on the UI-PRMD episode-2 trials
@@ -40,6 +41,10 @@ struct SensorProfile {
   double process_noise = 71.0;             // kf, ekf, ukf, tkf and the DE rows' TKF
   double projection_process_noise = 119.0;  // default, kf+projection, offline
   double bone_debias_fraction = 0.7;
+  // The whole-skeleton prior's weight λ (bone_length_estimator.h, E4) for
+  // `default`: at a depth sensor's centimetre of jitter a bone's own samples
+  // say more than a population table.
+  double bone_prior_weight = 1000.0;
   std::string source;  // where the values come from (one line)
 };
 
