@@ -10,6 +10,14 @@
 
 namespace mocap::server {
 
+std::string LogValue::Bounded(absl::string_view text) {
+  if (text.size() <= kMaxLogStringBytes) return std::string(text);
+  size_t cut = kMaxLogStringBytes;
+  // 10xxxxxx is a continuation byte: back up to the start of its sequence.
+  while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0u) == 0x80u) --cut;
+  return absl::StrCat(text.substr(0, cut), "... (", text.size(), " bytes)");
+}
+
 void LogValue::AppendJson(std::string& out) const {
   if (const auto* text = std::get_if<std::string>(&value_)) {
     io::AppendJsonString(*text, out);

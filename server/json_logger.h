@@ -8,13 +8,16 @@
 // when empty), then the event's fields in the order given. Strings are
 // escaped per RFC 8259; a non-finite number is written as null. Each line is
 // written with one call under a mutex, so lines never interleave. Secrets
-// (tokens, keys) are never passed in.
+// (tokens, keys) are never passed in. A string value longer than
+// kMaxLogStringBytes is cut there (at a UTF-8 boundary) and ends in
+// "... (N bytes)": values may quote what a client sent.
 //
 //   JsonLogger log(stderr);
 //   log.Info("server_started", "", {{"listen", "127.0.0.1:50051"}, {"workers", 2}});
 #ifndef MOCAP_SERVER_JSON_LOGGER_H_
 #define MOCAP_SERVER_JSON_LOGGER_H_
 
+#include <cstddef>
 #include <cstdint>
 #include <cstdio>
 #include <functional>
@@ -28,12 +31,14 @@
 
 namespace mocap::server {
 
+inline constexpr size_t kMaxLogStringBytes = 1024;
+
 // One field value of a log line.
 class LogValue final {
  public:
-  LogValue(absl::string_view text) : value_(std::string(text)) {}    // NOLINT: implicit by design
-  LogValue(const char* text) : value_(std::string(text)) {}          // NOLINT
-  LogValue(const std::string& text) : value_(text) {}                // NOLINT
+  LogValue(absl::string_view text) : value_(Bounded(text)) {}        // NOLINT: implicit by design
+  LogValue(const char* text) : value_(Bounded(text)) {}              // NOLINT
+  LogValue(const std::string& text) : value_(Bounded(text)) {}       // NOLINT
   LogValue(int value) : value_(static_cast<int64_t>(value)) {}       // NOLINT
   LogValue(int64_t value) : value_(value) {}                         // NOLINT
   LogValue(uint64_t value) : value_(static_cast<int64_t>(value)) {}  // NOLINT
@@ -45,6 +50,9 @@ class LogValue final {
   void AppendJson(std::string& out) const;
 
  private:
+  // text, cut to kMaxLogStringBytes as the header says.
+  static std::string Bounded(absl::string_view text);
+
   std::variant<std::string, int64_t, double, bool> value_;
 };
 

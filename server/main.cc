@@ -25,6 +25,22 @@ ABSL_FLAG(int, max_sessions, 256, "open sessions; beyond it new streams get RESO
 ABSL_FLAG(int, inbox_frames, 64, "frames buffered per session before the server stops reading");
 ABSL_FLAG(int, outbox_messages, 64, "responses buffered per session before its worker pauses");
 ABSL_FLAG(int, max_message_bytes, 1 << 20, "largest request or response message, bytes");
+ABSL_FLAG(int, inbox_bytes, 256 << 10, "bytes of frames buffered per session before reading stops");
+ABSL_FLAG(int, outbox_bytes, 1 << 20,
+          "bytes of responses buffered per session before its worker pauses");
+ABSL_FLAG(int, max_checkpoint_bytes_per_frame, 16 << 10,
+          "checkpoint bytes per refined frame a session may cost; a smaller checkpoint interval "
+          "is refused at open");
+ABSL_FLAG(double, open_timeout_s, 10.0,
+          "a stream that sends no SessionOpen within this ends DEADLINE_EXCEEDED; 0 = never");
+ABSL_FLAG(double, idle_timeout_s, 300.0,
+          "a stream on which nothing is read or written for this ends DEADLINE_EXCEEDED; 0 = never");
+ABSL_FLAG(double, keepalive_time_s, 60.0, "HTTP/2 ping on a connection quiet for this long");
+ABSL_FLAG(double, keepalive_timeout_s, 20.0, "a ping unanswered this long closes the connection");
+ABSL_FLAG(int, max_streams_per_connection, 32,
+          "concurrent streams per TCP connection (HTTP/2 MAX_CONCURRENT_STREAMS)");
+ABSL_FLAG(int, http2_stream_window_bytes, 64 << 10,
+          "per-stream HTTP/2 receive window, bytes (fixed: no BDP probing)");
 ABSL_FLAG(std::string, default_method, "default", "method for METHOD_UNSPECIFIED (a CLI name)");
 ABSL_FLAG(uint32_t, checkpoint_interval_frames, 300,
           "frames between checkpoints when the client does not choose; 0 = only on drain");
@@ -68,6 +84,15 @@ int main(int argc, char** argv) {
   options.inbox_capacity = absl::GetFlag(FLAGS_inbox_frames);
   options.outbox_capacity = absl::GetFlag(FLAGS_outbox_messages);
   options.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
+  options.inbox_bytes = absl::GetFlag(FLAGS_inbox_bytes);
+  options.outbox_bytes = absl::GetFlag(FLAGS_outbox_bytes);
+  options.max_checkpoint_bytes_per_frame = absl::GetFlag(FLAGS_max_checkpoint_bytes_per_frame);
+  options.open_timeout_s = absl::GetFlag(FLAGS_open_timeout_s);
+  options.idle_timeout_s = absl::GetFlag(FLAGS_idle_timeout_s);
+  options.keepalive_time_s = absl::GetFlag(FLAGS_keepalive_time_s);
+  options.keepalive_timeout_s = absl::GetFlag(FLAGS_keepalive_timeout_s);
+  options.max_streams_per_connection = absl::GetFlag(FLAGS_max_streams_per_connection);
+  options.http2_stream_window_bytes = absl::GetFlag(FLAGS_http2_stream_window_bytes);
   options.default_method = absl::GetFlag(FLAGS_default_method);
   options.checkpoint_interval_frames = absl::GetFlag(FLAGS_checkpoint_interval_frames);
   options.max_abs_coordinate_m = absl::GetFlag(FLAGS_max_abs_coordinate_m);

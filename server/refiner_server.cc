@@ -43,11 +43,33 @@ absl::Status ServerOptions::Validate() const {
   for (const auto& [value, name] : {std::pair<int, absl::string_view>{max_sessions, "max_sessions"},
                                     {inbox_capacity, "inbox_capacity"},
                                     {outbox_capacity, "outbox_capacity"},
-                                    {max_message_bytes, "max_message_bytes"}}) {
+                                    {max_message_bytes, "max_message_bytes"},
+                                    {inbox_bytes, "inbox_bytes"},
+                                    {outbox_bytes, "outbox_bytes"},
+                                    {max_checkpoint_bytes_per_frame,
+                                     "max_checkpoint_bytes_per_frame"},
+                                    {max_streams_per_connection, "max_streams_per_connection"},
+                                    {http2_stream_window_bytes, "http2_stream_window_bytes"}}) {
     if (absl::Status status = positive(value, name); !status.ok()) return status;
   }
   if (!std::isfinite(max_abs_coordinate_m) || max_abs_coordinate_m <= 0.0) {
     return absl::InvalidArgumentError("max_abs_coordinate_m: must be a positive distance");
+  }
+  for (const auto& [value, name] :
+       {std::pair<double, absl::string_view>{open_timeout_s, "open_timeout_s"},
+        {idle_timeout_s, "idle_timeout_s"}}) {
+    if (!std::isfinite(value) || value < 0.0 || value > 86400.0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(name, ": must be in [0, 86400] seconds (0 = never), got ", value));
+    }
+  }
+  for (const auto& [value, name] :
+       {std::pair<double, absl::string_view>{keepalive_time_s, "keepalive_time_s"},
+        {keepalive_timeout_s, "keepalive_timeout_s"}}) {
+    if (!std::isfinite(value) || value < 1.0 || value > 86400.0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(name, ": must be in [1, 86400] seconds, got ", value));
+    }
   }
   if (!std::isfinite(drain_timeout_s) || drain_timeout_s < 0.0) {
     return absl::InvalidArgumentError("drain_timeout_s: must be >= 0 seconds");
@@ -83,6 +105,15 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
   service_options.max_sessions = options.max_sessions;
   service_options.inbox_capacity = options.inbox_capacity;
   service_options.outbox_capacity = options.outbox_capacity;
+  service_options.inbox_bytes = options.inbox_bytes;
+  service_options.outbox_bytes = options.outbox_bytes;
+  service_options.max_message_bytes = options.max_message_bytes;
+  service_options.max_checkpoint_bytes_per_frame = options.max_checkpoint_bytes_per_frame;
+  auto timeout = [](double seconds) {
+    return seconds > 0.0 ? absl::Seconds(seconds) : absl::InfiniteDuration();
+  };
+  service_options.open_timeout = timeout(options.open_timeout_s);
+  service_options.idle_timeout = timeout(options.idle_timeout_s);
   service_options.run_cheap_inline = options.inline_cheap_sessions;
   service_options.defaults.method = *pipeline::ParseMethodName(options.default_method);
   service_options.defaults.checkpoint_interval_frames = options.checkpoint_interval_frames;
@@ -142,6 +173,22 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
   builder.RegisterService(server->service_.get());
   builder.SetMaxReceiveMessageSize(options.max_message_bytes);
   builder.SetMaxSendMessageSize(options.max_message_bytes);
+  // Silent peers: pings find half-open connections (gRPC's default waits
+  // 2 h), on idle connections too; clients may ping every 10 s.
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS,
+                             static_cast<int>(options.keepalive_time_s * 1000.0));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS,
+                             static_cast<int>(options.keepalive_timeout_s * 1000.0));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
+  // One connection cannot hold every session slot; beyond the cap gRPC
+  // queues the client's new streams on its side.
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, options.max_streams_per_connection);
+  // A fixed per-stream receive window instead of one grown by BDP probing
+  // (several MB per stalled stream on loopback).
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES,
+                             options.http2_stream_window_bytes);
   server->server_ = builder.BuildAndStart();
   if (server->server_ == nullptr || server->port_ == 0 ||
       (!options.health_listen_address.empty() && server->health_port_ == 0)) {
@@ -161,6 +208,10 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
                 {"workers", server->pool_.thread_count()},
                 {"inline_cheap_sessions", options.inline_cheap_sessions},
                 {"max_sessions", options.max_sessions},
+                {"max_message_bytes", options.max_message_bytes},
+                {"open_timeout_s", options.open_timeout_s},
+                {"idle_timeout_s", options.idle_timeout_s},
+                {"max_streams_per_connection", options.max_streams_per_connection},
                 {"tls", tls},
                 {"mutual_tls", !options.tls_client_ca_file.empty()},
                 {"tokens", !options.auth_tokens_file.empty()},

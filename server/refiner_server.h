@@ -49,6 +49,21 @@ struct ServerOptions {
   int inbox_capacity = 64;                    // frames buffered per session before reading stops
   int outbox_capacity = 64;                   // responses buffered per session
   int max_message_bytes = 1 << 20;            // largest request or response message, bytes
+  int inbox_bytes = 256 << 10;                // bytes of frames buffered per session
+  int outbox_bytes = 1 << 20;                 // bytes of responses buffered per session
+  // Checkpoint bytes per refined frame a session may cost: a checkpoint
+  // interval below (largest checkpoint / this) is refused at open.
+  int max_checkpoint_bytes_per_frame = 16 << 10;
+  // A stream that sends no SessionOpen within this ends DEADLINE_EXCEEDED; 0 = never.
+  double open_timeout_s = 10.0;
+  // A stream on which nothing is read or written for this ends; 0 = never.
+  double idle_timeout_s = 300.0;
+  double keepalive_time_s = 60.0;     // server HTTP/2 pings on a quiet connection after this
+  double keepalive_timeout_s = 20.0;  // no ping answer within this: the connection is closed
+  int max_streams_per_connection = 32;  // HTTP/2 SETTINGS_MAX_CONCURRENT_STREAMS
+  // Per-stream HTTP/2 receive window (BDP probing off), bytes: what a stream
+  // can have in flight towards the server beyond its inbox.
+  int http2_stream_window_bytes = 64 << 10;
   std::string default_method = "default";     // METHOD_UNSPECIFIED means this (a CLI name)
   uint32_t checkpoint_interval_frames = 300;  // periodic Checkpoint; 0 = only on drain
   double max_abs_coordinate_m = 100.0;        // beyond it a joint is absurd (missing), metres

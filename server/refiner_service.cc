@@ -12,6 +12,9 @@
 namespace mocap::server {
 namespace {
 
+// How often open and idle timeouts are checked (they are seconds and up).
+constexpr absl::Duration kReapInterval = absl::Milliseconds(250);
+
 std::string RandomIdPrefix() {
   std::random_device device;
   return absl::StrFormat("%08x", static_cast<uint32_t>(device()));
@@ -31,9 +34,10 @@ class RefinerService::RejectReactor final
 class RefinerService::SessionReactor final
     : public grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse> {
  public:
-  SessionReactor(RefinerService* service, SessionStream::Options options,
-                 Session::Options session_options, std::string peer)
-      : service_(service), session_id_(options.session_id), transport_(this) {
+  SessionReactor(RefinerService* service, grpc::CallbackServerContext* context,
+                 SessionStream::Options options, Session::Options session_options,
+                 std::string peer)
+      : service_(service), context_(context), session_id_(options.session_id), transport_(this) {
     SessionStreamHooks hooks;
     ServerMetrics* metrics = service->metrics_;
     JsonLogger* logger = service->logger_;
@@ -53,26 +57,10 @@ class RefinerService::SessionReactor final
       metrics->ResultWritten(end_to_end);
     };
     hooks.on_inbox_change = [metrics](int delta) { metrics->InboxChanged(delta); };
-    hooks.on_finish = [metrics, logger, id](const absl::Status& status,
-                                            const v1::SessionSummary& summary) {
-      metrics->SessionFinished(status);
-      const std::string code = absl::StatusCodeToString(status.code());
-      const std::string message(status.message());
-      if (status.ok() || absl::IsUnavailable(status) || absl::IsCancelled(status)) {
-        logger->Info("session_finished", id,
-                     {{"status", code},
-                      {"message", message},
-                      {"frames_received", summary.frames_received()},
-                      {"frames_refined", summary.frames_refined()},
-                      {"duplicates_ignored", summary.duplicates_ignored()},
-                      {"missing_joint_frames", summary.missing_joint_frames()}});
-      } else {
-        logger->Warning("session_failed", id,
-                        {{"status", code},
-                         {"message", message},
-                         {"frames_received", summary.frames_received()},
-                         {"frames_refined", summary.frames_refined()}});
-      }
+    hooks.on_finish = [this](const absl::Status& status, const v1::SessionSummary& summary) {
+      absl::MutexLock lock(&end_mutex_);
+      end_status_ = status;
+      end_summary_ = summary;
     };
     stream_ = std::make_shared<SessionStream>(std::move(options),
                                               std::make_unique<Session>(std::move(session_options)),
@@ -85,6 +73,7 @@ class RefinerService::SessionReactor final
   void OnWriteDone(bool ok) override { stream_->OnWriteDone(ok); }
   void OnCancel() override { stream_->OnCancel(); }
   void OnDone() override {
+    ReportEnd();
     service_->Unregister(session_id_);
     delete this;
   }
@@ -98,15 +87,58 @@ class RefinerService::SessionReactor final
     void Finish(const absl::Status& status) override {
       reactor_->Finish(wire::ToGrpcStatus(status));
     }
+    void Cancel() override { reactor_->context_->TryCancel(); }
 
    private:
     SessionReactor* const reactor_;
   };
 
+  // Logs and counts how the session really ended, once gRPC is done with
+  // the call: a stream the server finished with OK whose client cancelled or
+  // whose connection broke before the status got through (IsCancelled, valid
+  // in OnDone for the callback API) ended CANCELLED, not OK.
+  void ReportEnd() {
+    absl::Status status;
+    v1::SessionSummary summary;
+    {
+      absl::MutexLock lock(&end_mutex_);
+      status = end_status_.value_or(absl::CancelledError("the stream ended before it finished"));
+      summary = end_summary_;
+    }
+    if (status.ok() && context_->IsCancelled()) {
+      status = absl::CancelledError(
+          "the client cancelled or the connection broke before the stream's status was delivered");
+    }
+    ServerMetrics* metrics = service_->metrics_;
+    JsonLogger* logger = service_->logger_;
+    metrics->SessionFinished(status);
+    const std::string code = absl::StatusCodeToString(status.code());
+    const std::string message(status.message());
+    if (status.ok() || absl::IsUnavailable(status) || absl::IsCancelled(status)) {
+      logger->Info("session_finished", session_id_,
+                   {{"status", code},
+                    {"message", message},
+                    {"frames_received", summary.frames_received()},
+                    {"frames_refined", summary.frames_refined()},
+                    {"duplicates_ignored", summary.duplicates_ignored()},
+                    {"missing_joint_frames", summary.missing_joint_frames()}});
+    } else {
+      logger->Warning("session_failed", session_id_,
+                      {{"status", code},
+                       {"message", message},
+                       {"frames_received", summary.frames_received()},
+                       {"frames_refined", summary.frames_refined()}});
+    }
+  }
+
   RefinerService* const service_;
+  grpc::CallbackServerContext* const context_;  // gRPC's, valid until OnDone
   const std::string session_id_;
   Transport transport_;
   std::shared_ptr<SessionStream> stream_;
+  absl::Mutex end_mutex_;
+  std::optional<absl::Status> end_status_ ABSL_GUARDED_BY(end_mutex_);  // what Finish was given
+  v1::SessionSummary end_summary_ ABSL_GUARDED_BY(end_mutex_);
 };
 
 RefinerService::RefinerService(ServiceOptions options, WorkerPool* pool, ServerMetrics* metrics,
@@ -115,9 +147,43 @@ RefinerService::RefinerService(ServiceOptions options, WorkerPool* pool, ServerM
       pool_(pool),
       metrics_(metrics),
       logger_(logger),
-      id_prefix_(RandomIdPrefix()) {}
+      id_prefix_(RandomIdPrefix()) {
+  if (options_.open_timeout != absl::InfiniteDuration() ||
+      options_.idle_timeout != absl::InfiniteDuration()) {
+    reaper_ = std::thread([this] { ReapLoop(); });
+  }
+}
 
-RefinerService::~RefinerService() = default;
+RefinerService::~RefinerService() {
+  {
+    absl::MutexLock lock(&reaper_mutex_);
+    stop_reaper_ = true;
+  }
+  if (reaper_.joinable()) reaper_.join();
+}
+
+void RefinerService::ReapLoop() {
+  for (;;) {
+    {
+      absl::MutexLock lock(&reaper_mutex_);
+      auto stopping = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(reaper_mutex_) {
+        return stop_reaper_;
+      };
+      if (reaper_mutex_.AwaitWithTimeout(absl::Condition(&stopping), kReapInterval)) return;
+    }
+    std::vector<std::shared_ptr<SessionStream>> streams;
+    {
+      absl::MutexLock lock(&mutex_);
+      for (const auto& [id, weak] : sessions_) {
+        if (std::shared_ptr<SessionStream> stream = weak.lock()) streams.push_back(std::move(stream));
+      }
+    }
+    const absl::Time now = absl::Now();
+    for (const std::shared_ptr<SessionStream>& stream : streams) {
+      stream->CheckTimeouts(now);
+    }
+  }
+}
 
 absl::Status RefinerService::Authorize(grpc::CallbackServerContext* context,
                                        Rejection* reason) const {
@@ -173,12 +239,20 @@ grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* RefinerService::
   session_options.defaults = options_.defaults;
   session_options.limits = options_.limits;
   session_options.inbox_capacity = static_cast<uint32_t>(options_.inbox_capacity);
+  session_options.max_checkpoint_bytes = options_.max_message_bytes;
+  session_options.max_checkpoint_bytes_per_frame = options_.max_checkpoint_bytes_per_frame;
   SessionStream::Options options;
   options.session_id = session_id;
   options.inbox_capacity = options_.inbox_capacity;
   options.outbox_capacity = options_.outbox_capacity;
   options.run_cheap_inline = options_.run_cheap_inline;
-  return new SessionReactor(this, std::move(options), std::move(session_options), context->peer());
+  options.inbox_bytes = options_.inbox_bytes;
+  options.outbox_bytes = options_.outbox_bytes;
+  options.max_message_bytes = options_.max_message_bytes;
+  options.open_timeout = options_.open_timeout;
+  options.idle_timeout = options_.idle_timeout;
+  return new SessionReactor(this, context, std::move(options), std::move(session_options),
+                            context->peer());
 }
 
 grpc::ServerUnaryReactor* RefinerService::DescribeSkeletons(

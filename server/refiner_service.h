@@ -6,7 +6,9 @@
 //   draining                                  -> UNAVAILABLE
 //   --max_sessions sessions already open      -> RESOURCE_EXHAUSTED
 // An admitted stream becomes a SessionStream; the reactor forwards reactions
-// to it. A cheap session (no DE) is refined in the reaction that read its
+// to it. A thread checks every open stream's open and idle timeouts four
+// times a second. A session is logged and counted once gRPC is done with
+// it (OnDone), with its real outcome: OK only if the client got the status. A cheap session (no DE) is refined in the reaction that read its
 // frame, an expensive one on the worker pool (the rule: session_stream.h).
 // DescribeSkeletons answers from the built-in tables (same admission checks
 // except the session limit).
@@ -23,6 +25,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/container/flat_hash_map.h"
@@ -45,6 +48,15 @@ struct ServiceOptions {
   int max_sessions = 256;                    // open sessions; one more -> RESOURCE_EXHAUSTED
   int inbox_capacity = 64;                   // frames per session read and not yet refined
   int outbox_capacity = 64;                  // responses per session produced and not yet written
+  int64_t inbox_bytes = 256 << 10;           // their serialised bytes, per session
+  int64_t outbox_bytes = 1 << 20;            // likewise for the outbox
+  int64_t max_message_bytes = 1 << 20;       // a larger response ends its session
+  // Session::Options: checkpoint bytes per frame above this -> refused at open.
+  int64_t max_checkpoint_bytes_per_frame = 16 << 10;
+  // SessionStream::Options: no message within open_timeout, nothing read or
+  // written for idle_timeout -> DEADLINE_EXCEEDED. InfiniteDuration = never.
+  absl::Duration open_timeout = absl::InfiniteDuration();
+  absl::Duration idle_timeout = absl::InfiniteDuration();
   bool run_cheap_inline = true;              // SessionStream::Options::run_cheap_inline
   wire::OpenDefaults defaults;               // method for METHOD_UNSPECIFIED, checkpoint interval
   wire::FrameLimits limits;                  // absurd-coordinate bound
@@ -84,6 +96,8 @@ class RefinerService final : public ::mocap::refine::v1::Refiner::CallbackServic
   // The reactor's stream for a reserved session id (drains at once if a drain began).
   void Attach(const std::string& session_id, std::shared_ptr<SessionStream> stream);
   void Unregister(const std::string& session_id);
+  // Checks every open stream's timeouts every kReapInterval until destruction.
+  void ReapLoop();
 
   const ServiceOptions options_;
   WorkerPool* const pool_;
@@ -95,6 +109,10 @@ class RefinerService final : public ::mocap::refine::v1::Refiner::CallbackServic
   bool draining_ ABSL_GUARDED_BY(mutex_) = false;
   uint64_t next_session_ ABSL_GUARDED_BY(mutex_) = 1;
   absl::flat_hash_map<std::string, std::weak_ptr<SessionStream>> sessions_ ABSL_GUARDED_BY(mutex_);
+
+  absl::Mutex reaper_mutex_;
+  bool stop_reaper_ ABSL_GUARDED_BY(reaper_mutex_) = false;
+  std::thread reaper_;  // runs ReapLoop when a timeout is set
 };
 
 }  // namespace mocap::server

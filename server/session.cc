@@ -1,5 +1,6 @@
 #include "server/session.h"
 
+#include <limits>
 #include <optional>
 #include <string>
 #include <utility>
@@ -7,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
+#include "proto/wire/status_conversion.h"
 #include "server/checkpoint_state.h"
 
 namespace mocap::server {
@@ -52,8 +54,11 @@ absl::Status Session::Open(const v1::SessionOpen& open, std::vector<v1::RefineRe
     absl::StatusOr<CheckpointState> state = DecodeCheckpointState(config->resume_checkpoint);
     if (!state.ok()) return refuse(state.status().message());
     if (state->skeleton != config->skeleton.name() || state->method_name != method_name) {
-      return refuse(absl::StrCat("made for skeleton '", state->skeleton, "' and method '",
-                                 state->method_name, "', not '", config->skeleton.name(), "' and '",
+      return refuse(absl::StrCat("made for skeleton '",
+                                 wire::TruncateForEcho(state->skeleton, wire::kMaxEchoedNameBytes),
+                                 "' and method '",
+                                 wire::TruncateForEcho(state->method_name, wire::kMaxEchoedNameBytes),
+                                 "', not '", config->skeleton.name(), "' and '",
                                  method_name, "'"));
     }
     refiner = pipeline::Refiner::Restore(config->skeleton, config->options, state->refiner_state);
@@ -89,6 +94,37 @@ absl::Status Session::Open(const v1::SessionOpen& open, std::vector<v1::RefineRe
   skeleton_name_ = config->skeleton.name();
   method_name_ = method_name;
   checkpoint_interval_frames_ = config->checkpoint_interval_frames;
+  // Checkpoints that could not be sent would end the session at its first
+  // one, drain checkpoints too (no failover): refuse such a set-up now.
+  const int64_t checkpoint_bytes = WorstCaseCheckpointBytes();
+  absl::Status fits = absl::OkStatus();
+  if (options_.max_checkpoint_bytes > 0 && checkpoint_bytes > options_.max_checkpoint_bytes) {
+    fits = absl::InvalidArgumentError(absl::StrCat(
+        "SessionOpen: skeleton '", skeleton_name_, "' with lag_ms ", config->options.lag_ms,
+        " at nominal_rate_hz ", config->options.nominal_rate_hz, " makes checkpoints of up to ",
+        checkpoint_bytes, " bytes, more than the server's message limit of ",
+        options_.max_checkpoint_bytes,
+        " bytes (--max_message_bytes): ask for a shorter lag_ms or a lower nominal_rate_hz"));
+  } else if (options_.max_checkpoint_bytes_per_frame > 0 && checkpoint_interval_frames_ > 0 &&
+             checkpoint_bytes > options_.max_checkpoint_bytes_per_frame *
+                                    static_cast<int64_t>(checkpoint_interval_frames_)) {
+    const int64_t minimum = (checkpoint_bytes + options_.max_checkpoint_bytes_per_frame - 1) /
+                            options_.max_checkpoint_bytes_per_frame;
+    fits = absl::InvalidArgumentError(absl::StrCat(
+        "SessionOpen.checkpoint_interval_frames: ", checkpoint_interval_frames_,
+        " frames with checkpoints of up to ", checkpoint_bytes, " bytes is more than the server's ",
+        options_.max_checkpoint_bytes_per_frame,
+        " checkpoint bytes per frame (--max_checkpoint_bytes_per_frame); at least ", minimum,
+        " frames"));
+  }
+  if (!fits.ok()) {
+    refiner_.reset();
+    summary_.Clear();
+    pending_.clear();
+    last_sequence_.reset();
+    last_capture_time_us_.reset();
+    return fits;
+  }
   const pipeline::Method method = config->options.method;
   cheap_ = method != pipeline::Method::kTobitPlusDe &&
            method != pipeline::Method::kTobitUniformDe &&
@@ -174,9 +210,37 @@ void Session::End(std::vector<v1::RefineResponse>& out) {
   *out.emplace_back().mutable_summary() = summary_;
 }
 
-void Session::AppendCheckpoint(std::vector<v1::RefineResponse>& out) {
-  if (!refiner_.has_value()) return;
-  frames_since_checkpoint_ = 0;
+int64_t Session::WorstCaseCheckpointBytes() const {
+  if (!refiner_.has_value()) return 0;
+  CheckpointState state = MakeCheckpointState();
+  v1::SessionSummary summary;
+  constexpr uint64_t kMax64 = std::numeric_limits<uint64_t>::max();
+  summary.set_frames_received(kMax64);
+  summary.set_frames_refined(kMax64);
+  summary.set_duplicates_ignored(kMax64);
+  summary.set_frames_with_input_problems(kMax64);
+  summary.set_missing_joint_frames(kMax64);
+  summary.set_checkpoints_sent(kMax64);
+  state.summary = summary.SerializeAsString();
+  v1::InputProblems problems;
+  constexpr uint32_t kMax32 = std::numeric_limits<uint32_t>::max();
+  problems.set_nonfinite_joints(kMax32);
+  problems.set_absurd_joints(kMax32);
+  problems.set_zero_confidence_joints(kMax32);
+  problems.set_confidence_out_of_range(kMax32);
+  problems.set_time_not_increasing(true);
+  // The lag window holds lag_frames results back; the newest input is pending too.
+  state.pending.assign(static_cast<size_t>(refiner_->lag_frames()) + 1,
+                       PendingInput{kMax64, problems.SerializeAsString()});
+  state.last_sequence = kMax64;
+  v1::RefineResponse response;
+  v1::Checkpoint* checkpoint = response.mutable_checkpoint();
+  checkpoint->set_last_sequence(state.last_sequence);
+  checkpoint->set_state(EncodeCheckpointState(state));
+  return static_cast<int64_t>(response.ByteSizeLong());
+}
+
+CheckpointState Session::MakeCheckpointState() const {
   CheckpointState state;
   state.last_sequence = last_sequence_.value_or(0);
   state.frames_pushed = refiner_->frames_pushed();
@@ -186,12 +250,19 @@ void Session::AppendCheckpoint(std::vector<v1::RefineResponse>& out) {
   state.has_last_sequence = last_sequence_.has_value();
   state.has_last_capture_time = last_capture_time_us_.has_value();
   state.last_capture_time_us = last_capture_time_us_.value_or(0);
-  // Counted before the snapshot, so a resumed session's summary includes it.
-  summary_.set_checkpoints_sent(summary_.checkpoints_sent() + 1);
   state.summary = summary_.SerializeAsString();
   for (const Pending& input : pending_) {
     state.pending.push_back({input.sequence, input.problems.SerializeAsString()});
   }
+  return state;
+}
+
+void Session::AppendCheckpoint(std::vector<v1::RefineResponse>& out) {
+  if (!refiner_.has_value()) return;
+  frames_since_checkpoint_ = 0;
+  // Counted before the snapshot, so a resumed session's summary includes it.
+  summary_.set_checkpoints_sent(summary_.checkpoints_sent() + 1);
+  CheckpointState state = MakeCheckpointState();
   v1::Checkpoint* checkpoint = out.emplace_back().mutable_checkpoint();
   checkpoint->set_last_sequence(state.last_sequence);
   checkpoint->set_state(EncodeCheckpointState(state));

@@ -30,6 +30,7 @@
 #include "mocap/refine/v1/refiner.pb.h"
 #include "proto/wire/frame_conversion.h"
 #include "proto/wire/session_config.h"
+#include "server/checkpoint_state.h"
 #include "server/session_handler.h"
 
 namespace mocap::server {
@@ -41,6 +42,13 @@ class Session final : public SessionHandler {
     wire::OpenDefaults defaults;  // for fields the client leaves unset
     wire::FrameLimits limits;     // what counts as an absurd coordinate
     uint32_t inbox_capacity = 0;  // reported in SessionOpened
+    // A configuration whose largest Checkpoint response (WorstCaseCheckpointBytes)
+    // exceeds this is refused at open (INVALID_ARGUMENT naming the limit), so
+    // every checkpoint of an admitted session fits the message limit; 0 = no check.
+    int64_t max_checkpoint_bytes = 0;
+    // Checkpoint bytes per refined frame: a checkpoint interval below
+    // WorstCaseCheckpointBytes / this is refused at open; 0 = no check.
+    int64_t max_checkpoint_bytes_per_frame = 0;
   };
 
   // Not copyable (the id is unique); movable.
@@ -75,11 +83,18 @@ class Session final : public SessionHandler {
   // Open with a method without differential evolution (a DE frame costs
   // milliseconds; every other method tens of microseconds).
   bool cheap() const override { return cheap_; }
+  // The serialised size of the largest Checkpoint response this open session
+  // can make: its refiner state (fixed in size for a configuration) with
+  // every lag-window input pending, each with every problem counter at its
+  // maximum, and every summary counter at its maximum. 0 before open.
+  int64_t WorstCaseCheckpointBytes() const;
 
  private:
   absl::Status Open(const v1::SessionOpen& open, std::vector<v1::RefineResponse>& out);
   absl::Status Refine(const v1::Frame& frame, int64_t queue_us,
                       std::vector<v1::RefineResponse>& out, FrameOutcome& outcome);
+  // The CheckpointState of now.
+  CheckpointState MakeCheckpointState() const;
   // Converts refined frames into responses, attaching each input's problems and timing.
   void EmitResults(absl::Span<const pipeline::RefinedFrame> refined, int64_t processing_us,
                    std::vector<v1::RefineResponse>& out);

@@ -1,8 +1,10 @@
 #include "server/session_stream.h"
 
+#include <new>
 #include <utility>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 
 namespace mocap::server {
@@ -13,6 +15,11 @@ SessionStream::SessionStream(Options options, std::unique_ptr<SessionHandler> ha
       outbox_capacity_(options.outbox_capacity > 0 ? options.outbox_capacity : 1),
       max_messages_per_run_(options.max_messages_per_run > 0 ? options.max_messages_per_run : 1),
       run_cheap_inline_(options.run_cheap_inline),
+      inbox_bytes_limit_(options.inbox_bytes > 0 ? options.inbox_bytes : 1),
+      outbox_bytes_limit_(options.outbox_bytes > 0 ? options.outbox_bytes : 1),
+      max_message_bytes_(options.max_message_bytes),
+      open_timeout_(options.open_timeout),
+      idle_timeout_(options.idle_timeout),
       session_id_(std::move(options.session_id)),
       transport_(transport),
       pool_(pool),
@@ -21,7 +28,29 @@ SessionStream::SessionStream(Options options, std::unique_ptr<SessionHandler> ha
 
 void SessionStream::Start() {
   absl::MutexLock lock(&mutex_);
+  start_time_ = last_progress_ = absl::Now();
   MaybeReadLocked();
+}
+
+bool SessionStream::CheckTimeouts(absl::Time now) {
+  absl::MutexLock lock(&mutex_);
+  if (finished_ || end_status_.has_value()) return false;
+  if (!any_read_ && now - start_time_ >= open_timeout_) {
+    SetEndLocked(absl::DeadlineExceededError(
+        absl::StrCat("no SessionOpen within ", absl::FormatDuration(open_timeout_),
+                     " of the stream's start (the server's --open_timeout_s)")));
+  } else if (now - last_progress_ >= idle_timeout_) {
+    SetEndLocked(absl::DeadlineExceededError(
+        absl::StrCat("nothing read or written for ", absl::FormatDuration(idle_timeout_),
+                     " (the server's --idle_timeout_s)")));
+  } else {
+    return false;
+  }
+  // A write stuck behind a client that does not read would hold Finish back
+  // for good: cancel the call, the write then completes with ok = false.
+  if (writing_) transport_->Cancel();
+  MaybeFinishLocked();
+  return true;
 }
 
 bool SessionStream::finished() const {
@@ -34,6 +63,7 @@ void SessionStream::OnReadDone(bool ok) {
   {
     absl::MutexLock lock(&mutex_);
     reading_ = false;
+    last_progress_ = absl::Now();
     if (!ok) {
       // Half-close by the client, or the stream broke (OnCancel says which).
       read_closed_ = true;
@@ -43,7 +73,10 @@ void SessionStream::OnReadDone(bool ok) {
       read_buffer_.Clear();  // the stream is ending; the client resends after a resume
       MaybeFinishLocked();
     } else {
-      inbox_.push_back({std::move(read_buffer_), absl::Now()});
+      any_read_ = true;
+      const int64_t bytes = static_cast<int64_t>(read_buffer_.ByteSizeLong());
+      inbox_.push_back({std::move(read_buffer_), last_progress_, bytes});
+      inbox_bytes_ += bytes;
       read_buffer_.Clear();
       if (hooks_.on_inbox_change) hooks_.on_inbox_change(+1);
       run_here = ScheduleLocked(/*may_run_here=*/true);
@@ -61,6 +94,7 @@ void SessionStream::OnWriteDone(bool ok) {
   {
     absl::MutexLock lock(&mutex_);
     writing_ = false;
+    last_progress_ = absl::Now();
     if (!ok) {
       // The client is gone; nothing more can be delivered.
       broken_ = true;
@@ -71,11 +105,11 @@ void SessionStream::OnWriteDone(bool ok) {
     if (!outbox_.empty()) {
       const Outbound& done = outbox_.front();
       if (done.response.has_result() && hooks_.on_result_written) {
-        hooks_.on_result_written(absl::Now() - done.read_time);
+        hooks_.on_result_written(last_progress_ - done.read_time);
       }
-      outbox_.pop_front();
+      PopOutboxFrontLocked();
     }
-    if (paused_for_outbox_ && static_cast<int>(outbox_.size()) < outbox_capacity_) {
+    if (paused_for_outbox_ && !OutboxFullLocked()) {
       paused_for_outbox_ = false;
       run_here = ScheduleLocked(/*may_run_here=*/true);
     }
@@ -120,7 +154,7 @@ void SessionStream::Run() {
         }
         return;
       }
-      if (static_cast<int>(outbox_.size()) >= outbox_capacity_) {
+      if (OutboxFullLocked()) {
         scheduled_ = false;
         paused_for_outbox_ = true;  // OnWriteDone reschedules
         MaybeReadLocked();          // the inbox may still take frames meanwhile
@@ -129,6 +163,7 @@ void SessionStream::Run() {
       if (!inbox_.empty()) {
         inbound = std::move(inbox_.front());
         inbox_.pop_front();
+        inbox_bytes_ -= inbound.bytes;
         if (hooks_.on_inbox_change) hooks_.on_inbox_change(-1);
         work = Work::kMessage;
       } else if (draining_) {
@@ -146,6 +181,9 @@ void SessionStream::Run() {
     std::vector<v1::RefineResponse>& out = run_out_;
     out.clear();
     absl::Status status;
+    // An allocation failure ends this session only; whatever it had appended
+    // is dropped (it may be half made).
+    try {
     switch (work) {
       case Work::kMessage: {
         const absl::Time start = absl::Now();
@@ -172,6 +210,11 @@ void SessionStream::Run() {
       case Work::kNone:
         break;
     }
+    } catch (const std::bad_alloc&) {
+      out.clear();
+      status = absl::ResourceExhaustedError(
+          "the server could not allocate the memory this session needs; the session ends");
+    }
 
     absl::MutexLock lock(&mutex_);
     summary_ = handler_->summary();
@@ -181,7 +224,17 @@ void SessionStream::Run() {
       return;
     }
     for (v1::RefineResponse& response : out) {
-      outbox_.push_back({std::move(response), inbound.read_time});
+      const int64_t bytes = static_cast<int64_t>(response.ByteSizeLong());
+      if (max_message_bytes_ > 0 && bytes > max_message_bytes_) {
+        // gRPC would fail the write and the end would look like the client's.
+        SetEndLocked(absl::ResourceExhaustedError(absl::StrCat(
+            "a ", response.has_checkpoint() ? "checkpoint" : "response", " of ", bytes,
+            " bytes is larger than the server's message limit of ", max_message_bytes_,
+            " bytes (--max_message_bytes)")));
+        break;
+      }
+      outbox_.push_back({std::move(response), inbound.read_time, bytes});
+      outbox_bytes_ += bytes;
     }
     out.clear();
     if (work == Work::kEnd) {
@@ -215,7 +268,9 @@ void SessionStream::MaybeReadLocked() {
   if (reading_ || read_closed_ || draining_ || broken_ || finished_ || end_status_.has_value()) {
     return;
   }
-  if (static_cast<int>(inbox_.size()) >= inbox_capacity_) return;  // flow control pushes back
+  if (static_cast<int>(inbox_.size()) >= inbox_capacity_ || inbox_bytes_ >= inbox_bytes_limit_) {
+    return;  // flow control pushes back
+  }
   reading_ = true;
   transport_->StartRead(&read_buffer_);
 }
@@ -242,11 +297,25 @@ void SessionStream::SetEndLocked(const absl::Status& status) {
     hooks_.on_inbox_change(-static_cast<int>(inbox_.size()));
   }
   inbox_.clear();
+  inbox_bytes_ = 0;
   if (broken_) {
     // Nothing more can be delivered; the message in flight stays until its
     // OnWriteDone (gRPC holds a pointer to it).
-    while (outbox_.size() > (writing_ ? 1u : 0u)) outbox_.pop_back();
+    while (outbox_.size() > (writing_ ? 1u : 0u)) {
+      outbox_bytes_ -= outbox_.back().bytes;
+      outbox_.pop_back();
+    }
   }
+}
+
+bool SessionStream::OutboxFullLocked() const {
+  return static_cast<int>(outbox_.size()) >= outbox_capacity_ ||
+         outbox_bytes_ >= outbox_bytes_limit_;
+}
+
+void SessionStream::PopOutboxFrontLocked() {
+  outbox_bytes_ -= outbox_.front().bytes;
+  outbox_.pop_front();
 }
 
 }  // namespace mocap::server

@@ -27,6 +27,20 @@
 // "Fewer syscalls per frame"). On the pool the next read is posted at once,
 // before the frame is handled.
 //
+// Bounds (docs/reliability.md lists them with their defaults): the inbox
+// holds at most inbox_capacity messages and inbox_bytes bytes, the outbox
+// outbox_capacity messages and outbox_bytes bytes (one message always fits,
+// so a checkpoint larger than the byte bound still goes out);
+// a response larger than max_message_bytes is never written: the session
+// ends with RESOURCE_EXHAUSTED naming the limit (gRPC would otherwise fail
+// the write and the session would look cancelled by the client). An
+// allocation failure (std::bad_alloc) while the handler works ends only this
+// session, with RESOURCE_EXHAUSTED. CheckTimeouts (called by the service
+// about once a second) ends a stream that sent nothing within open_timeout,
+// or on which nothing was read or written for idle_timeout, with
+// DEADLINE_EXCEEDED; a write stuck behind a client that does not read is
+// cancelled (StreamTransport::Cancel) so that the stream can finish.
+//
 // Rules it keeps (gRPC callback API): at most one read and one write in
 // flight; Finish exactly once, never with a write in flight, and nothing
 // after it; one Run at a time per stream, so a session's messages are
@@ -73,6 +87,8 @@ class StreamTransport {
   // The message stays valid and unchanged until OnWriteDone.
   virtual void StartWrite(const v1::RefineResponse* response) = 0;
   virtual void Finish(const absl::Status& status) = 0;
+  // Cancels the call (a stuck write then completes with ok = false).
+  virtual void Cancel() {}
 };
 
 // Observers for metrics and logs; any may be empty. They must be cheap and
@@ -101,6 +117,13 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
     // Handle a cheap session's messages on the reaction thread that produced
     // them (see the rule above); false: every message goes to the pool.
     bool run_cheap_inline = false;
+    int64_t inbox_bytes = 256 << 10;  // serialised bytes of frames read, not yet handled
+    int64_t outbox_bytes = 1 << 20;   // serialised bytes of responses not yet written
+    int64_t max_message_bytes = 0;   // a larger response ends the session; 0 = no check
+    // No message within open_timeout of Start, or no read or write completed
+    // for idle_timeout: DEADLINE_EXCEEDED. InfiniteDuration = never.
+    absl::Duration open_timeout = absl::InfiniteDuration();
+    absl::Duration idle_timeout = absl::InfiniteDuration();
   };
 
   // Not copyable or movable: the transport and the pool point at it.
@@ -125,6 +148,10 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
   // Checkpoint, then finish with UNAVAILABLE. Ignored once finishing.
   void RequestDrain();
 
+  // Ends the stream with DEADLINE_EXCEEDED if a timeout of Options passed by
+  // `now`; true if it did. Thread-safe; the service calls it periodically.
+  bool CheckTimeouts(absl::Time now);
+
   // True once Finish has been called on the transport.
   bool finished() const;
   const std::string& session_id() const { return session_id_; }
@@ -135,10 +162,12 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
   struct Inbound {
     v1::RefineRequest request;
     absl::Time read_time;
+    int64_t bytes = 0;  // request.ByteSizeLong()
   };
   struct Outbound {
     v1::RefineResponse response;
     absl::Time read_time;  // of the Frame it answers; InfinitePast for others
+    int64_t bytes = 0;     // response.ByteSizeLong()
   };
 
   // The worker's step loop; one Run at a time per stream.
@@ -152,11 +181,19 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
   void MaybeFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
   // Decides the final status once; later calls keep the first.
   void SetEndLocked(const absl::Status& status) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  // The outbox is at its message or byte bound.
+  bool OutboxFullLocked() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  void PopOutboxFrontLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
 
   const int inbox_capacity_;
   const int outbox_capacity_;
   const int max_messages_per_run_;
   const bool run_cheap_inline_;
+  const int64_t inbox_bytes_limit_;
+  const int64_t outbox_bytes_limit_;
+  const int64_t max_message_bytes_;
+  const absl::Duration open_timeout_;
+  const absl::Duration idle_timeout_;
   const std::string session_id_;
   StreamTransport* const transport_;
   WorkerPool* const pool_;
@@ -173,6 +210,11 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
   mutable absl::Mutex mutex_;
   std::deque<Inbound> inbox_ ABSL_GUARDED_BY(mutex_);
   std::deque<Outbound> outbox_ ABSL_GUARDED_BY(mutex_);  // front is in flight when writing_
+  int64_t inbox_bytes_ ABSL_GUARDED_BY(mutex_) = 0;      // sum of inbox_[*].bytes
+  int64_t outbox_bytes_ ABSL_GUARDED_BY(mutex_) = 0;     // sum of outbox_[*].bytes
+  absl::Time start_time_ ABSL_GUARDED_BY(mutex_);        // Start()
+  absl::Time last_progress_ ABSL_GUARDED_BY(mutex_);     // last read or write completed
+  bool any_read_ ABSL_GUARDED_BY(mutex_) = false;        // a message arrived
   bool reading_ ABSL_GUARDED_BY(mutex_) = false;         // a read is in flight
   bool read_closed_ ABSL_GUARDED_BY(mutex_) = false;     // no more reads (half-close or error)
   bool writing_ ABSL_GUARDED_BY(mutex_) = false;         // a write is in flight

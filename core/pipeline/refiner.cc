@@ -19,7 +19,6 @@ namespace mocap::pipeline {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr int kMaxLagMs = 5000;
 
 filters::FilterMethod FilterMethodOf(const Options& options) {
   switch (options.method) {
@@ -97,13 +96,19 @@ void FillRefinedFrame(const skeleton::Skeleton& skeleton, const angles::JointAng
 }
 
 absl::Status Options::Validate(const skeleton::Skeleton& skeleton) const {
-  if (!(nominal_rate_hz > 0.0) || !std::isfinite(nominal_rate_hz)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("nominal_rate_hz must be > 0, got ", nominal_rate_hz));
+  if (!(nominal_rate_hz > 0.0) || !(nominal_rate_hz <= kMaxNominalRateHz)) {
+    return absl::InvalidArgumentError(absl::StrCat("nominal_rate_hz must be in (0, ",
+                                                   kMaxNominalRateHz, "] Hz, got ",
+                                                   nominal_rate_hz));
   }
   if (lag_ms < 0 || lag_ms > kMaxLagMs) {
     return absl::InvalidArgumentError(
         absl::StrCat("lag_ms must be in [0, ", kMaxLagMs, "], got ", lag_ms));
+  }
+  if (LagFrames(*this) > kMaxLagFrames) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("lag_ms ", lag_ms, " at nominal_rate_hz ", nominal_rate_hz, " is ",
+                     LagFrames(*this), " frames; the window holds at most ", kMaxLagFrames));
   }
   if (lag_ms > 0 && !SupportsLag(method)) {
     return absl::InvalidArgumentError(absl::StrCat("method ", MethodName({method, bone_lengths}),

@@ -84,6 +84,13 @@ Options DefaultOptions(MethodChoice choice);
 // Whether a method supports lag_ms > 0 (fixed-lag smoothing).
 bool SupportsLag(Method method);
 
+// The bounds Options::Validate enforces. The fixed-lag window holds
+// round(lag_ms · nominal_rate_hz / 1000) frames, allocated at Create (about
+// 3 KB each for cmu21), so both inputs and their product are bounded.
+inline constexpr double kMaxNominalRateHz = 1000.0;  // nominal_rate_hz, Hz
+inline constexpr int kMaxLagMs = 5000;               // lag_ms, ms
+inline constexpr int kMaxLagFrames = 600;            // the window, frames (5 s at 120 Hz)
+
 struct Options {
   Method method = Method::kDefault;
   BoneLengthSource bone_lengths = BoneLengthSource::kFromFilter;

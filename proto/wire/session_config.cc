@@ -5,7 +5,9 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "core/skeleton/builtin.h"
+#include "proto/wire/status_conversion.h"
 
 namespace mocap::wire {
 
@@ -100,9 +102,12 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
   SessionConfig config;
   absl::StatusOr<skeleton::Skeleton> skeleton = skeleton::BuiltIn(open.skeleton());
   if (!skeleton.ok()) {
-    // BuiltIn says NOT_FOUND; for the caller it is a bad argument.
+    // BuiltIn says NOT_FOUND; for the caller it is a bad argument. The name
+    // is the client's and may be huge: it is cut, not echoed whole.
     return absl::InvalidArgumentError(
-        absl::StrCat("SessionOpen.skeleton: ", skeleton.status().message()));
+        absl::StrCat("SessionOpen.skeleton: unknown skeleton '",
+                     TruncateForEcho(open.skeleton(), kMaxEchoedNameBytes),
+                     "'; known: ", absl::StrJoin(skeleton::BuiltInNames(), ", ")));
   }
   config.skeleton = *std::move(skeleton);
 
@@ -156,10 +161,11 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
         "SessionOpen.bone_lengths: BONE_LENGTHS_GIVEN needs reference_bone_lengths_m");
   }
 
-  if (!std::isfinite(open.nominal_rate_hz()) || open.nominal_rate_hz() < 0.0) {
+  if (!std::isfinite(open.nominal_rate_hz()) || open.nominal_rate_hz() < 0.0 ||
+      open.nominal_rate_hz() > kMaxNominalRateHz) {
     return absl::InvalidArgumentError(
-        absl::StrCat("SessionOpen.nominal_rate_hz: must be positive (or 0 for 30 Hz), got ",
-                     open.nominal_rate_hz()));
+        absl::StrCat("SessionOpen.nominal_rate_hz: must be in (0, ", kMaxNominalRateHz,
+                     "] Hz (or 0 for 30 Hz), got ", open.nominal_rate_hz()));
   }
   if (open.nominal_rate_hz() > 0.0) options.nominal_rate_hz = open.nominal_rate_hz();
   options.seed = open.seed() == 0 ? 1 : open.seed();
@@ -168,6 +174,12 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
         absl::StrCat("SessionOpen.lag_ms: at most ", kMaxLagMs, " ms, got ", open.lag_ms()));
   }
   options.lag_ms = static_cast<int>(open.lag_ms());
+  const double lag_frames = std::round(options.lag_ms * 1e-3 * options.nominal_rate_hz);
+  if (lag_frames > kMaxLagFrames) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "SessionOpen.lag_ms: ", open.lag_ms(), " ms at ", options.nominal_rate_hz, " Hz is ",
+        lag_frames, " frames; the fixed-lag window holds at most ", kMaxLagFrames, " frames"));
+  }
   config.checkpoint_interval_frames = open.checkpoint_interval_frames() == 0
                                           ? defaults.checkpoint_interval_frames
                                           : open.checkpoint_interval_frames();

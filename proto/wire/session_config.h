@@ -30,9 +30,16 @@ namespace mocap::wire {
 
 namespace v1 = ::mocap::refine::v1;
 
-// The longest fixed-lag window a session may ask for: the lag window is
-// per-session memory (frames held back), so it is bounded.
-inline constexpr uint32_t kMaxLagMs = 10'000;
+// The bounds of SessionOpen: the core's own (pipeline::Options::Validate),
+// so the proto, this layer and the refiner agree. The fixed-lag window is
+// per-session memory (frames held back), so it is bounded in milliseconds
+// and, with the rate, in frames.
+inline constexpr uint32_t kMaxLagMs = static_cast<uint32_t>(pipeline::kMaxLagMs);
+inline constexpr double kMaxNominalRateHz = pipeline::kMaxNominalRateHz;
+inline constexpr int kMaxLagFrames = pipeline::kMaxLagFrames;
+// A skeleton name longer than this is cut in error messages (the name is
+// the client's; everything echoed is bounded).
+inline constexpr size_t kMaxEchoedNameBytes = 64;
 
 // What the server fills in for fields the client leaves unset.
 struct OpenDefaults {
@@ -49,7 +56,8 @@ struct SessionConfig {
 };
 
 // INVALID_ARGUMENT for an unknown skeleton, an unknown enum value, a
-// negative or non-finite rate, bone lengths that do not fit the skeleton or
+// negative, non-finite or too high rate (> kMaxNominalRateHz), a lag above
+// kMaxLagMs or of more than kMaxLagFrames frames at the rate, bone lengths that do not fit the skeleton or
 // options that pipeline::Options::Validate rejects.
 absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open,
                                                      const OpenDefaults& defaults);

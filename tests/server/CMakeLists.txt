@@ -34,6 +34,14 @@ target_compile_definitions(server_process_test PRIVATE
   MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>")
 add_dependencies(server_process_test mocap-refine-server)
 
+# Real server processes (server_process.h), for the *_process_test suites.
+add_library(mocap_server_process_support STATIC server_process.cc server_process.h)
+target_link_libraries(mocap_server_process_support PUBLIC mocap_server_test_support)
+target_compile_definitions(mocap_server_process_support PRIVATE
+  MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>")
+add_dependencies(mocap_server_process_support mocap-refine-server)
+mocap_set_warnings(mocap_server_process_support)
+
 # Failover with real processes: SIGKILL, restart, drain under live sessions.
 mocap_test(failover_process_test
   SOURCES failover_process_test.cc
@@ -48,9 +56,19 @@ add_dependencies(failover_process_test mocap-refine-server mocap-refine)
 # a connection cut by a TCP proxy (tcp_proxy.h).
 mocap_test(fault_process_test
   SOURCES fault_process_test.cc tcp_proxy.cc tcp_proxy.h
-  DEPS mocap_server_test_support
+  DEPS mocap_server_process_support
   LABELS service)
 target_compile_definitions(fault_process_test PRIVATE
   MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>"
   MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
 add_dependencies(fault_process_test mocap-refine-server mocap-refine)
+
+# Hostile and broken clients against a real server process: absurd opens,
+# huge strings, silent and cut streams, oversized checkpoints.
+mocap_test(hostile_process_test
+  SOURCES hostile_process_test.cc tcp_proxy.cc tcp_proxy.h
+  DEPS mocap_server_process_support
+  LABELS service)
+target_compile_definitions(hostile_process_test PRIVATE
+  MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>")
+add_dependencies(hostile_process_test mocap-refine-server)

@@ -3,6 +3,7 @@
 #include <atomic>
 #include <functional>
 #include <memory>
+#include <new>
 #include <optional>
 #include <string>
 #include <thread>
@@ -52,6 +53,14 @@ class FakeTransport final : public StreamTransport {
     if (finished_ || pending_write_ != nullptr) ++violations_;
     finished_ = true;
     status_ = status;
+  }
+  void Cancel() override {
+    absl::MutexLock lock(&mutex_);
+    ++cancels_;
+  }
+  int cancels() {
+    absl::MutexLock lock(&mutex_);
+    return cancels_;
   }
 
   // The test's side of gRPC: completes the pending read with a message.
@@ -113,6 +122,7 @@ class FakeTransport final : public StreamTransport {
   absl::Status status_ ABSL_GUARDED_BY(mutex_);
   int violations_ ABSL_GUARDED_BY(mutex_) = 0;
   int reads_started_ ABSL_GUARDED_BY(mutex_) = 0;
+  int cancels_ ABSL_GUARDED_BY(mutex_) = 0;
   std::string operations_ ABSL_GUARDED_BY(mutex_);
 };
 
@@ -127,6 +137,8 @@ class EchoHandler final : public SessionHandler {
     absl::Notification open_gate;     // lets it go on
     uint64_t gate_sequence = 0;       // 0: no gate
     uint64_t fail_sequence = 0;       // 0: never fails
+    uint64_t bad_alloc_sequence = 0;  // throws std::bad_alloc there; 0: never
+    size_t checkpoint_bytes = 0;      // Checkpoint.state of this many bytes
     bool cheap = false;               // what SessionHandler::cheap says
     std::vector<std::thread::id> threads ABSL_GUARDED_BY(mutex);  // of each handled frame
     int handled_count() {
@@ -150,6 +162,7 @@ class EchoHandler final : public SessionHandler {
       control_->threads.push_back(std::this_thread::get_id());
     }
     if (outcome != nullptr) *outcome = FrameOutcome::kRefined;
+    if (sequence == control_->bad_alloc_sequence) throw std::bad_alloc();
     if (sequence == control_->fail_sequence) {
       return absl::InvalidArgumentError(absl::StrCat("frame ", sequence, ": bad"));
     }
@@ -162,7 +175,9 @@ class EchoHandler final : public SessionHandler {
     *out.emplace_back().mutable_summary() = summary_;
   }
   void AppendCheckpoint(std::vector<v1::RefineResponse>& out) override {
-    out.emplace_back().mutable_checkpoint()->set_last_sequence(last_);
+    v1::Checkpoint* checkpoint = out.emplace_back().mutable_checkpoint();
+    checkpoint->set_last_sequence(last_);
+    checkpoint->set_state(std::string(control_->checkpoint_bytes, 'c'));
   }
   const v1::SessionSummary& summary() const override { return summary_; }
   bool cheap() const override { return control_->cheap; }
@@ -180,7 +195,8 @@ v1::RefineRequest FrameRequest(uint64_t sequence) {
 }
 
 struct Fixture {
-  explicit Fixture(int inbox_capacity = 8, int outbox_capacity = 8, bool run_inline = false)
+  explicit Fixture(int inbox_capacity = 8, int outbox_capacity = 8, bool run_inline = false,
+                   const std::function<void(SessionStream::Options&)>& configure = {})
       : pool(2) {
     control.cheap = run_inline;
     SessionStream::Options options;
@@ -189,6 +205,7 @@ struct Fixture {
     options.inbox_capacity = inbox_capacity;
     options.outbox_capacity = outbox_capacity;
     options.max_messages_per_run = 3;
+    if (configure) configure(options);
     SessionStreamHooks hooks;
     hooks.on_inbox_change = [this](int delta) { inbox_total += delta; };
     hooks.on_finish = [this](const absl::Status&, const v1::SessionSummary&) { ++finish_hooks; };
@@ -446,6 +463,98 @@ TEST(SessionStream, AnExpensiveSessionAlwaysRunsOnThePool) {
   }
   EXPECT_EQ(ResultSequences(f.transport.written()), Range(1, 10));
   EXPECT_EQ(f.transport.violations(), 0);
+}
+
+// An allocation failure while the handler works (a huge state, the
+// machine out of memory) ends that session with RESOURCE_EXHAUSTED, after
+// what it had already produced; the process and other sessions go on.
+TEST(SessionStream, AnAllocationFailureEndsOnlyThatSessionWithResourceExhausted) {
+  Fixture f;
+  f.control.bad_alloc_sequence = 3;
+  for (uint64_t sequence = 1; sequence <= 3; ++sequence) f.Deliver(sequence);
+  ASSERT_TRUE(f.WaitUntil([](const FakeTransport::State& s) { return s.finished; }));
+  EXPECT_EQ(f.transport.status().code(), absl::StatusCode::kResourceExhausted)
+      << f.transport.status();
+  EXPECT_EQ(ResultSequences(f.transport.written()), Range(1, 2));
+  EXPECT_EQ(f.transport.violations(), 0);
+
+  Fixture other;
+  for (uint64_t sequence = 1; sequence <= 5; ++sequence) other.Deliver(sequence);
+  other.CloseAndFinish();
+  EXPECT_TRUE(other.transport.status().ok());
+  EXPECT_EQ(ResultSequences(other.transport.written()), Range(1, 5));
+}
+
+// A response above the message limit is never handed to gRPC (which would
+// fail the write and make the end look like the client's): the session ends
+// RESOURCE_EXHAUSTED naming the limit.
+TEST(SessionStream, AResponseAboveTheMessageLimitEndsTheSessionNamingTheLimit) {
+  Fixture f(8, 8, false, [](SessionStream::Options& options) { options.max_message_bytes = 1000; });
+  f.control.checkpoint_bytes = 2000;
+  f.Deliver(1);
+  f.stream->RequestDrain();
+  ASSERT_TRUE(f.WaitUntil([](const FakeTransport::State& s) { return s.finished; }));
+  EXPECT_EQ(f.transport.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_THAT(std::string(f.transport.status().message()), testing::HasSubstr("--max_message_bytes"));
+  for (const v1::RefineResponse& response : f.transport.written()) {
+    EXPECT_FALSE(response.has_checkpoint());
+  }
+}
+
+// The outbox is bounded in bytes as well as in messages: with room for 100
+// messages but 3 responses' bytes, a client that never reads pins 3.
+TEST(SessionStream, TheOutboxIsBoundedInBytes) {
+  v1::RefineResponse one;
+  one.mutable_result()->set_sequence(5);  // sequences 1..9 encode alike
+  const int64_t bytes = static_cast<int64_t>(one.ByteSizeLong());
+  Fixture f(/*inbox_capacity=*/3, /*outbox_capacity=*/100, false,
+            [bytes](SessionStream::Options& options) { options.outbox_bytes = 3 * bytes; });
+  for (uint64_t sequence = 1; sequence <= 6; ++sequence) {
+    ASSERT_TRUE(f.WaitUntil([](const FakeTransport::State& s) { return s.read_pending; },
+                            /*complete_writes=*/false));
+    f.transport.DeliverRead(*f.stream, FrameRequest(sequence));
+  }
+  // 3 handled (the outbox is full: one in flight, two queued), 3 in the inbox.
+  ASSERT_TRUE(f.WaitUntil([&f](const FakeTransport::State&) { return f.control.handled_count() == 3; },
+                          /*complete_writes=*/false));
+  absl::SleepFor(absl::Milliseconds(50));  // a wrong bound would let the worker go on
+  EXPECT_EQ(f.control.handled_count(), 3);
+  EXPECT_FALSE(f.transport.state().read_pending);
+  f.CloseAndFinish();
+  EXPECT_EQ(ResultSequences(f.transport.written()), Range(1, 6));
+}
+
+// A stream that sends nothing within open_timeout, or on which nothing moves
+// for idle_timeout, ends DEADLINE_EXCEEDED; a write stuck behind a client that
+// does not read is cancelled first. `now` is passed in: no waiting.
+TEST(SessionStream, CheckTimeoutsEndsSilentAndIdleStreams) {
+  {
+    Fixture f(8, 8, false,
+              [](SessionStream::Options& options) { options.open_timeout = absl::Seconds(10); });
+    EXPECT_FALSE(f.stream->CheckTimeouts(absl::Now()));
+    EXPECT_TRUE(f.stream->CheckTimeouts(absl::Now() + absl::Seconds(11)));
+    EXPECT_TRUE(f.transport.state().finished);
+    EXPECT_EQ(f.transport.status().code(), absl::StatusCode::kDeadlineExceeded);
+    EXPECT_THAT(std::string(f.transport.status().message()), testing::HasSubstr("--open_timeout_s"));
+  }
+  {
+    Fixture f(8, 8, false, [](SessionStream::Options& options) {
+      options.open_timeout = absl::Seconds(10);
+      options.idle_timeout = absl::Seconds(60);
+    });
+    f.Deliver(1);  // its result's write stays in flight: the client does not read
+    ASSERT_TRUE(f.WaitUntil([](const FakeTransport::State& s) { return s.write_pending; },
+                            /*complete_writes=*/false));
+    EXPECT_FALSE(f.stream->CheckTimeouts(absl::Now() + absl::Seconds(30)));  // opened, not idle
+    EXPECT_TRUE(f.stream->CheckTimeouts(absl::Now() + absl::Seconds(61)));
+    EXPECT_EQ(f.transport.cancels(), 1);
+    EXPECT_FALSE(f.transport.state().finished);  // not with a write in flight
+    f.transport.CompleteWrite(*f.stream, false);  // what the cancellation does
+    EXPECT_TRUE(f.transport.state().finished);
+    EXPECT_EQ(f.transport.status().code(), absl::StatusCode::kDeadlineExceeded);
+    EXPECT_THAT(std::string(f.transport.status().message()), testing::HasSubstr("--idle_timeout_s"));
+    EXPECT_EQ(f.transport.violations(), 0);
+  }
 }
 
 }  // namespace

@@ -1,0 +1,338 @@
+// Hostile and broken clients against a real mocap-refine-server process on
+// loopback: each test performs one attack and then checks that the server
+// refused it the documented way and still serves a well-behaved client
+// (docs/reliability.md, "Limits"). Waits are bounded; nothing asserts on
+// speed.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "absl/time/clock.h"
+#include "gmock/gmock.h"
+#include "grpcpp/client_context.h"
+#include "grpcpp/create_channel.h"
+#include "grpcpp/security/credentials.h"
+#include "grpcpp/support/channel_arguments.h"
+#include "gtest/gtest.h"
+#include "mocap/refine/v1/refiner.grpc.pb.h"
+#include "proto/wire/session_config.h"
+#include "proto/wire/status_conversion.h"
+#include "server/json_logger.h"
+#include "tests/server/server_process.h"
+#include "tests/server/tcp_proxy.h"
+#include "tests/server/test_server.h"
+
+namespace mocap::testing {
+namespace {
+
+using ::testing::HasSubstr;
+using Stream = grpc::ClientReaderWriter<v1::RefineRequest, v1::RefineResponse>;
+
+v1::RefineRequest Open(const std::string& skeleton, double rate_hz, uint32_t lag_ms,
+                       pipeline::Method method = pipeline::Method::kDefault,
+                       uint32_t checkpoint_interval_frames = 0) {
+  v1::RefineRequest request;
+  v1::SessionOpen* open = request.mutable_open();
+  open->set_skeleton(skeleton);
+  open->set_method(wire::MethodToProto(method));
+  open->set_nominal_rate_hz(rate_hz);
+  open->set_lag_ms(lag_ms);
+  open->set_checkpoint_interval_frames(checkpoint_interval_frames);
+  return request;
+}
+
+v1::RefineRequest FrameRequest(const v1::Frame& frame) {
+  v1::RefineRequest request;
+  *request.mutable_frame() = frame;
+  return request;
+}
+
+std::chrono::system_clock::time_point In(int seconds) {
+  return std::chrono::system_clock::now() + std::chrono::seconds(seconds);
+}
+
+// Sends one SessionOpen and returns how the stream ended (OK = it opened:
+// the client half-closed and drained it).
+grpc::Status OpenOnce(v1::Refiner::Stub& stub, const v1::RefineRequest& open) {
+  grpc::ClientContext context;
+  context.set_deadline(In(30));
+  std::unique_ptr<Stream> stream = stub.Refine(&context);
+  stream->Write(open);
+  stream->WritesDone();
+  v1::RefineResponse response;
+  while (stream->Read(&response)) {
+  }
+  return stream->Finish();
+}
+
+// A well-behaved lower6 session: opens, refines 5 frames, half-closes; true
+// if all of it worked with status OK.
+bool ServesAWellBehavedClient(const Server& server) {
+  auto stub = v1::Refiner::NewStub(server.Channel());
+  grpc::ClientContext context;
+  context.set_deadline(In(30));
+  std::unique_ptr<Stream> stream = stub->Refine(&context);
+  if (!stream->Write(Open("lower6", 30.0, 0, pipeline::Method::kKalman))) return false;
+  for (const v1::Frame& frame : WalkFrames("lower6", 5.0 / 30.0, 30.0, 5)) {
+    if (!stream->Write(FrameRequest(frame))) return false;
+  }
+  stream->WritesDone();
+  int results = 0;
+  v1::RefineResponse response;
+  while (stream->Read(&response)) results += response.has_result() ? 1 : 0;
+  const grpc::Status status = stream->Finish();
+  EXPECT_TRUE(status.ok()) << status.error_code() << " " << status.error_message();
+  return status.ok() && results == 5;
+}
+
+// Lines of a log holding both a and b.
+int LinesWith(const std::string& log, absl::string_view a, absl::string_view b) {
+  int count = 0;
+  for (absl::string_view line : absl::StrSplit(log, '\n')) {
+    count += absl::StrContains(line, a) && absl::StrContains(line, b) ? 1 : 0;
+  }
+  return count;
+}
+
+// The longest line of a log.
+size_t LongestLine(const std::string& log) {
+  size_t longest = 0;
+  for (absl::string_view line : absl::StrSplit(log, '\n')) longest = std::max(longest, line.size());
+  return longest;
+}
+
+// The first SessionOpen of issue 17 allocated a window of 2·10⁹ frames and
+// aborted the process. Now the rate and the window are bounded
+// (pipeline::kMaxNominalRateHz, kMaxLagMs, kMaxLagFrames) and each
+// refusal names the field and its limit; the process lives on.
+TEST(HostileProcess, AnAbsurdRateOrLagIsRefusedNamingTheLimitAndTheServerLives) {
+  Server server("absurd_open");
+  ASSERT_GT(server.port(), 0);
+  auto stub = v1::Refiner::NewStub(server.Channel());
+
+  const grpc::Status rate = OpenOnce(*stub, Open("cmu21", 4e8, 5000));
+  EXPECT_EQ(rate.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(rate.error_message(), HasSubstr("SessionOpen.nominal_rate_hz"));
+  EXPECT_THAT(rate.error_message(), HasSubstr("1000"));
+
+  // 1000 Hz is allowed, but 5 s of it is 5000 frames: above the 600-frame window.
+  const grpc::Status window = OpenOnce(*stub, Open("cmu21", 1000.0, 5000));
+  EXPECT_EQ(window.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(window.error_message(), HasSubstr("SessionOpen.lag_ms"));
+  EXPECT_THAT(window.error_message(), HasSubstr("600 frames"));
+
+  // One lag limit everywhere: 5000 ms is the proto's, the wire layer's and the core's.
+  const grpc::Status lag = OpenOnce(*stub, Open("lower6", 30.0, 5001));
+  EXPECT_EQ(lag.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(lag.error_message(), HasSubstr("at most 5000 ms"));
+  EXPECT_TRUE(OpenOnce(*stub, Open("lower6", 30.0, 5000)).ok());
+
+  EXPECT_FALSE(server.process().Wait(absl::ZeroDuration()).has_value()) << server.process().log();
+  EXPECT_TRUE(ServesAWellBehavedClient(server));
+}
+
+// cmu21 at 120 Hz with a 5 s lag made a 1.96 MB checkpoint against a 1 MiB
+// message limit: the first checkpoint ended the session. Such a set-up is now
+// refused at open naming the limit; one whose checkpoints fit runs and its
+// checkpoints arrive, each within the limit.
+TEST(HostileProcess, ASessionWhoseCheckpointsWouldNotFitIsRefusedAtOpen) {
+  Server server("checkpoint_size");
+  ASSERT_GT(server.port(), 0);
+  auto stub = v1::Refiner::NewStub(server.Channel());
+  const grpc::Status big = OpenOnce(*stub, Open("cmu21", 120.0, 5000));
+  EXPECT_EQ(big.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(big.error_message(), HasSubstr("--max_message_bytes"));
+  EXPECT_THAT(big.error_message(), HasSubstr("1048576"));
+
+  // 1 s of lag at 30 Hz (30 frames, ~0.15 MB) with a checkpoint every 30
+  // frames fits both the message limit and the bytes-per-frame bound.
+  grpc::ClientContext context;
+  context.set_deadline(In(60));
+  std::unique_ptr<Stream> stream = stub->Refine(&context);
+  ASSERT_TRUE(stream->Write(Open("cmu21", 30.0, 1000, pipeline::Method::kDefault, 30)));
+  const std::vector<v1::Frame> frames = WalkFrames("cmu21", 3.0, 30.0, 21);
+  for (const v1::Frame& frame : frames) ASSERT_TRUE(stream->Write(FrameRequest(frame)));
+  stream->WritesDone();
+  int results = 0;
+  int checkpoints = 0;
+  v1::RefineResponse response;
+  while (stream->Read(&response)) {
+    results += response.has_result() ? 1 : 0;
+    if (response.has_checkpoint()) {
+      ++checkpoints;
+      EXPECT_LE(response.ByteSizeLong(), 1u << 20);
+    }
+  }
+  const grpc::Status status = stream->Finish();
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(results, static_cast<int>(frames.size()));
+  EXPECT_EQ(checkpoints, static_cast<int>(frames.size()) / 30);
+}
+
+// A checkpoint every frame of a 0.15 MB state is 0.15 MB per frame of
+// encoding and sending: refused at open with the smallest interval allowed
+// (--max_checkpoint_bytes_per_frame, 16 KiB per frame by default).
+TEST(HostileProcess, ACheckpointEveryFrameOfALargeStateIsRefused) {
+  Server server("checkpoint_rate");
+  ASSERT_GT(server.port(), 0);
+  auto stub = v1::Refiner::NewStub(server.Channel());
+  const grpc::Status every_frame =
+      OpenOnce(*stub, Open("cmu21", 30.0, 1000, pipeline::Method::kDefault, 1));
+  EXPECT_EQ(every_frame.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(every_frame.error_message(), HasSubstr("SessionOpen.checkpoint_interval_frames"));
+  EXPECT_THAT(every_frame.error_message(), HasSubstr("--max_checkpoint_bytes_per_frame"));
+  EXPECT_TRUE(ServesAWellBehavedClient(server));
+}
+
+// A 900 kB skeleton name: the client gets INVALID_ARGUMENT (not
+// RESOURCE_EXHAUSTED for a trailer above gRPC's metadata limit) with a short
+// message, and no log line carries the name whole.
+TEST(HostileProcess, AHugeSkeletonNameIsNotEchoedWhole) {
+  Server server("huge_name");
+  ASSERT_GT(server.port(), 0);
+  auto stub = v1::Refiner::NewStub(server.Channel());
+  const grpc::Status status = OpenOnce(*stub, Open(std::string(900'000, 'x'), 30.0, 0));
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
+  EXPECT_THAT(status.error_message(), HasSubstr("SessionOpen.skeleton"));
+  EXPECT_THAT(status.error_message(), HasSubstr("(900000 bytes)"));
+  EXPECT_LE(status.error_message().size(), wire::kMaxStatusMessageBytes + 32);
+  ASSERT_TRUE(WaitUntil(
+      [&] { return absl::StrContains(server.process().log(), "session_failed"); },
+      absl::Seconds(10)));
+  // A line: its fixed fields plus at most a few strings of kMaxLogStringBytes.
+  EXPECT_LT(LongestLine(server.process().log()), 4 * server::kMaxLogStringBytes);
+  EXPECT_TRUE(ServesAWellBehavedClient(server));
+}
+
+// A connection cut mid-stream (the client sees UNAVAILABLE) and a client
+// that cancels: the server logs and counts both as cancelled, never OK.
+TEST(HostileProcess, CutAndCancelledStreamsAreCountedAsCancelledNotOk) {
+  Server server("cut_streams");
+  ASSERT_GT(server.port(), 0);
+  TcpProxy proxy(server.port());
+  ASSERT_GT(proxy.port(), 0);
+  const std::vector<v1::Frame> frames = WalkFrames("lower6", 1.0, 30.0, 9);
+  constexpr int kCuts = 4;
+  for (int round = 0; round < kCuts; ++round) {
+    SCOPED_TRACE(absl::StrCat("cut ", round));
+    grpc::ChannelArguments args;
+    args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+    auto channel = grpc::CreateCustomChannel(absl::StrCat("127.0.0.1:", proxy.port()),
+                                             grpc::InsecureChannelCredentials(), args);
+    auto stub = v1::Refiner::NewStub(channel);
+    grpc::ClientContext context;
+    context.set_deadline(In(30));
+    std::unique_ptr<Stream> stream = stub->Refine(&context);
+    ASSERT_TRUE(stream->Write(Open("lower6", 30.0, 0, pipeline::Method::kKalman)));
+    v1::RefineResponse response;
+    ASSERT_TRUE(stream->Read(&response));
+    for (int k = 0; k < 10; ++k) {
+      ASSERT_TRUE(stream->Write(FrameRequest(frames[k])));
+      ASSERT_TRUE(stream->Read(&response));
+    }
+    ASSERT_TRUE(server.ActiveSessionsBecome(1, absl::Seconds(10)));
+    EXPECT_GE(proxy.Cut(), 1);
+    while (stream->Read(&response)) {
+    }
+    EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::UNAVAILABLE);
+    ASSERT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(20)));
+  }
+  {
+    auto stub = v1::Refiner::NewStub(server.Channel());
+    grpc::ClientContext context;
+    context.set_deadline(In(30));
+    std::unique_ptr<Stream> stream = stub->Refine(&context);
+    ASSERT_TRUE(stream->Write(Open("lower6", 30.0, 0, pipeline::Method::kKalman)));
+    v1::RefineResponse response;
+    ASSERT_TRUE(stream->Read(&response));
+    context.TryCancel();
+    EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::CANCELLED);
+    ASSERT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(20)));
+  }
+  EXPECT_EQ(server.Metric("mocap_sessions_total", "outcome=\"cancelled\"").value_or(0),
+            kCuts + 1);
+  EXPECT_EQ(server.Metric("mocap_sessions_total", "outcome=\"ok\"").value_or(0), 0);
+  const std::string log = server.process().log();
+  EXPECT_EQ(LinesWith(log, "\"event\":\"session_finished\"", "\"status\":\"OK\""), 0) << log;
+  EXPECT_EQ(LinesWith(log, "\"event\":\"session_finished\"", "\"status\":\"CANCELLED\""),
+            kCuts + 1)
+      << log;
+  // And a clean session is still OK.
+  EXPECT_TRUE(ServesAWellBehavedClient(server));
+  EXPECT_EQ(server.Metric("mocap_sessions_total", "outcome=\"ok\"").value_or(0), 1);
+}
+
+// 256 streams on one connection that never send SessionOpen held every
+// session slot forever. With --open_timeout_s=1 they end DEADLINE_EXCEEDED,
+// the slots come back, and a client on another connection is served; one
+// connection holds at most --max_streams_per_connection of them at a time.
+TEST(HostileProcess, SilentStreamsAreReclaimedAndCappedPerConnection) {
+  Server server("silent_streams", {"--open_timeout_s=1", "--max_sessions=16",
+                                   "--max_streams_per_connection=8"});
+  ASSERT_GT(server.port(), 0);
+  auto silent_stub = v1::Refiner::NewStub(server.Channel());
+  constexpr int kSilent = 24;
+  std::vector<std::unique_ptr<grpc::ClientContext>> contexts(kSilent);
+  std::vector<std::unique_ptr<Stream>> streams(kSilent);
+  for (auto& context : contexts) {
+    context = std::make_unique<grpc::ClientContext>();
+    context->set_deadline(In(60));
+  }
+  // Opening a stream blocks while the connection has no free stream slot,
+  // so they are opened on a thread of their own.
+  std::thread opener([&] {
+    for (int k = 0; k < kSilent; ++k) streams[k] = silent_stub->Refine(contexts[k].get());
+  });
+  // At most 8 of them are open on the server at any time (the rest wait on
+  // the client), so 8 of 16 session slots stay free for others.
+  ASSERT_TRUE(WaitUntil([&] { return server.Metric("mocap_active_sessions").value_or(0) > 0; },
+                        absl::Seconds(10)));
+  double most = 0;
+  for (int k = 0; k < 20; ++k) {
+    most = std::max(most, server.Metric("mocap_active_sessions").value_or(99));
+    absl::SleepFor(absl::Milliseconds(50));
+  }
+  EXPECT_LE(most, 8);
+  EXPECT_TRUE(ServesAWellBehavedClient(server));
+  opener.join();
+  // Every silent stream ends DEADLINE_EXCEEDED (the waiting ones once they
+  // get a slot on the connection and then time out in turn).
+  for (int k = 0; k < kSilent; ++k) {
+    const grpc::Status status = streams[k]->Finish();
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << k;
+    EXPECT_THAT(status.error_message(), HasSubstr("--open_timeout_s")) << k;
+  }
+  EXPECT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(10)));
+  EXPECT_EQ(server.Metric("mocap_sessions_total", "outcome=\"deadline_exceeded\"").value_or(0),
+            kSilent);
+}
+
+// A session that opened and then sends nothing, reading nothing: the idle
+// timeout ends it, and it is counted DEADLINE_EXCEEDED.
+TEST(HostileProcess, AnIdleSessionEndsAfterTheIdleTimeout) {
+  Server server("idle_session", {"--idle_timeout_s=1"});
+  ASSERT_GT(server.port(), 0);
+  auto stub = v1::Refiner::NewStub(server.Channel());
+  grpc::ClientContext context;
+  context.set_deadline(In(30));
+  std::unique_ptr<Stream> stream = stub->Refine(&context);
+  ASSERT_TRUE(stream->Write(Open("lower6", 30.0, 0, pipeline::Method::kKalman)));
+  v1::RefineResponse response;
+  ASSERT_TRUE(stream->Read(&response));
+  EXPECT_TRUE(response.has_opened());
+  EXPECT_FALSE(stream->Read(&response));
+  const grpc::Status status = stream->Finish();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << status.error_message();
+  EXPECT_THAT(status.error_message(), HasSubstr("--idle_timeout_s"));
+  EXPECT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(10)));
+}
+
+}  // namespace
+}  // namespace mocap::testing
