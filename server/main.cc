@@ -37,7 +37,7 @@ ABSL_FLAG(double, idle_timeout_s, 300.0,
           "a stream on which nothing is read or written for this ends DEADLINE_EXCEEDED; 0 = never");
 ABSL_FLAG(double, keepalive_time_s, 60.0, "HTTP/2 ping on a connection quiet for this long");
 ABSL_FLAG(double, keepalive_timeout_s, 20.0, "a ping unanswered this long closes the connection");
-ABSL_FLAG(int, max_streams_per_connection, 32,
+ABSL_FLAG(int, max_streams_per_connection, 128,
           "concurrent streams per TCP connection (HTTP/2 MAX_CONCURRENT_STREAMS)");
 ABSL_FLAG(int, http2_stream_window_bytes, 64 << 10,
           "per-stream HTTP/2 receive window, bytes (fixed: no BDP probing)");

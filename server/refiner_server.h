@@ -60,7 +60,7 @@ struct ServerOptions {
   double idle_timeout_s = 300.0;
   double keepalive_time_s = 60.0;     // server HTTP/2 pings on a quiet connection after this
   double keepalive_timeout_s = 20.0;  // no ping answer within this: the connection is closed
-  int max_streams_per_connection = 32;  // HTTP/2 SETTINGS_MAX_CONCURRENT_STREAMS
+  int max_streams_per_connection = 128;  // HTTP/2 SETTINGS_MAX_CONCURRENT_STREAMS
   // Per-stream HTTP/2 receive window (BDP probing off), bytes: what a stream
   // can have in flight towards the server beyond its inbox.
   int http2_stream_window_bytes = 64 << 10;

@@ -1,6 +1,7 @@
 #include "core/filters/constant_velocity_model.h"
 
 #include <cassert>
+#include <cstdint>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
@@ -51,7 +52,11 @@ ConstantVelocityModel::ConstantVelocityModel(const Options& options) : options_(
 double ConstantVelocityModel::StepSeconds(bool has_previous, int64_t previous_time_us,
                                           int64_t current_time_us) const {
   if (has_previous && current_time_us > previous_time_us) {
-    return static_cast<double>(current_time_us - previous_time_us) * 1e-6;
+    // In uint64: current − previous can exceed INT64_MAX (a clock jump from
+    // INT64_MIN to INT64_MAX), which in int64 would be undefined behaviour.
+    return static_cast<double>(static_cast<uint64_t>(current_time_us) -
+                               static_cast<uint64_t>(previous_time_us)) *
+           1e-6;
   }
   return 1.0 / options_.nominal_rate_hz;
 }

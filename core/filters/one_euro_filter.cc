@@ -1,6 +1,7 @@
 #include "core/filters/one_euro_filter.h"
 
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <vector>
 
@@ -46,8 +47,12 @@ double OneEuroFilter::Filter(double value, int64_t time_us, State& state) const 
     state = State{true, value, 0.0, time_us};
     return value;
   }
-  const double dt_s = time_us > state.time_us ? static_cast<double>(time_us - state.time_us) * 1e-6
-                                              : 1.0 / options_.nominal_rate_hz;
+  // The difference in uint64: it can exceed INT64_MAX (undefined in int64).
+  const double dt_s = time_us > state.time_us
+                          ? static_cast<double>(static_cast<uint64_t>(time_us) -
+                                                static_cast<uint64_t>(state.time_us)) *
+                                1e-6
+                          : 1.0 / options_.nominal_rate_hz;
   const double derivative = (value - state.value) / dt_s;  // Ẋ_i
   const double alpha_d = SmoothingFactor(options_.derivative_cutoff_hz, dt_s);
   state.derivative = alpha_d * derivative + (1.0 - alpha_d) * state.derivative;  // Ẋ̂_i

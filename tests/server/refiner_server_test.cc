@@ -419,13 +419,14 @@ TEST(RefinerServer, BeyondMaxSessionsIsResourceExhausted) {
 
 TEST(RefinerServer, AnOversizeMessageIsResourceExhausted) {
   server::ServerOptions options;
-  options.max_message_bytes = 4096;
+  // 64 KiB: lower6's checkpoints (about 17 KB) still fit, so the session opens.
+  options.max_message_bytes = 64 << 10;
   std::unique_ptr<TestServer> server = StartServer(options);
   ASSERT_NE(server, nullptr);
   auto stub = v1::Refiner::NewStub(server->Channel());
   v1::Frame huge;
   huge.set_sequence(1);
-  for (int i = 0; i < 2000; ++i) huge.add_positions_m(0.0f);  // 8 kB of floats
+  for (int i = 0; i < 20000; ++i) huge.add_positions_m(0.0f);  // 80 kB of floats
   const StreamRun run =
       RunStream(*stub, {OpenRequest(OpenFor("lower6", "kf")), FrameRequest(huge)});
   EXPECT_EQ(run.status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);

@@ -25,6 +25,19 @@ TEST(ConstantVelocityModel, StepSecondsComesFromTimestampsWithNominalFallback) {
   EXPECT_DOUBLE_EQ(model.StepSeconds(true, 9000, 5000), 1.0 / 25.0);  // time went back
 }
 
+// A capture clock that jumps from INT64_MIN to INT64_MAX: the step is
+// 2⁶⁴ − 1 µs, positive (in int64 the difference overflows, which is undefined
+// behaviour; UBSan in the asan stage reports it), not a negative Δt.
+TEST(ConstantVelocityModel, StepSecondsOfAFullRangeClockJumpIsPositiveAndExact) {
+  const ConstantVelocityModel model(ConstantVelocityModel::Options{});
+  constexpr int64_t kMin = std::numeric_limits<int64_t>::min();
+  constexpr int64_t kMax = std::numeric_limits<int64_t>::max();
+  // 2⁶⁴ − 1 rounds to 2⁶⁴ as a double: 18446744073709.551616 s.
+  EXPECT_DOUBLE_EQ(model.StepSeconds(true, kMin, kMax), std::ldexp(1.0, 64) * 1e-6);
+  EXPECT_DOUBLE_EQ(model.StepSeconds(true, -1, kMax), std::ldexp(1.0, 63) * 1e-6);
+  EXPECT_DOUBLE_EQ(model.StepSeconds(true, kMin, kMin + 1), 1e-6);
+}
+
 TEST(ConstantVelocityModel, PiecewiseProcessNoiseIsFilterPysDiscreteWhiteNoise) {
   ConstantVelocityModel::Options options;
   options.process_noise = 4.0;

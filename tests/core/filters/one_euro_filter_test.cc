@@ -1,6 +1,8 @@
 #include "core/filters/one_euro_filter.h"
 
 #include <cmath>
+#include <cstdint>
+#include <limits>
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -57,6 +59,18 @@ TEST(OneEuroFilter, TakesTheStepFromTimestamps) {
   const double z = filter.Filter(2.0, 100000, state);
   const double a = OneEuroFilter::SmoothingFactor(1.0, 1.0 / 30.0);
   EXPECT_NEAR(z, a * 2.0 + (1.0 - a) * before, 1e-15);
+}
+
+// A clock jump from INT64_MIN to INT64_MAX: T_e = 2⁶⁴ µs (as a double), so
+// α is 1 to rounding and the output is the new sample. In int64 the
+// difference would overflow (undefined; it came out negative).
+TEST(OneEuroFilter, AFullRangeClockJumpIsAPositiveStep) {
+  const OneEuroFilter filter = *OneEuroFilter::Create(OneEuroFilter::Options{});
+  OneEuroFilter::State state;
+  filter.Filter(0.0, std::numeric_limits<int64_t>::min(), state);
+  const double y = filter.Filter(1.0, std::numeric_limits<int64_t>::max(), state);
+  EXPECT_NEAR(y, 1.0, 1e-9);
+  EXPECT_TRUE(std::isfinite(state.derivative));
 }
 
 TEST(OneEuroFilter, BetaReducesLagOnAFastRamp) {
