@@ -2,6 +2,7 @@
 // SIGTERM/SIGINT and exits 0. Logs are JSON lines on stderr.
 #include <pthread.h>
 #include <signal.h>
+#include <sys/resource.h>
 
 #include <cstdio>
 #include <string>
@@ -37,6 +38,13 @@ ABSL_FLAG(double, idle_timeout_s, 300.0,
           "a stream on which nothing is read or written for this ends DEADLINE_EXCEEDED; 0 = never");
 ABSL_FLAG(double, keepalive_time_s, 60.0, "HTTP/2 ping on a connection quiet for this long");
 ABSL_FLAG(double, keepalive_timeout_s, 20.0, "a ping unanswered this long closes the connection");
+ABSL_FLAG(double, max_connection_idle_s, 300.0,
+          "a connection without any call for this long is closed (GOAWAY)");
+ABSL_FLAG(double, handshake_timeout_s, 10.0,
+          "a connection that has not finished its TLS/HTTP/2 handshake within this is closed");
+ABSL_FLAG(double, listener_check_interval_s, 5.0,
+          "how often the server connects to its own gRPC port; 3 failures in a row = NOT_SERVING; "
+          "0 = never");
 ABSL_FLAG(int, max_streams_per_connection, 128,
           "concurrent streams per TCP connection (HTTP/2 MAX_CONCURRENT_STREAMS)");
 ABSL_FLAG(int, http2_stream_window_bytes, 64 << 10,
@@ -54,6 +62,9 @@ ABSL_FLAG(std::string, auth_tokens_file, "",
           "file with one bearer token per line; calls need 'authorization: Bearer <token>'");
 ABSL_FLAG(std::string, metrics_address, "",
           "HOST:PORT for the Prometheus /metrics endpoint; empty = none");
+ABSL_FLAG(int, metrics_threads, 4, "threads serving /metrics");
+ABSL_FLAG(double, metrics_request_timeout_s, 2.0,
+          "a /metrics connection that sends no complete request within this is dropped");
 ABSL_FLAG(double, drain_timeout_s, 10.0,
           "seconds from SIGTERM until open calls are cancelled and the server exits");
 
@@ -75,6 +86,17 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
   mocap::server::JsonLogger logger(stderr);
+  // Every connection is a descriptor: with a low soft limit (often 1024)
+  // accept fails with EMFILE long before the hard limit allows.
+  if (rlimit nofile{}; getrlimit(RLIMIT_NOFILE, &nofile) == 0) {
+    const rlim_t before = nofile.rlim_cur;
+    nofile.rlim_cur = nofile.rlim_max;
+    const bool raised = before == nofile.rlim_max || setrlimit(RLIMIT_NOFILE, &nofile) == 0;
+    logger.Info("file_descriptor_limit",
+                "", {{"soft_before", static_cast<uint64_t>(before)},
+                     {"soft", static_cast<uint64_t>(raised ? nofile.rlim_max : before)},
+                     {"hard", static_cast<uint64_t>(nofile.rlim_max)}});
+  }
   mocap::server::ServerOptions options;
   options.listen_address = absl::GetFlag(FLAGS_listen);
   options.health_listen_address = absl::GetFlag(FLAGS_health_listen);
@@ -92,6 +114,9 @@ int main(int argc, char** argv) {
   options.keepalive_time_s = absl::GetFlag(FLAGS_keepalive_time_s);
   options.keepalive_timeout_s = absl::GetFlag(FLAGS_keepalive_timeout_s);
   options.max_streams_per_connection = absl::GetFlag(FLAGS_max_streams_per_connection);
+  options.max_connection_idle_s = absl::GetFlag(FLAGS_max_connection_idle_s);
+  options.handshake_timeout_s = absl::GetFlag(FLAGS_handshake_timeout_s);
+  options.listener_check_interval_s = absl::GetFlag(FLAGS_listener_check_interval_s);
   options.http2_stream_window_bytes = absl::GetFlag(FLAGS_http2_stream_window_bytes);
   options.default_method = absl::GetFlag(FLAGS_default_method);
   options.checkpoint_interval_frames = absl::GetFlag(FLAGS_checkpoint_interval_frames);
@@ -101,6 +126,8 @@ int main(int argc, char** argv) {
   options.tls_client_ca_file = absl::GetFlag(FLAGS_tls_client_ca);
   options.auth_tokens_file = absl::GetFlag(FLAGS_auth_tokens_file);
   options.metrics_address = absl::GetFlag(FLAGS_metrics_address);
+  options.metrics_threads = absl::GetFlag(FLAGS_metrics_threads);
+  options.metrics_request_timeout_s = absl::GetFlag(FLAGS_metrics_request_timeout_s);
   options.drain_timeout_s = absl::GetFlag(FLAGS_drain_timeout_s);
 
   absl::StatusOr<std::unique_ptr<mocap::server::RefinerServer>> server =

@@ -1,10 +1,19 @@
 #include "server/refiner_server.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <exception>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -49,7 +58,8 @@ absl::Status ServerOptions::Validate() const {
                                     {max_checkpoint_bytes_per_frame,
                                      "max_checkpoint_bytes_per_frame"},
                                     {max_streams_per_connection, "max_streams_per_connection"},
-                                    {http2_stream_window_bytes, "http2_stream_window_bytes"}}) {
+                                    {http2_stream_window_bytes, "http2_stream_window_bytes"},
+                                    {metrics_threads, "metrics_threads"}}) {
     if (absl::Status status = positive(value, name); !status.ok()) return status;
   }
   if (!std::isfinite(max_abs_coordinate_m) || max_abs_coordinate_m <= 0.0) {
@@ -65,11 +75,18 @@ absl::Status ServerOptions::Validate() const {
   }
   for (const auto& [value, name] :
        {std::pair<double, absl::string_view>{keepalive_time_s, "keepalive_time_s"},
-        {keepalive_timeout_s, "keepalive_timeout_s"}}) {
+        {keepalive_timeout_s, "keepalive_timeout_s"},
+        {metrics_request_timeout_s, "metrics_request_timeout_s"},
+        {max_connection_idle_s, "max_connection_idle_s"},
+        {handshake_timeout_s, "handshake_timeout_s"}}) {
     if (!std::isfinite(value) || value < 1.0 || value > 86400.0) {
       return absl::InvalidArgumentError(
           absl::StrCat(name, ": must be in [1, 86400] seconds, got ", value));
     }
+  }
+  if (!std::isfinite(listener_check_interval_s) || listener_check_interval_s < 0.0 ||
+      listener_check_interval_s > 3600.0) {
+    return absl::InvalidArgumentError("listener_check_interval_s: must be in [0, 3600] seconds");
   }
   if (!std::isfinite(drain_timeout_s) || drain_timeout_s < 0.0) {
     return absl::InvalidArgumentError("drain_timeout_s: must be >= 0 seconds");
@@ -152,7 +169,13 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
 
   if (!options.metrics_address.empty()) {
     try {
-      server->exposer_ = std::make_unique<prometheus::Exposer>(options.metrics_address, 1);
+      // Several threads and a short request timeout: an idle connection holds
+      // one civetweb worker until the timeout (30 s by default), so with one
+      // thread a single idle peer blocked every scrape.
+      server->exposer_ = std::make_unique<prometheus::Exposer>(std::vector<std::string>{
+          "listening_ports", options.metrics_address, "num_threads",
+          std::to_string(options.metrics_threads), "request_timeout_ms",
+          std::to_string(static_cast<int>(options.metrics_request_timeout_s * 1000.0))});
     } catch (const std::exception& error) {
       return absl::UnavailableError(absl::StrCat("metrics_address: cannot listen on '",
                                                  options.metrics_address, "': ", error.what()));
@@ -184,6 +207,11 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
   // One connection cannot hold every session slot; beyond the cap gRPC
   // queues the client's new streams on its side.
   builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, options.max_streams_per_connection);
+  // Idle and never-finished connections give their descriptor back.
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_IDLE_MS,
+                             static_cast<int>(options.max_connection_idle_s * 1000.0));
+  builder.AddChannelArgument(GRPC_ARG_SERVER_HANDSHAKE_TIMEOUT_MS,
+                             static_cast<int>(options.handshake_timeout_s * 1000.0));
   // A fixed per-stream receive window instead of one grown by BDP probing
   // (several MB per stalled stream on loopback).
   builder.AddChannelArgument(GRPC_ARG_HTTP2_BDP_PROBE, 0);
@@ -199,6 +227,10 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
                          : absl::StrCat(" and '", options.health_listen_address, "'")));
   }
   server->server_->GetHealthCheckService()->SetServingStatus(kServiceName, true);
+  if (options.listener_check_interval_s > 0.0) {
+    absl::MutexLock lock(&server->listener_check_mutex_);
+    server->listener_check_ = std::thread([raw = server.get()] { raw->CheckListenerLoop(); });
+  }
 
   logger->Info("server_started", "",
                {{"listen", options.listen_address},
@@ -219,6 +251,76 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
   return server;
 }
 
+bool RefinerServer::ListenerAccepts() const {
+  // The listen address's host, or loopback for a wildcard one.
+  std::string host = options_.listen_address.substr(0, options_.listen_address.rfind(':'));
+  if (host.size() >= 2 && host.front() == '[') host = host.substr(1, host.size() - 2);
+  if (host.empty() || host == "0.0.0.0" || host == "::" || host == "localhost") host = "127.0.0.1";
+  const bool v6 = host.find(':') != std::string::npos;
+  sockaddr_storage address{};
+  socklen_t length = 0;
+  if (v6) {
+    auto* in6 = reinterpret_cast<sockaddr_in6*>(&address);
+    in6->sin6_family = AF_INET6;
+    in6->sin6_port = htons(static_cast<uint16_t>(port_));
+    if (inet_pton(AF_INET6, host.c_str(), &in6->sin6_addr) != 1) return true;  // a name: skip
+    length = sizeof(sockaddr_in6);
+  } else {
+    auto* in4 = reinterpret_cast<sockaddr_in*>(&address);
+    in4->sin_family = AF_INET;
+    in4->sin_port = htons(static_cast<uint16_t>(port_));
+    if (inet_pton(AF_INET, host.c_str(), &in4->sin_addr) != 1) return true;  // a name: skip
+    length = sizeof(sockaddr_in);
+  }
+  const int fd = socket(v6 ? AF_INET6 : AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+  if (fd < 0) return false;  // out of descriptors: the listener is too
+  bool accepted = false;
+  if (connect(fd, reinterpret_cast<sockaddr*>(&address), length) == 0) {
+    accepted = true;
+  } else if (errno == EINPROGRESS) {
+    pollfd waiting{fd, POLLOUT, 0};
+    int error = 0;
+    socklen_t error_length = sizeof(error);
+    accepted = poll(&waiting, 1, 2000) == 1 &&
+               getsockopt(fd, SOL_SOCKET, SO_ERROR, &error, &error_length) == 0 && error == 0;
+  }
+  close(fd);
+  return accepted;
+}
+
+void RefinerServer::CheckListenerLoop() {
+  constexpr int kFailuresForNotServing = 3;
+  int failures = 0;
+  bool serving = true;
+  for (;;) {
+    {
+      absl::MutexLock lock(&drain_mutex_);
+      auto stop = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(drain_mutex_) {
+        return drain_start_.has_value();
+      };
+      if (drain_mutex_.AwaitWithTimeout(absl::Condition(&stop),
+                                        absl::Seconds(options_.listener_check_interval_s))) {
+        return;  // draining: health is NOT_SERVING for good
+      }
+    }
+    failures = ListenerAccepts() ? 0 : failures + 1;
+    const bool now_serving = failures < kFailuresForNotServing;
+    if (now_serving == serving) continue;
+    serving = now_serving;
+    absl::MutexLock lock(&drain_mutex_);
+    if (drain_start_.has_value()) return;
+    server_->GetHealthCheckService()->SetServingStatus(serving);
+    if (serving) {
+      logger_->Info("listener_recovered", "", {{"port", port_}});
+    } else {
+      logger_->Error("listener_not_accepting", "",
+                     {{"port", port_},
+                      {"failures", failures},
+                      {"message", "the gRPC port does not accept connections: health NOT_SERVING"}});
+    }
+  }
+}
+
 void RefinerServer::StartDrain() {
   absl::MutexLock lock(&drain_mutex_);
   if (drain_start_.has_value() || server_ == nullptr) return;
@@ -229,6 +331,11 @@ void RefinerServer::StartDrain() {
 
 void RefinerServer::Drain() {
   StartDrain();
+  {
+    // The check loop ends once a drain has started.
+    absl::MutexLock lock(&listener_check_mutex_);
+    if (listener_check_.joinable()) listener_check_.join();
+  }
   absl::MutexLock lock(&drain_mutex_);
   if (drained_) return;
   drained_ = true;

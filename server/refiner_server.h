@@ -22,6 +22,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -61,6 +62,12 @@ struct ServerOptions {
   double keepalive_time_s = 60.0;     // server HTTP/2 pings on a quiet connection after this
   double keepalive_timeout_s = 20.0;  // no ping answer within this: the connection is closed
   int max_streams_per_connection = 128;  // HTTP/2 SETTINGS_MAX_CONCURRENT_STREAMS
+  double max_connection_idle_s = 300.0;  // a connection without calls this long is closed
+  double handshake_timeout_s = 10.0;     // a connection still handshaking after this is closed
+  // Every this many seconds the server connects to its own gRPC port; three
+  // failures in a row set health NOT_SERVING (until one succeeds): a listener
+  // that stopped accepting (EMFILE) must not look healthy. 0 = no checks.
+  double listener_check_interval_s = 5.0;
   // Per-stream HTTP/2 receive window (BDP probing off), bytes: what a stream
   // can have in flight towards the server beyond its inbox.
   int http2_stream_window_bytes = 64 << 10;
@@ -72,6 +79,8 @@ struct ServerOptions {
   std::string tls_client_ca_file;  // PEM CA bundle: require and verify client certificates (mTLS)
   std::string auth_tokens_file;    // one bearer token per line; empty = no tokens required
   std::string metrics_address;     // HOST:PORT of the Prometheus endpoint; empty = none
+  int metrics_threads = 4;         // threads serving /metrics
+  double metrics_request_timeout_s = 2.0;  // a connection silent this long is dropped
   double drain_timeout_s = 10.0;   // from drain start to forced Shutdown, seconds
 
   // INVALID_ARGUMENT naming the field.
@@ -108,6 +117,11 @@ class RefinerServer final {
 
  private:
   RefinerServer(const ServerOptions& options, JsonLogger* logger, ServiceOptions service_options);
+  // Whether a TCP connect to the gRPC port succeeds (within 2 s).
+  bool ListenerAccepts() const;
+  // Every listener_check_interval_s until a drain starts: ListenerAccepts,
+  // health NOT_SERVING after three failures in a row, SERVING again after a success.
+  void CheckListenerLoop();
 
   const ServerOptions options_;
   JsonLogger* const logger_;
@@ -122,6 +136,8 @@ class RefinerServer final {
   absl::Mutex drain_mutex_;
   std::optional<absl::Time> drain_start_ ABSL_GUARDED_BY(drain_mutex_);
   bool drained_ ABSL_GUARDED_BY(drain_mutex_) = false;
+  absl::Mutex listener_check_mutex_;
+  std::thread listener_check_ ABSL_GUARDED_BY(listener_check_mutex_);
 };
 
 }  // namespace mocap::server

@@ -3,7 +3,13 @@
 // refused it the documented way and still serves a well-behaved client
 // (docs/reliability.md, "Limits"). Waits are bounded; nothing asserts on
 // speed.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <memory>
@@ -332,6 +338,65 @@ TEST(HostileProcess, AnIdleSessionEndsAfterTheIdleTimeout) {
   EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << status.error_message();
   EXPECT_THAT(status.error_message(), HasSubstr("--idle_timeout_s"));
   EXPECT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(10)));
+}
+
+// A TCP connection to 127.0.0.1:port that sends nothing (-1 if it failed).
+int IdleConnection(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<uint16_t>(port));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (fd < 0 || ::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address)) != 0) {
+    if (fd >= 0) ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+// True while the server has not closed fd (nothing to read, no EOF).
+bool StillOpen(int fd) {
+  char byte = 0;
+  const ssize_t got = ::recv(fd, &byte, 1, MSG_DONTWAIT | MSG_PEEK);
+  return got < 0 && (errno == EAGAIN || errno == EWOULDBLOCK);
+}
+
+// One idle TCP connection to /metrics held one-threaded civetweb's only
+// worker for its 30 s request timeout, blocking every scrape. Now three idle
+// connections are open while a scrape is answered (4 threads), and the
+// idle ones are still open when it is: the scrape did not wait for them.
+TEST(HostileProcess, IdleMetricsConnectionsDoNotBlockScrapes) {
+  Server server("idle_metrics", {"--metrics_request_timeout_s=30"});
+  ASSERT_GT(server.metrics_port(), 0);
+  std::vector<int> idle;
+  for (int k = 0; k < 3; ++k) idle.push_back(IdleConnection(server.metrics_port()));
+  for (int fd : idle) ASSERT_GE(fd, 0);
+  absl::SleepFor(absl::Milliseconds(200));  // civetweb's workers have taken them
+  EXPECT_TRUE(server.Metric("mocap_active_sessions").has_value());
+  for (int fd : idle) {
+    EXPECT_TRUE(StillOpen(fd));
+    ::close(fd);
+  }
+}
+
+// A soft descriptor limit of 64 with a hard one of 4096: the server raises
+// its soft limit to the hard one at start (and logs both), so 200 idle TCP
+// connections do not exhaust it, and a client is served beside them.
+TEST(HostileProcess, TheSoftDescriptorLimitIsRaisedAndManyIdleConnectionsDoNotStopAccepting) {
+  Server server("nofile", {}, std::make_pair<uint64_t, uint64_t>(64, 4096));
+  ASSERT_GT(server.port(), 0);
+  const std::string log = server.process().log();
+  EXPECT_EQ(LoggedInt(log, "file_descriptor_limit", "soft_before"), 64) << log;
+  EXPECT_EQ(LoggedInt(log, "file_descriptor_limit", "soft"), 4096) << log;
+  std::vector<int> idle;
+  for (int k = 0; k < 200; ++k) idle.push_back(IdleConnection(server.port()));
+  EXPECT_EQ(std::count(idle.begin(), idle.end(), -1), 0);
+  EXPECT_TRUE(ServesAWellBehavedClient(server));
+  for (int fd : idle) {
+    if (fd >= 0) ::close(fd);
+  }
+  EXPECT_TRUE(ServesAWellBehavedClient(server));
+  EXPECT_FALSE(absl::StrContains(server.process().log(), "listener_not_accepting"));
 }
 
 }  // namespace

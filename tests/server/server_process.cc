@@ -60,7 +60,7 @@ int LoggedInt(const std::string& log, const std::string& event, const std::strin
 }
 
 Process::Process(const std::string& binary, std::vector<std::string> args,
-                 const std::string& log_path, std::optional<uint64_t> nofile_limit)
+                 const std::string& log_path, std::optional<std::pair<uint64_t, uint64_t>> nofile_limit)
     : log_path_(log_path) {
   // Built before fork: the child only makes async-signal-safe calls until exec.
   std::string program = binary;
@@ -70,7 +70,10 @@ Process::Process(const std::string& binary, std::vector<std::string> args,
   std::remove(log_path.c_str());
   std::string log = log_path;
   rlimit nofile{};
-  if (nofile_limit.has_value()) nofile.rlim_cur = nofile.rlim_max = *nofile_limit;
+  if (nofile_limit.has_value()) {
+    nofile.rlim_cur = nofile_limit->first;
+    nofile.rlim_max = nofile_limit->second;
+  }
   pid_ = ::fork();
   if (pid_ == 0) {
     if (nofile_limit.has_value() && ::setrlimit(RLIMIT_NOFILE, &nofile) != 0) ::_exit(125);
@@ -107,7 +110,7 @@ bool Process::ExitedZero(absl::Duration timeout) {
 }
 
 Server::Server(const std::string& name, std::vector<std::string> extra_flags,
-               std::optional<uint64_t> nofile_limit) {
+               std::optional<std::pair<uint64_t, uint64_t>> nofile_limit) {
   std::vector<std::string> args = {"--listen=127.0.0.1:0", "--metrics_address=127.0.0.1:0",
                                    "--workers=2"};
   args.insert(args.end(), extra_flags.begin(), extra_flags.end());

@@ -16,6 +16,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/time/time.h"
@@ -32,12 +33,12 @@ bool WaitUntil(const std::function<bool()>& done, absl::Duration timeout);
 int LoggedInt(const std::string& log, const std::string& event, const std::string& name);
 
 // A child process, stdout and stderr into a log file; SIGKILLed if still
-// running when destroyed. nofile_limit, when set, becomes the child's soft
-// and hard RLIMIT_NOFILE before exec.
+// running when destroyed. nofile_limit, when set, becomes the child's
+// RLIMIT_NOFILE before exec: {soft, hard}.
 class Process {
  public:
   Process(const std::string& binary, std::vector<std::string> args, const std::string& log_path,
-          std::optional<uint64_t> nofile_limit = std::nullopt);
+          std::optional<std::pair<uint64_t, uint64_t>> nofile_limit = std::nullopt);
   Process(const Process&) = delete;
   Process& operator=(const Process&) = delete;
   ~Process();
@@ -60,7 +61,7 @@ class Process {
 class Server {
  public:
   explicit Server(const std::string& name, std::vector<std::string> extra_flags = {},
-                  std::optional<uint64_t> nofile_limit = std::nullopt);
+                  std::optional<std::pair<uint64_t, uint64_t>> nofile_limit = std::nullopt);
 
   int port() const { return port_; }
   int metrics_port() const { return metrics_port_; }
