@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -397,6 +398,65 @@ TEST(HostileProcess, TheSoftDescriptorLimitIsRaisedAndManyIdleConnectionsDoNotSt
   }
   EXPECT_TRUE(ServesAWellBehavedClient(server));
   EXPECT_FALSE(absl::StrContains(server.process().log(), "listener_not_accepting"));
+}
+
+// The largest session the default limits admit (cmu21, `default`, 5 s of
+// lag at 60 Hz: a 300-frame window, checkpoints of about 1 MB every 64
+// frames) with a client that writes and never reads: the inbox, the outbox
+// (in bytes), the HTTP/2 window and the state bound what it pins. RSS growth
+// stays below 16 MiB (a coarse regression bound, allocator high-water marks
+// included: the window's in-memory state, a checkpoint being encoded, one in
+// the outbox; measured +9.4 MB, docs/reliability.md; the 4 MiB goal holds for
+// sessions without lag, see FaultProcess.AClientThatStopsReading...).
+TEST(HostileProcess, TheLargestAdmittedSessionWithAStalledReaderIsBounded) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "ASan's quarantine and redzones make RSS meaningless";
+#endif
+  Server server("largest_stalled");
+  ASSERT_GT(server.port(), 0);
+  const int64_t rss_before_kb = server.RssKb();
+  auto stub = v1::Refiner::NewStub(server.Channel());
+  grpc::ClientContext context;
+  context.set_deadline(In(120));
+  std::unique_ptr<Stream> stream = stub->Refine(&context);
+  ASSERT_TRUE(stream->Write(Open("cmu21", 60.0, 5000, pipeline::Method::kDefault, 64)));
+  v1::RefineResponse opened;
+  ASSERT_TRUE(stream->Read(&opened));
+  ASSERT_TRUE(opened.has_opened()) << stream->Finish().error_message();
+  const std::vector<v1::Frame> walk = WalkFrames("cmu21", 2.0, 60.0, 31);
+  constexpr int kMaxFrames = 20000;
+  std::atomic<int> written{0};
+  std::thread writer([&] {
+    for (int k = 0; k < kMaxFrames; ++k) {
+      v1::Frame frame = walk[k % walk.size()];
+      frame.set_sequence(k + 1);
+      frame.set_capture_time_us(16667LL * k);
+      if (!stream->Write(FrameRequest(frame))) return;
+      written.fetch_add(1);
+    }
+  });
+  int last = -1;
+  const bool blocked = WaitUntil(
+      [&] {
+        const int now = written.load();
+        const bool still = now == last;
+        last = now;
+        absl::SleepFor(absl::Seconds(1));
+        return still && now < kMaxFrames;
+      },
+      absl::Seconds(90));
+  const int64_t rss_stalled_kb = server.RssKb();
+  std::printf("largest admitted session, stalled reader: blocked after %d frames; RSS %lld -> %lld kB "
+              "(+%lld kB)\n",
+              written.load(), static_cast<long long>(rss_before_kb),
+              static_cast<long long>(rss_stalled_kb),
+              static_cast<long long>(rss_stalled_kb - rss_before_kb));
+  EXPECT_TRUE(blocked);
+  EXPECT_LT(rss_stalled_kb - rss_before_kb, 16 * 1024);
+  context.TryCancel();
+  writer.join();
+  stream->Finish();
+  EXPECT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(20)));
 }
 
 }  // namespace

@@ -1,10 +1,13 @@
 // Session: the session logic on its own, no sockets, no threads.
 #include "server/session.h"
 
+#include <cstdio>
 #include <limits>
+#include <utility>
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "core/pipeline/refiner.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -254,6 +257,62 @@ TEST(Session, RefusesAForeignOrCorruptedResumeCheckpoint) {
                 StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("resume_checkpoint")))
         << i;
   }
+}
+
+// WorstCaseCheckpointBytes bounds every checkpoint a session really makes:
+// the window filled, inputs with problems pending, counters grown. Printed
+// for docs/reliability.md ("Limits").
+TEST(Session, EveryCheckpointFitsTheWorstCaseBound) {
+  for (const auto& [skeleton, lag_ms] :
+       std::vector<std::pair<std::string, int>>{{"lower6", 0}, {"cmu21", 0}, {"cmu21", 1000},
+                                                {"cmu21", 5000}}) {
+    SCOPED_TRACE(absl::StrCat(skeleton, " lag ", lag_ms));
+    Session session = MakeSession();
+    std::vector<v1::RefineResponse> out;
+    ASSERT_THAT(session.Handle(Open(skeleton, "default", lag_ms, /*checkpoint_interval=*/7), 0, out),
+                IsOk());
+    const int64_t bound = session.WorstCaseCheckpointBytes();
+    std::printf("%s, default, lag %d ms at 30 Hz: worst-case checkpoint %lld bytes\n",
+                skeleton.c_str(), lag_ms, static_cast<long long>(bound));
+    int checkpoints = 0;
+    for (v1::Frame frame : testing::WalkFrames(skeleton, 3.0, 30.0, 4)) {
+      frame.set_capture_time_us(frame.capture_time_us() / 2);  // some times repeat: problems
+      out.clear();
+      ASSERT_THAT(session.Handle(Request(frame), 0, out), IsOk());
+      for (const v1::RefineResponse& response : out) {
+        if (!response.has_checkpoint()) continue;
+        ++checkpoints;
+        EXPECT_LE(static_cast<int64_t>(response.ByteSizeLong()), bound);
+      }
+    }
+    EXPECT_EQ(checkpoints, 90 / 7);
+  }
+}
+
+// A set-up whose worst-case checkpoint exceeds the limit is refused at open,
+// naming the limit; so is an interval that costs too many bytes per frame.
+TEST(Session, RefusesSetUpsWhoseCheckpointsWouldNotFit) {
+  Session::Options options;
+  options.max_checkpoint_bytes = 1 << 20;
+  options.max_checkpoint_bytes_per_frame = 16 << 10;
+  std::vector<v1::RefineResponse> out;
+  {
+    Session session(options);
+    v1::RefineRequest open = Open("cmu21", "default", 5000);
+    open.mutable_open()->set_nominal_rate_hz(120.0);
+    EXPECT_THAT(session.Handle(open, 0, out),
+                StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("--max_message_bytes")));
+    EXPECT_FALSE(session.is_open());
+  }
+  {
+    Session session(options);
+    EXPECT_THAT(session.Handle(Open("cmu21", "default", 0, /*checkpoint_interval=*/1), 0, out),
+                StatusIs(absl::StatusCode::kInvalidArgument,
+                         HasSubstr("--max_checkpoint_bytes_per_frame")));
+  }
+  Session session(options);
+  EXPECT_THAT(session.Handle(Open("cmu21", "default", 0, /*checkpoint_interval=*/30), 0, out),
+              IsOk());
 }
 
 }  // namespace
