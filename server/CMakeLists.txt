@@ -2,6 +2,7 @@
 # run the real service in-process.
 find_package(gRPC CONFIG REQUIRED)
 find_package(prometheus-cpp CONFIG REQUIRED)
+find_package(OpenSSL REQUIRED)  # libcrypto: HMAC-SHA256 of checkpoints
 
 # The transport pieces, free of gRPC calls and of the refiner: worker pool,
 # stream flow control, tokens, logs, metrics, checkpoint bytes.
@@ -16,7 +17,7 @@ add_library(mocap_server_base STATIC
 add_library(mocap::server_base ALIAS mocap_server_base)
 target_include_directories(mocap_server_base PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(mocap_server_base PUBLIC
-  mocap::proto mocap::io prometheus-cpp::core
+  mocap::proto mocap::io prometheus-cpp::core OpenSSL::Crypto
   absl::status absl::statusor absl::strings absl::str_format absl::synchronization absl::time)
 mocap_set_warnings(mocap_server_base)
 

@@ -5,6 +5,10 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "openssl/crypto.h"
+#include "openssl/evp.h"
+#include "openssl/hmac.h"
+#include "openssl/sha.h"
 
 namespace mocap::server {
 namespace {
@@ -73,6 +77,23 @@ class Reader {
   absl::string_view bytes_;
 };
 
+constexpr size_t kTagBytes = 32;  // SHA-256
+
+// HMAC-SHA256(key, bytes), or SHA-256(bytes) for an empty key.
+std::string Tag(absl::string_view bytes, absl::string_view key) {
+  unsigned char tag[EVP_MAX_MD_SIZE];
+  unsigned int length = 0;
+  const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
+  if (key.empty()) {
+    SHA256(data, bytes.size(), tag);
+    length = SHA256_DIGEST_LENGTH;
+  } else if (HMAC(EVP_sha256(), key.data(), static_cast<int>(key.size()), data, bytes.size(), tag,
+                  &length) == nullptr) {
+    length = 0;  // never verifies
+  }
+  return std::string(reinterpret_cast<const char*>(tag), length);
+}
+
 }  // namespace
 
 uint32_t Crc32(absl::string_view bytes) {
@@ -82,7 +103,7 @@ uint32_t Crc32(absl::string_view bytes) {
   return crc ^ 0xFFFFFFFFu;
 }
 
-std::string EncodeCheckpointState(const CheckpointState& state) {
+std::string EncodeCheckpointState(const CheckpointState& state, absl::string_view key) {
   std::string payload;
   PutU64(state.last_sequence, payload);
   PutU64(static_cast<uint64_t>(state.frames_pushed), payload);
@@ -101,11 +122,12 @@ std::string EncodeCheckpointState(const CheckpointState& state) {
   PutU32(state.version, out);
   PutU32(static_cast<uint32_t>(payload.size()), out);
   out += payload;
-  PutU32(Crc32(payload), out);
+  out += Tag(out, key);
   return out;
 }
 
-absl::StatusOr<CheckpointState> DecodeCheckpointState(absl::string_view bytes) {
+absl::StatusOr<CheckpointState> DecodeCheckpointState(absl::string_view bytes,
+                                                      absl::string_view key) {
   auto corrupt = [](absl::string_view what) {
     return absl::InvalidArgumentError(absl::StrCat("checkpoint: ", what));
   };
@@ -114,17 +136,24 @@ absl::StatusOr<CheckpointState> DecodeCheckpointState(absl::string_view bytes) {
   CheckpointState state;
   uint32_t payload_size = 0;
   absl::string_view payload;
-  uint32_t crc = 0;
-  if (!reader.U32(state.version) || !reader.U32(payload_size) ||
-      !reader.Bytes(payload_size, payload) || !reader.U32(crc) || !reader.empty()) {
-    return corrupt("truncated or trailing bytes");
-  }
+  absl::string_view tag;
+  if (!reader.U32(state.version)) return corrupt("truncated or trailing bytes");
   if (state.version != kCheckpointFormatVersion) {
     return absl::InvalidArgumentError(absl::StrCat("checkpoint: format version ", state.version,
                                                    ", this server reads only ",
                                                    kCheckpointFormatVersion));
   }
-  if (Crc32(payload) != crc) return corrupt("checksum mismatch");
+  if (!reader.U32(payload_size) || !reader.Bytes(payload_size, payload) ||
+      !reader.Bytes(kTagBytes, tag) || !reader.empty()) {
+    return corrupt("truncated or trailing bytes");
+  }
+  const std::string expected = Tag(bytes.substr(0, bytes.size() - kTagBytes), key);
+  if (expected.size() != kTagBytes || CRYPTO_memcmp(expected.data(), tag.data(), kTagBytes) != 0) {
+    return corrupt(key.empty()
+                       ? "checksum mismatch (or made by a server with a --checkpoint_key_file)"
+                       : "authentication failed: altered, or not made with this server's "
+                         "--checkpoint_key_file");
+  }
   Reader fields(payload);
   uint64_t frames_pushed = 0;
   uint32_t flags = 0;

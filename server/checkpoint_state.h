@@ -5,18 +5,23 @@
 // the session was opened with and holds the Refiner's own state
 // (pipeline::Refiner::SerializeState, itself versioned, checksummed and bound
 // to the skeleton and options) and the session's own counters. The bytes
-// are a small versioned, checksummed envelope:
+// are a small versioned, authenticated envelope:
 //
-//   "MRCK" | u32 version | u32 payload bytes | payload | u32 CRC-32(payload)
+//   "MRCK" | u32 version | u32 payload bytes | payload | 32-byte tag
+//   tag = HMAC-SHA256(key, everything before it) with the servers' shared key
+//         (--checkpoint_key_file), SHA-256(everything before it) without one
 //   payload = u64 last_sequence | u64 frames_pushed | skeleton | method_name
 //             | refiner_state | u32 flags | u64 last_capture_time_us
 //             | summary | u32 pending count | (u64 sequence | problems)*
 //   (strings and bytes as u32 length + bytes; flags bit 0 = has_last_sequence,
 //   bit 1 = has_last_capture_time)
 //
-// (integers little-endian; CRC-32 is the IEEE 802.3 polynomial 0xEDB88320,
-// reflected, as zlib's crc32). Version 1 (no refiner state) is no longer
-// read; any version but this one is refused with INVALID_ARGUMENT.
+// (integers little-endian; HMAC and SHA-256 from OpenSSL's libcrypto). A
+// client cannot forge a checkpoint for a server with a key (an unkeyed
+// checksum could be recomputed by anyone); without a key the tag only
+// detects corruption. A keyed server refuses unkeyed checkpoints and those of
+// another key alike. Versions 1 (no refiner state) and 2 (CRC-32) are no
+// longer read; any version but this one is refused with INVALID_ARGUMENT.
 //
 //   CheckpointState state;  state.last_sequence = 420;  state.skeleton = "cmu21";
 //   std::string bytes = EncodeCheckpointState(state);
@@ -25,6 +30,7 @@
 #ifndef MOCAP_SERVER_CHECKPOINT_STATE_H_
 #define MOCAP_SERVER_CHECKPOINT_STATE_H_
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -34,7 +40,10 @@
 
 namespace mocap::server {
 
-inline constexpr uint32_t kCheckpointFormatVersion = 2;
+inline constexpr uint32_t kCheckpointFormatVersion = 3;
+// A checkpoint key shorter than this is refused (HMAC-SHA256's block is 64
+// bytes; 32 random bytes are its full strength).
+inline constexpr size_t kMinCheckpointKeyBytes = 32;
 
 // An input whose refined frame the lag window still holds: its problems are
 // attached to that result when it comes out.
@@ -57,12 +66,14 @@ struct CheckpointState {
   std::vector<PendingInput> pending;   // inputs not yet answered (lag window), oldest first
 };
 
-std::string EncodeCheckpointState(const CheckpointState& state);
+// key: the servers' shared HMAC key; empty = none (SHA-256 only).
+std::string EncodeCheckpointState(const CheckpointState& state, absl::string_view key = {});
 
 // INVALID_ARGUMENT when the bytes are not a checkpoint (wrong magic,
-// truncated, checksum mismatch, malformed payload) or of a version this
-// server does not read (older or newer).
-absl::StatusOr<CheckpointState> DecodeCheckpointState(absl::string_view bytes);
+// truncated, a tag that does not verify under `key`, malformed payload) or
+// of a version this server does not read (older or newer).
+absl::StatusOr<CheckpointState> DecodeCheckpointState(absl::string_view bytes,
+                                                      absl::string_view key = {});
 
 // CRC-32 (IEEE) of bytes; Crc32("123456789") == 0xCBF43926.
 uint32_t Crc32(absl::string_view bytes);

@@ -60,6 +60,9 @@ ABSL_FLAG(std::string, tls_client_ca, "",
           "PEM CA bundle; clients must present a certificate it signed (mutual TLS)");
 ABSL_FLAG(std::string, auth_tokens_file, "",
           "file with one bearer token per line; calls need 'authorization: Bearer <token>'");
+ABSL_FLAG(std::string, checkpoint_key_file, "",
+          "file with the HMAC-SHA256 key of checkpoints (>= 32 bytes), the same on every replica; "
+          "empty = checkpoints are not authenticated");
 ABSL_FLAG(std::string, metrics_address, "",
           "HOST:PORT for the Prometheus /metrics endpoint; empty = none");
 ABSL_FLAG(int, metrics_threads, 4, "threads serving /metrics");
@@ -125,6 +128,7 @@ int main(int argc, char** argv) {
   options.tls_key_file = absl::GetFlag(FLAGS_tls_key);
   options.tls_client_ca_file = absl::GetFlag(FLAGS_tls_client_ca);
   options.auth_tokens_file = absl::GetFlag(FLAGS_auth_tokens_file);
+  options.checkpoint_key_file = absl::GetFlag(FLAGS_checkpoint_key_file);
   options.metrics_address = absl::GetFlag(FLAGS_metrics_address);
   options.metrics_threads = absl::GetFlag(FLAGS_metrics_threads);
   options.metrics_request_timeout_s = absl::GetFlag(FLAGS_metrics_request_timeout_s);

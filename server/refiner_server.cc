@@ -22,6 +22,7 @@
 #include "grpcpp/health_check_service_interface.h"
 #include "grpcpp/security/server_credentials.h"
 #include "grpcpp/server_builder.h"
+#include "server/checkpoint_state.h"
 
 namespace mocap::server {
 namespace {
@@ -135,6 +136,21 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
   service_options.defaults.method = *pipeline::ParseMethodName(options.default_method);
   service_options.defaults.checkpoint_interval_frames = options.checkpoint_interval_frames;
   service_options.limits.max_abs_coordinate_m = options.max_abs_coordinate_m;
+  if (!options.checkpoint_key_file.empty()) {
+    absl::StatusOr<std::string> key = ReadFile(options.checkpoint_key_file, "checkpoint_key_file");
+    if (!key.ok()) return key.status();
+    while (!key->empty() && (key->back() == '\n' || key->back() == '\r')) key->pop_back();
+    if (key->size() < kMinCheckpointKeyBytes) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("checkpoint_key_file: the key has ", key->size(), " bytes, at least ",
+                       kMinCheckpointKeyBytes, " are needed (e.g. openssl rand -base64 48)"));
+    }
+    service_options.checkpoint_key = *std::move(key);
+  } else {
+    logger->Warning("checkpoints_unauthenticated", "",
+                    {{"message", "no --checkpoint_key_file: a client can forge checkpoints; give "
+                                 "every replica the same key"}});
+  }
   if (!options.auth_tokens_file.empty()) {
     absl::StatusOr<TokenAuthenticator> tokens =
         TokenAuthenticator::FromFile(options.auth_tokens_file);
@@ -247,6 +263,7 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
                 {"tls", tls},
                 {"mutual_tls", !options.tls_client_ca_file.empty()},
                 {"tokens", !options.auth_tokens_file.empty()},
+                {"checkpoint_key", !options.checkpoint_key_file.empty()},
                 {"default_method", options.default_method}});
   return server;
 }

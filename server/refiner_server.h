@@ -78,6 +78,9 @@ struct ServerOptions {
   std::string tls_key_file;        // PEM private key
   std::string tls_client_ca_file;  // PEM CA bundle: require and verify client certificates (mTLS)
   std::string auth_tokens_file;    // one bearer token per line; empty = no tokens required
+  // The HMAC-SHA256 key of checkpoints, shared by the replicas (at least 32
+  // bytes; a trailing newline is dropped); empty = checkpoints unauthenticated.
+  std::string checkpoint_key_file;
   std::string metrics_address;     // HOST:PORT of the Prometheus endpoint; empty = none
   int metrics_threads = 4;         // threads serving /metrics
   double metrics_request_timeout_s = 2.0;  // a connection silent this long is dropped

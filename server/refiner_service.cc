@@ -241,6 +241,7 @@ grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* RefinerService::
   session_options.inbox_capacity = static_cast<uint32_t>(options_.inbox_capacity);
   session_options.max_checkpoint_bytes = options_.max_message_bytes;
   session_options.max_checkpoint_bytes_per_frame = options_.max_checkpoint_bytes_per_frame;
+  session_options.checkpoint_key = options_.checkpoint_key;
   SessionStream::Options options;
   options.session_id = session_id;
   options.inbox_capacity = options_.inbox_capacity;

@@ -51,7 +51,7 @@ absl::Status Session::Open(const v1::SessionOpen& open, std::vector<v1::RefineRe
     auto refuse = [](absl::string_view why) {
       return absl::InvalidArgumentError(absl::StrCat("SessionOpen.resume_checkpoint: ", why));
     };
-    absl::StatusOr<CheckpointState> state = DecodeCheckpointState(config->resume_checkpoint);
+    absl::StatusOr<CheckpointState> state = DecodeCheckpointState(config->resume_checkpoint, options_.checkpoint_key);
     if (!state.ok()) return refuse(state.status().message());
     if (state->skeleton != config->skeleton.name() || state->method_name != method_name) {
       return refuse(absl::StrCat("made for skeleton '",
@@ -68,14 +68,30 @@ absl::Status Session::Open(const v1::SessionOpen& open, std::vector<v1::RefineRe
       return refuse("frame counts do not agree");
     }
     if (!summary_.ParseFromString(state->summary)) return refuse("malformed summary");
+    // Invariants between the fields, whatever the key: the lag window holds
+    // at most lag_frames + 1 inputs, in increasing sequence order, none after
+    // the last one pushed (an entry that is never popped would grow the
+    // session's memory and checkpoints without bound); counters agree.
+    const size_t max_pending = static_cast<size_t>(refiner->lag_frames()) + 1;
+    const uint64_t pushed = static_cast<uint64_t>(state->frames_pushed);
+    if (state->pending.size() > max_pending || state->pending.size() > pushed ||
+        summary_.frames_refined() > summary_.frames_received() ||
+        summary_.duplicates_ignored() > summary_.frames_received() ||
+        summary_.frames_refined() > pushed || pushed > summary_.frames_received()) {
+      summary_.Clear();
+      return refuse("inconsistent counters or lag-window inputs");
+    }
+    std::optional<uint64_t> previous;
     for (const PendingInput& input : state->pending) {
       Pending restored{input.sequence, 0, {}};
       if (!restored.problems.ParseFromString(input.problems) ||
-          (state->has_last_sequence && input.sequence > state->last_sequence)) {
+          (state->has_last_sequence && input.sequence > state->last_sequence) ||
+          !state->has_last_sequence || (previous.has_value() && input.sequence <= *previous)) {
         summary_.Clear();
         pending_.clear();
         return refuse("malformed pending inputs");
       }
+      previous = input.sequence;
       pending_.push_back(std::move(restored));
     }
     resumed = *std::move(state);
@@ -236,7 +252,7 @@ int64_t Session::WorstCaseCheckpointBytes() const {
   v1::RefineResponse response;
   v1::Checkpoint* checkpoint = response.mutable_checkpoint();
   checkpoint->set_last_sequence(state.last_sequence);
-  checkpoint->set_state(EncodeCheckpointState(state));
+  checkpoint->set_state(EncodeCheckpointState(state, options_.checkpoint_key));
   return static_cast<int64_t>(response.ByteSizeLong());
 }
 
@@ -265,7 +281,7 @@ void Session::AppendCheckpoint(std::vector<v1::RefineResponse>& out) {
   CheckpointState state = MakeCheckpointState();
   v1::Checkpoint* checkpoint = out.emplace_back().mutable_checkpoint();
   checkpoint->set_last_sequence(state.last_sequence);
-  checkpoint->set_state(EncodeCheckpointState(state));
+  checkpoint->set_state(EncodeCheckpointState(state, options_.checkpoint_key));
 }
 
 }  // namespace mocap::server

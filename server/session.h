@@ -49,6 +49,8 @@ class Session final : public SessionHandler {
     // Checkpoint bytes per refined frame: a checkpoint interval below
     // WorstCaseCheckpointBytes / this is refused at open; 0 = no check.
     int64_t max_checkpoint_bytes_per_frame = 0;
+    // HMAC key of checkpoints (CheckpointState); empty = unauthenticated.
+    std::string checkpoint_key;
   };
 
   // Not copyable (the id is unique); movable.

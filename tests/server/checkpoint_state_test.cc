@@ -73,7 +73,7 @@ TEST(CheckpointState, EverySingleByteCorruptionIsRefused) {
 TEST(CheckpointState, StartsWithTheMagicAndVersion) {
   const std::string bytes = EncodeCheckpointState({});
   EXPECT_EQ(bytes.substr(0, 4), "MRCK");
-  EXPECT_EQ(bytes.substr(4, 4), std::string("\x02\0\0\0", 4));  // version 2, little-endian
+  EXPECT_EQ(bytes.substr(4, 4), std::string("\x03\0\0\0", 4));  // version 3, little-endian
 }
 
 TEST(CheckpointState, RejectsCorruptedTruncatedAndForeignBytes) {
@@ -91,13 +91,40 @@ TEST(CheckpointState, RejectsCorruptedTruncatedAndForeignBytes) {
   EXPECT_THAT(DecodeCheckpointState("not a checkpoint").status(),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("not a mocap-refine")));
   std::string future = bytes;
-  future[4] = 3;  // too new
+  future[4] = 4;  // too new
   EXPECT_THAT(DecodeCheckpointState(future).status(),
-              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("version 3")));
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("version 4")));
   std::string old = bytes;
-  old[4] = 1;  // version 1 carried no refiner state
+  old[4] = 2;  // version 2 had an unkeyed CRC-32
   EXPECT_THAT(DecodeCheckpointState(old).status(),
-              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("version 1")));
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("version 2")));
+}
+
+// With a key, a checkpoint verifies only under that key: an unkeyed one, one
+// of another key, and one whose payload was altered and resealed without the
+// key (what a client can do) are all refused.
+TEST(CheckpointState, AKeyedCheckpointVerifiesOnlyUnderItsKey) {
+  CheckpointState state;
+  state.skeleton = "lower6";
+  state.last_sequence = 42;
+  const std::string key(32, 'k');
+  const std::string keyed = EncodeCheckpointState(state, key);
+  absl::StatusOr<CheckpointState> back = DecodeCheckpointState(keyed, key);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->last_sequence, 42u);
+  EXPECT_THAT(DecodeCheckpointState(keyed).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("checksum")));
+  EXPECT_THAT(DecodeCheckpointState(keyed, std::string(32, 'x')).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("authentication failed")));
+  state.last_sequence = 43;
+  EXPECT_THAT(DecodeCheckpointState(EncodeCheckpointState(state), key).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("--checkpoint_key_file")));
+  // Every single-byte change of the keyed bytes is refused under the key.
+  for (size_t at = 0; at < keyed.size(); ++at) {
+    std::string changed = keyed;
+    changed[at] = static_cast<char>(changed[at] ^ 0x01);
+    EXPECT_FALSE(DecodeCheckpointState(changed, key).ok()) << "byte " << at;
+  }
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <string>
 #include <thread>
@@ -31,7 +32,9 @@
 #include "mocap/refine/v1/refiner.grpc.pb.h"
 #include "proto/wire/session_config.h"
 #include "proto/wire/status_conversion.h"
+#include "server/checkpoint_state.h"
 #include "server/json_logger.h"
+#include "server/session.h"
 #include "tests/server/server_process.h"
 #include "tests/server/tcp_proxy.h"
 #include "tests/server/test_server.h"
@@ -457,6 +460,87 @@ TEST(HostileProcess, TheLargestAdmittedSessionWithAStalledReaderIsBounded) {
   writer.join();
   stream->Finish();
   EXPECT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(20)));
+}
+
+// Opens a session resuming from `checkpoint`; the stream's end status (OK:
+// it opened and was closed cleanly).
+grpc::Status Resume(const Server& server, const std::string& checkpoint) {
+  auto stub = v1::Refiner::NewStub(server.Channel());
+  v1::RefineRequest open = Open("lower6", 30.0, 0, pipeline::Method::kKalman);
+  open.mutable_open()->set_resume_checkpoint(checkpoint);
+  return OpenOnce(*stub, open);
+}
+
+// Checkpoints carried an unkeyed checksum: a client could reseal a forged
+// state (a pending input with sequence 2⁶⁴ − 1 and no frame pushed was never
+// popped: memory and checkpoints grew without bound). With
+// --checkpoint_key_file the servers' HMAC-SHA256 authenticates them: a
+// replica with the same key resumes a real checkpoint, a resealed forgery is
+// refused; and without a key the forgery is still refused by the field
+// checks.
+TEST(HostileProcess, ForgedCheckpointsAreRefusedWithAndWithoutAKey) {
+  const std::string key_file = absl::StrCat(::testing::TempDir(), "/checkpoint.key");
+  {
+    std::FILE* file = std::fopen(key_file.c_str(), "w");
+    ASSERT_NE(file, nullptr);
+    std::fputs("0123456789abcdef0123456789abcdef-a-test-key\n", file);
+    std::fclose(file);
+  }
+  const std::string key_flag = absl::StrCat("--checkpoint_key_file=", key_file);
+  Server keyed("keyed_a", {key_flag});
+  Server replica("keyed_b", {key_flag});
+  Server unkeyed("unkeyed");
+  ASSERT_GT(keyed.port(), 0);
+  ASSERT_GT(replica.port(), 0);
+  ASSERT_GT(unkeyed.port(), 0);
+  EXPECT_TRUE(absl::StrContains(unkeyed.process().log(), "checkpoints_unauthenticated"));
+  EXPECT_FALSE(absl::StrContains(keyed.process().log(), "checkpoints_unauthenticated"));
+
+  // A real checkpoint of the keyed server resumes on its replica.
+  std::string real;
+  {
+    auto stub = v1::Refiner::NewStub(keyed.Channel());
+    grpc::ClientContext context;
+    context.set_deadline(In(30));
+    std::unique_ptr<Stream> stream = stub->Refine(&context);
+    ASSERT_TRUE(stream->Write(Open("lower6", 30.0, 0, pipeline::Method::kKalman, 5)));
+    for (const v1::Frame& frame : WalkFrames("lower6", 10.0 / 30.0, 30.0, 3)) {
+      ASSERT_TRUE(stream->Write(FrameRequest(frame)));
+    }
+    stream->WritesDone();
+    v1::RefineResponse response;
+    while (stream->Read(&response)) {
+      if (response.has_checkpoint()) real = response.checkpoint().state();
+    }
+    ASSERT_TRUE(stream->Finish().ok());
+  }
+  ASSERT_FALSE(real.empty());
+  EXPECT_TRUE(Resume(replica, real).ok());
+  const grpc::Status unkeyed_resume = Resume(unkeyed, real);
+  EXPECT_EQ(unkeyed_resume.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  // The forgery: a fresh session's state with a pending input 2⁶⁴ − 1,
+  // resealed without the key (all a client can do).
+  server::Session session(server::Session::Options{});
+  std::vector<v1::RefineResponse> out;
+  ASSERT_TRUE(session.Handle(Open("lower6", 30.0, 0, pipeline::Method::kKalman), 0, out).ok());
+  out.clear();
+  session.AppendCheckpoint(out);
+  ASSERT_EQ(out.size(), 1u);
+  absl::StatusOr<server::CheckpointState> state =
+      server::DecodeCheckpointState(out[0].checkpoint().state());
+  ASSERT_TRUE(state.ok()) << state.status();
+  state->pending.push_back({std::numeric_limits<uint64_t>::max(), ""});
+  const std::string forged = server::EncodeCheckpointState(*state);
+
+  const grpc::Status on_keyed = Resume(keyed, forged);
+  EXPECT_EQ(on_keyed.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(on_keyed.error_message(), HasSubstr("authentication failed"));
+  const grpc::Status on_unkeyed = Resume(unkeyed, forged);
+  EXPECT_EQ(on_unkeyed.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(on_unkeyed.error_message(), HasSubstr("lag-window inputs"));
+  EXPECT_TRUE(ServesAWellBehavedClient(keyed));
+  EXPECT_TRUE(ServesAWellBehavedClient(unkeyed));
 }
 
 }  // namespace
