@@ -98,6 +98,9 @@ spec:
             - name: tokens
               mountPath: /etc/mocap-refine/tokens
               readOnly: true
+            - name: checkpoint-key
+              mountPath: /etc/mocap-refine/checkpoint-key
+              readOnly: true
       volumes:
         - name: flags
           configMap:
@@ -110,5 +113,10 @@ spec:
         - name: tokens
           secret:
             secretName: mocap-refine-tokens
+            optional: true
+            defaultMode: 288  # 0440: owner and fsGroup read
+        - name: checkpoint-key
+          secret:
+            secretName: mocap-refine-checkpoint-key
             optional: true
             defaultMode: 288  # 0440: owner and fsGroup read

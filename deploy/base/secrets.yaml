@@ -1,6 +1,6 @@
 # Placeholders so that every overlay renders; replace the contents out of band
 # (kubectl create secret ... --dry-run=client -o yaml | kubectl apply -f -, or an external
-# secrets operator). Both are mounted optional: a plaintext overlay ignores them.
+# secrets operator). All are mounted optional: a plaintext overlay ignores them.
 apiVersion: v1
 kind: Secret
 metadata:
@@ -22,3 +22,13 @@ metadata:
 type: Opaque
 data:
   tokens: ""
+---
+apiVersion: v1
+kind: Secret
+metadata:
+  name: mocap-refine-checkpoint-key
+  annotations:
+    mocap-refine/placeholder: "replace: the checkpoint HMAC key, the same for every replica"
+type: Opaque
+data:
+  key: ""

@@ -35,12 +35,13 @@ patches:
           --tls_cert=/etc/mocap-refine/tls/tls.crt
           --tls_key=/etc/mocap-refine/tls/tls.key
           --auth_tokens_file=/etc/mocap-refine/tokens/tokens
+          --checkpoint_key_file=/etc/mocap-refine/checkpoint-key/key
           --workers=2
           --max_sessions=256
           --checkpoint_interval_frames=300
           --drain_timeout_s=45
-  # TLS and tokens are required in prod: a pod without them (or without one of the keys)
-  # must not start.
+  # TLS, tokens and the checkpoint key (shared by the replicas, so that one resumes the
+  # checkpoints of another) are required in prod: a pod without them must not start.
   - target:
       kind: Deployment
       name: mocap-refine
@@ -63,6 +64,14 @@ patches:
           defaultMode: 288
           items:
             - {key: tokens, path: tokens}
+      - op: replace
+        path: /spec/template/spec/volumes/3/secret
+        value:
+          secretName: mocap-refine-checkpoint-key
+          optional: false
+          defaultMode: 288
+          items:
+            - {key: key, path: key}
   # The real Secrets are created out of band (docs/deploy.md); leaving the base's empty
   # placeholders in would make every `kubectl apply -k` overwrite them.
   - patch: |-
@@ -77,3 +86,9 @@ patches:
       kind: Secret
       metadata:
         name: mocap-refine-tokens
+  - patch: |-
+      $patch: delete
+      apiVersion: v1
+      kind: Secret
+      metadata:
+        name: mocap-refine-checkpoint-key
