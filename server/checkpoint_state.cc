@@ -79,8 +79,9 @@ class Reader {
 
 constexpr size_t kTagBytes = 32;  // SHA-256
 
-// HMAC-SHA256(key, bytes), or SHA-256(bytes) for an empty key.
-std::string Tag(absl::string_view bytes, absl::string_view key) {
+}  // namespace
+
+std::string CheckpointTag(absl::string_view bytes, absl::string_view key) {
   unsigned char tag[EVP_MAX_MD_SIZE];
   unsigned int length = 0;
   const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
@@ -93,8 +94,6 @@ std::string Tag(absl::string_view bytes, absl::string_view key) {
   }
   return std::string(reinterpret_cast<const char*>(tag), length);
 }
-
-}  // namespace
 
 uint32_t Crc32(absl::string_view bytes) {
   static const std::array<uint32_t, 256> kTable = MakeCrcTable();
@@ -122,7 +121,7 @@ std::string EncodeCheckpointState(const CheckpointState& state, absl::string_vie
   PutU32(state.version, out);
   PutU32(static_cast<uint32_t>(payload.size()), out);
   out += payload;
-  out += Tag(out, key);
+  out += CheckpointTag(out, key);
   return out;
 }
 
@@ -147,7 +146,7 @@ absl::StatusOr<CheckpointState> DecodeCheckpointState(absl::string_view bytes,
       !reader.Bytes(kTagBytes, tag) || !reader.empty()) {
     return corrupt("truncated or trailing bytes");
   }
-  const std::string expected = Tag(bytes.substr(0, bytes.size() - kTagBytes), key);
+  const std::string expected = CheckpointTag(bytes.substr(0, bytes.size() - kTagBytes), key);
   if (expected.size() != kTagBytes || CRYPTO_memcmp(expected.data(), tag.data(), kTagBytes) != 0) {
     return corrupt(key.empty()
                        ? "checksum mismatch (or made by a server with a --checkpoint_key_file)"

@@ -75,6 +75,10 @@ std::string EncodeCheckpointState(const CheckpointState& state, absl::string_vie
 absl::StatusOr<CheckpointState> DecodeCheckpointState(absl::string_view bytes,
                                                       absl::string_view key = {});
 
+// The envelope's tag of bytes: HMAC-SHA256(key, bytes), or SHA-256(bytes)
+// for an empty key (32 bytes).
+std::string CheckpointTag(absl::string_view bytes, absl::string_view key);
+
 // CRC-32 (IEEE) of bytes; Crc32("123456789") == 0xCBF43926.
 uint32_t Crc32(absl::string_view bytes);
 
