@@ -100,7 +100,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     payload.append(reinterpret_cast<const char*>(data + at), size - at);
   } else {
     for (; at + 3 <= size && !payload.empty(); at += 3) {
-      const size_t offset = (static_cast<size_t>(data[at]) | (static_cast<size_t>(data[at + 1]) << 8));
+      const size_t offset =
+          (static_cast<size_t>(data[at]) | (static_cast<size_t>(data[at + 1]) << 8));
       payload[offset % payload.size()] = static_cast<char>(data[at + 2]);
     }
   }

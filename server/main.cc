@@ -34,8 +34,9 @@ ABSL_FLAG(int, max_checkpoint_bytes_per_frame, 16 << 10,
           "is refused at open");
 ABSL_FLAG(double, open_timeout_s, 10.0,
           "a stream that sends no SessionOpen within this ends DEADLINE_EXCEEDED; 0 = never");
-ABSL_FLAG(double, idle_timeout_s, 300.0,
-          "a stream on which nothing is read or written for this ends DEADLINE_EXCEEDED; 0 = never");
+ABSL_FLAG(
+    double, idle_timeout_s, 300.0,
+    "a stream on which nothing is read or written for this ends DEADLINE_EXCEEDED; 0 = never");
 ABSL_FLAG(double, keepalive_time_s, 60.0, "HTTP/2 ping on a connection quiet for this long");
 ABSL_FLAG(double, keepalive_timeout_s, 20.0, "a ping unanswered this long closes the connection");
 ABSL_FLAG(double, max_connection_idle_s, 300.0,
@@ -95,10 +96,10 @@ int main(int argc, char** argv) {
     const rlim_t before = nofile.rlim_cur;
     nofile.rlim_cur = nofile.rlim_max;
     const bool raised = before == nofile.rlim_max || setrlimit(RLIMIT_NOFILE, &nofile) == 0;
-    logger.Info("file_descriptor_limit",
-                "", {{"soft_before", static_cast<uint64_t>(before)},
-                     {"soft", static_cast<uint64_t>(raised ? nofile.rlim_max : before)},
-                     {"hard", static_cast<uint64_t>(nofile.rlim_max)}});
+    logger.Info("file_descriptor_limit", "",
+                {{"soft_before", static_cast<uint64_t>(before)},
+                 {"soft", static_cast<uint64_t>(raised ? nofile.rlim_max : before)},
+                 {"hard", static_cast<uint64_t>(nofile.rlim_max)}});
   }
   mocap::server::ServerOptions options;
   options.listen_address = absl::GetFlag(FLAGS_listen);

@@ -13,8 +13,8 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <vector>
 #include <utility>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
@@ -50,17 +50,17 @@ absl::Status ServerOptions::Validate() const {
   if (listen_address.empty()) return absl::InvalidArgumentError("listen: an address is needed");
   if (workers < 0)
     return absl::InvalidArgumentError(absl::StrCat("workers: must be >= 0, got ", workers));
-  for (const auto& [value, name] : {std::pair<int, absl::string_view>{max_sessions, "max_sessions"},
-                                    {inbox_capacity, "inbox_capacity"},
-                                    {outbox_capacity, "outbox_capacity"},
-                                    {max_message_bytes, "max_message_bytes"},
-                                    {inbox_bytes, "inbox_bytes"},
-                                    {outbox_bytes, "outbox_bytes"},
-                                    {max_checkpoint_bytes_per_frame,
-                                     "max_checkpoint_bytes_per_frame"},
-                                    {max_streams_per_connection, "max_streams_per_connection"},
-                                    {http2_stream_window_bytes, "http2_stream_window_bytes"},
-                                    {metrics_threads, "metrics_threads"}}) {
+  for (const auto& [value, name] :
+       {std::pair<int, absl::string_view>{max_sessions, "max_sessions"},
+        {inbox_capacity, "inbox_capacity"},
+        {outbox_capacity, "outbox_capacity"},
+        {max_message_bytes, "max_message_bytes"},
+        {inbox_bytes, "inbox_bytes"},
+        {outbox_bytes, "outbox_bytes"},
+        {max_checkpoint_bytes_per_frame, "max_checkpoint_bytes_per_frame"},
+        {max_streams_per_connection, "max_streams_per_connection"},
+        {http2_stream_window_bytes, "http2_stream_window_bytes"},
+        {metrics_threads, "metrics_threads"}}) {
     if (absl::Status status = positive(value, name); !status.ok()) return status;
   }
   if (!std::isfinite(max_abs_coordinate_m) || max_abs_coordinate_m <= 0.0) {
@@ -148,8 +148,9 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
     service_options.checkpoint_key = *std::move(key);
   } else {
     logger->Warning("checkpoints_unauthenticated", "",
-                    {{"message", "no --checkpoint_key_file: a client can forge checkpoints; give "
-                                 "every replica the same key"}});
+                    {{"message",
+                      "no --checkpoint_key_file: a client can forge checkpoints; give "
+                      "every replica the same key"}});
   }
   if (!options.auth_tokens_file.empty()) {
     absl::StatusOr<TokenAuthenticator> tokens =
@@ -330,10 +331,11 @@ void RefinerServer::CheckListenerLoop() {
     if (serving) {
       logger_->Info("listener_recovered", "", {{"port", port_}});
     } else {
-      logger_->Error("listener_not_accepting", "",
-                     {{"port", port_},
-                      {"failures", failures},
-                      {"message", "the gRPC port does not accept connections: health NOT_SERVING"}});
+      logger_->Error(
+          "listener_not_accepting", "",
+          {{"port", port_},
+           {"failures", failures},
+           {"message", "the gRPC port does not accept connections: health NOT_SERVING"}});
     }
   }
 }

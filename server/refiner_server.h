@@ -59,8 +59,8 @@ struct ServerOptions {
   double open_timeout_s = 10.0;
   // A stream on which nothing is read or written for this ends; 0 = never.
   double idle_timeout_s = 300.0;
-  double keepalive_time_s = 60.0;     // server HTTP/2 pings on a quiet connection after this
-  double keepalive_timeout_s = 20.0;  // no ping answer within this: the connection is closed
+  double keepalive_time_s = 60.0;        // server HTTP/2 pings on a quiet connection after this
+  double keepalive_timeout_s = 20.0;     // no ping answer within this: the connection is closed
   int max_streams_per_connection = 128;  // HTTP/2 SETTINGS_MAX_CONCURRENT_STREAMS
   double max_connection_idle_s = 300.0;  // a connection without calls this long is closed
   double handshake_timeout_s = 10.0;     // a connection still handshaking after this is closed

@@ -35,8 +35,7 @@ class RefinerService::SessionReactor final
     : public grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse> {
  public:
   SessionReactor(RefinerService* service, grpc::CallbackServerContext* context,
-                 SessionStream::Options options, Session::Options session_options,
-                 std::string peer)
+                 SessionStream::Options options, Session::Options session_options, std::string peer)
       : service_(service), context_(context), session_id_(options.session_id), transport_(this) {
     SessionStreamHooks hooks;
     ServerMetrics* metrics = service->metrics_;
@@ -166,16 +165,16 @@ void RefinerService::ReapLoop() {
   for (;;) {
     {
       absl::MutexLock lock(&reaper_mutex_);
-      auto stopping = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(reaper_mutex_) {
-        return stop_reaper_;
-      };
+      auto stopping = [this]()
+                          ABSL_EXCLUSIVE_LOCKS_REQUIRED(reaper_mutex_) { return stop_reaper_; };
       if (reaper_mutex_.AwaitWithTimeout(absl::Condition(&stopping), kReapInterval)) return;
     }
     std::vector<std::shared_ptr<SessionStream>> streams;
     {
       absl::MutexLock lock(&mutex_);
       for (const auto& [id, weak] : sessions_) {
-        if (std::shared_ptr<SessionStream> stream = weak.lock()) streams.push_back(std::move(stream));
+        if (std::shared_ptr<SessionStream> stream = weak.lock())
+          streams.push_back(std::move(stream));
       }
     }
     const absl::Time now = absl::Now();

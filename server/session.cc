@@ -51,15 +51,14 @@ absl::Status Session::Open(const v1::SessionOpen& open, std::vector<v1::RefineRe
     auto refuse = [](absl::string_view why) {
       return absl::InvalidArgumentError(absl::StrCat("SessionOpen.resume_checkpoint: ", why));
     };
-    absl::StatusOr<CheckpointState> state = DecodeCheckpointState(config->resume_checkpoint, options_.checkpoint_key);
+    absl::StatusOr<CheckpointState> state =
+        DecodeCheckpointState(config->resume_checkpoint, options_.checkpoint_key);
     if (!state.ok()) return refuse(state.status().message());
     if (state->skeleton != config->skeleton.name() || state->method_name != method_name) {
-      return refuse(absl::StrCat("made for skeleton '",
-                                 wire::TruncateForEcho(state->skeleton, wire::kMaxEchoedNameBytes),
-                                 "' and method '",
-                                 wire::TruncateForEcho(state->method_name, wire::kMaxEchoedNameBytes),
-                                 "', not '", config->skeleton.name(), "' and '",
-                                 method_name, "'"));
+      return refuse(absl::StrCat(
+          "made for skeleton '", wire::TruncateForEcho(state->skeleton, wire::kMaxEchoedNameBytes),
+          "' and method '", wire::TruncateForEcho(state->method_name, wire::kMaxEchoedNameBytes),
+          "', not '", config->skeleton.name(), "' and '", method_name, "'"));
     }
     refiner = pipeline::Refiner::Restore(config->skeleton, config->options, state->refiner_state);
     if (!refiner.ok()) return refuse(refiner.status().message());
@@ -126,12 +125,12 @@ absl::Status Session::Open(const v1::SessionOpen& open, std::vector<v1::RefineRe
                                     static_cast<int64_t>(checkpoint_interval_frames_)) {
     const int64_t minimum = (checkpoint_bytes + options_.max_checkpoint_bytes_per_frame - 1) /
                             options_.max_checkpoint_bytes_per_frame;
-    fits = absl::InvalidArgumentError(absl::StrCat(
-        "SessionOpen.checkpoint_interval_frames: ", checkpoint_interval_frames_,
-        " frames with checkpoints of up to ", checkpoint_bytes, " bytes is more than the server's ",
-        options_.max_checkpoint_bytes_per_frame,
-        " checkpoint bytes per frame (--max_checkpoint_bytes_per_frame); at least ", minimum,
-        " frames"));
+    fits = absl::InvalidArgumentError(
+        absl::StrCat("SessionOpen.checkpoint_interval_frames: ", checkpoint_interval_frames_,
+                     " frames with checkpoints of up to ", checkpoint_bytes,
+                     " bytes is more than the server's ", options_.max_checkpoint_bytes_per_frame,
+                     " checkpoint bytes per frame (--max_checkpoint_bytes_per_frame); at least ",
+                     minimum, " frames"));
   }
   if (!fits.ok()) {
     refiner_.reset();

@@ -40,9 +40,9 @@ bool SessionStream::CheckTimeouts(absl::Time now) {
         absl::StrCat("no SessionOpen within ", absl::FormatDuration(open_timeout_),
                      " of the stream's start (the server's --open_timeout_s)")));
   } else if (now - last_progress_ >= idle_timeout_) {
-    SetEndLocked(absl::DeadlineExceededError(
-        absl::StrCat("nothing read or written for ", absl::FormatDuration(idle_timeout_),
-                     " (the server's --idle_timeout_s)")));
+    SetEndLocked(absl::DeadlineExceededError(absl::StrCat("nothing read or written for ",
+                                                          absl::FormatDuration(idle_timeout_),
+                                                          " (the server's --idle_timeout_s)")));
   } else {
     return false;
   }
@@ -184,32 +184,32 @@ void SessionStream::Run() {
     // An allocation failure ends this session only; whatever it had appended
     // is dropped (it may be half made).
     try {
-    switch (work) {
-      case Work::kMessage: {
-        const absl::Time start = absl::Now();
-        FrameOutcome outcome = FrameOutcome::kRejected;
-        status = handler_->Handle(
-            inbound.request, absl::ToInt64Microseconds(start - inbound.read_time), out, &outcome);
-        if (inbound.request.has_frame() && hooks_.on_frame) {
-          hooks_.on_frame(outcome, absl::Now() - start);
+      switch (work) {
+        case Work::kMessage: {
+          const absl::Time start = absl::Now();
+          FrameOutcome outcome = FrameOutcome::kRejected;
+          status = handler_->Handle(
+              inbound.request, absl::ToInt64Microseconds(start - inbound.read_time), out, &outcome);
+          if (inbound.request.has_frame() && hooks_.on_frame) {
+            hooks_.on_frame(outcome, absl::Now() - start);
+          }
+          if (inbound.request.has_open() && status.ok() && hooks_.on_opened && !out.empty() &&
+              out.front().has_opened()) {
+            hooks_.on_opened(out.front().opened());
+          }
+          break;
         }
-        if (inbound.request.has_open() && status.ok() && hooks_.on_opened && !out.empty() &&
-            out.front().has_opened()) {
-          hooks_.on_opened(out.front().opened());
-        }
-        break;
+        case Work::kDrain:
+          handler_->AppendCheckpoint(out);
+          status = absl::UnavailableError(
+              "the server is draining: reconnect and resume from the last checkpoint");
+          break;
+        case Work::kEnd:
+          handler_->End(out);
+          break;
+        case Work::kNone:
+          break;
       }
-      case Work::kDrain:
-        handler_->AppendCheckpoint(out);
-        status = absl::UnavailableError(
-            "the server is draining: reconnect and resume from the last checkpoint");
-        break;
-      case Work::kEnd:
-        handler_->End(out);
-        break;
-      case Work::kNone:
-        break;
-    }
     } catch (const std::bad_alloc&) {
       out.clear();
       status = absl::ResourceExhaustedError(
@@ -227,10 +227,10 @@ void SessionStream::Run() {
       const int64_t bytes = static_cast<int64_t>(response.ByteSizeLong());
       if (max_message_bytes_ > 0 && bytes > max_message_bytes_) {
         // gRPC would fail the write and the end would look like the client's.
-        SetEndLocked(absl::ResourceExhaustedError(absl::StrCat(
-            "a ", response.has_checkpoint() ? "checkpoint" : "response", " of ", bytes,
-            " bytes is larger than the server's message limit of ", max_message_bytes_,
-            " bytes (--max_message_bytes)")));
+        SetEndLocked(absl::ResourceExhaustedError(
+            absl::StrCat("a ", response.has_checkpoint() ? "checkpoint" : "response", " of ", bytes,
+                         " bytes is larger than the server's message limit of ", max_message_bytes_,
+                         " bytes (--max_message_bytes)")));
         break;
       }
       outbox_.push_back({std::move(response), inbound.read_time, bytes});

@@ -119,7 +119,7 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
     bool run_cheap_inline = false;
     int64_t inbox_bytes = 256 << 10;  // serialised bytes of frames read, not yet handled
     int64_t outbox_bytes = 1 << 20;   // serialised bytes of responses not yet written
-    int64_t max_message_bytes = 0;   // a larger response ends the session; 0 = no check
+    int64_t max_message_bytes = 0;    // a larger response ends the session; 0 = no check
     // No message within open_timeout of Start, or no read or write completed
     // for idle_timeout: DEADLINE_EXCEEDED. InfiniteDuration = never.
     absl::Duration open_timeout = absl::InfiniteDuration();

@@ -1,8 +1,8 @@
 #include "core/filters/constant_velocity_model.h"
 
 #include <cassert>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 
 #include "absl/strings/str_cat.h"
 

@@ -97,9 +97,8 @@ void FillRefinedFrame(const skeleton::Skeleton& skeleton, const angles::JointAng
 
 absl::Status Options::Validate(const skeleton::Skeleton& skeleton) const {
   if (!(nominal_rate_hz > 0.0) || !(nominal_rate_hz <= kMaxNominalRateHz)) {
-    return absl::InvalidArgumentError(absl::StrCat("nominal_rate_hz must be in (0, ",
-                                                   kMaxNominalRateHz, "] Hz, got ",
-                                                   nominal_rate_hz));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "nominal_rate_hz must be in (0, ", kMaxNominalRateHz, "] Hz, got ", nominal_rate_hz));
   }
   if (lag_ms < 0 || lag_ms > kMaxLagMs) {
     return absl::InvalidArgumentError(

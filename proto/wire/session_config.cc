@@ -163,9 +163,9 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
 
   if (!std::isfinite(open.nominal_rate_hz()) || open.nominal_rate_hz() < 0.0 ||
       open.nominal_rate_hz() > kMaxNominalRateHz) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("SessionOpen.nominal_rate_hz: must be in (0, ", kMaxNominalRateHz,
-                     "] Hz (or 0 for 30 Hz), got ", open.nominal_rate_hz()));
+    return absl::InvalidArgumentError(absl::StrCat("SessionOpen.nominal_rate_hz: must be in (0, ",
+                                                   kMaxNominalRateHz, "] Hz (or 0 for 30 Hz), got ",
+                                                   open.nominal_rate_hz()));
   }
   if (open.nominal_rate_hz() > 0.0) options.nominal_rate_hz = open.nominal_rate_hz();
   options.seed = open.seed() == 0 ? 1 : open.seed();

@@ -57,8 +57,8 @@ struct SessionConfig {
 
 // INVALID_ARGUMENT for an unknown skeleton, an unknown enum value, a
 // negative, non-finite or too high rate (> kMaxNominalRateHz), a lag above
-// kMaxLagMs or of more than kMaxLagFrames frames at the rate, bone lengths that do not fit the skeleton or
-// options that pipeline::Options::Validate rejects.
+// kMaxLagMs or of more than kMaxLagFrames frames at the rate, bone lengths that do not fit the
+// skeleton or options that pipeline::Options::Validate rejects.
 absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open,
                                                      const OpenDefaults& defaults);
 

@@ -213,9 +213,8 @@ TEST(HostileProcess, AHugeSkeletonNameIsNotEchoedWhole) {
   EXPECT_THAT(status.error_message(), HasSubstr("SessionOpen.skeleton"));
   EXPECT_THAT(status.error_message(), HasSubstr("(900000 bytes)"));
   EXPECT_LE(status.error_message().size(), wire::kMaxStatusMessageBytes + 32);
-  ASSERT_TRUE(WaitUntil(
-      [&] { return absl::StrContains(server.process().log(), "session_failed"); },
-      absl::Seconds(10)));
+  ASSERT_TRUE(WaitUntil([&] { return absl::StrContains(server.process().log(), "session_failed"); },
+                        absl::Seconds(10)));
   // A line: its fixed fields plus at most a few strings of kMaxLogStringBytes.
   EXPECT_LT(LongestLine(server.process().log()), 4 * server::kMaxLogStringBytes);
   EXPECT_TRUE(ServesAWellBehavedClient(server));
@@ -266,13 +265,11 @@ TEST(HostileProcess, CutAndCancelledStreamsAreCountedAsCancelledNotOk) {
     EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::CANCELLED);
     ASSERT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(20)));
   }
-  EXPECT_EQ(server.Metric("mocap_sessions_total", "outcome=\"cancelled\"").value_or(0),
-            kCuts + 1);
+  EXPECT_EQ(server.Metric("mocap_sessions_total", "outcome=\"cancelled\"").value_or(0), kCuts + 1);
   EXPECT_EQ(server.Metric("mocap_sessions_total", "outcome=\"ok\"").value_or(0), 0);
   const std::string log = server.process().log();
   EXPECT_EQ(LinesWith(log, "\"event\":\"session_finished\"", "\"status\":\"OK\""), 0) << log;
-  EXPECT_EQ(LinesWith(log, "\"event\":\"session_finished\"", "\"status\":\"CANCELLED\""),
-            kCuts + 1)
+  EXPECT_EQ(LinesWith(log, "\"event\":\"session_finished\"", "\"status\":\"CANCELLED\""), kCuts + 1)
       << log;
   // And a clean session is still OK.
   EXPECT_TRUE(ServesAWellBehavedClient(server));
@@ -284,8 +281,8 @@ TEST(HostileProcess, CutAndCancelledStreamsAreCountedAsCancelledNotOk) {
 // the slots come back, and a client on another connection is served; one
 // connection holds at most --max_streams_per_connection of them at a time.
 TEST(HostileProcess, SilentStreamsAreReclaimedAndCappedPerConnection) {
-  Server server("silent_streams", {"--open_timeout_s=1", "--max_sessions=16",
-                                   "--max_streams_per_connection=8"});
+  Server server("silent_streams",
+                {"--open_timeout_s=1", "--max_sessions=16", "--max_streams_per_connection=8"});
   ASSERT_GT(server.port(), 0);
   auto silent_stub = v1::Refiner::NewStub(server.Channel());
   constexpr int kSilent = 24;
@@ -449,11 +446,11 @@ TEST(HostileProcess, TheLargestAdmittedSessionWithAStalledReaderIsBounded) {
       },
       absl::Seconds(90));
   const int64_t rss_stalled_kb = server.RssKb();
-  std::printf("largest admitted session, stalled reader: blocked after %d frames; RSS %lld -> %lld kB "
-              "(+%lld kB)\n",
-              written.load(), static_cast<long long>(rss_before_kb),
-              static_cast<long long>(rss_stalled_kb),
-              static_cast<long long>(rss_stalled_kb - rss_before_kb));
+  std::printf(
+      "largest admitted session, stalled reader: blocked after %d frames; RSS %lld -> %lld kB "
+      "(+%lld kB)\n",
+      written.load(), static_cast<long long>(rss_before_kb), static_cast<long long>(rss_stalled_kb),
+      static_cast<long long>(rss_stalled_kb - rss_before_kb));
   EXPECT_TRUE(blocked);
   EXPECT_LT(rss_stalled_kb - rss_before_kb, 16 * 1024);
   context.TryCancel();

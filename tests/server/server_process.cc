@@ -60,7 +60,8 @@ int LoggedInt(const std::string& log, const std::string& event, const std::strin
 }
 
 Process::Process(const std::string& binary, std::vector<std::string> args,
-                 const std::string& log_path, std::optional<std::pair<uint64_t, uint64_t>> nofile_limit)
+                 const std::string& log_path,
+                 std::optional<std::pair<uint64_t, uint64_t>> nofile_limit)
     : log_path_(log_path) {
   // Built before fork: the child only makes async-signal-safe calls until exec.
   std::string program = binary;
@@ -114,9 +115,9 @@ Server::Server(const std::string& name, std::vector<std::string> extra_flags,
   std::vector<std::string> args = {"--listen=127.0.0.1:0", "--metrics_address=127.0.0.1:0",
                                    "--workers=2"};
   args.insert(args.end(), extra_flags.begin(), extra_flags.end());
-  process_ = std::make_unique<Process>(
-      MOCAP_SERVER_BINARY, std::move(args),
-      absl::StrCat(::testing::TempDir(), "/server_", name, ".log"), nofile_limit);
+  process_ = std::make_unique<Process>(MOCAP_SERVER_BINARY, std::move(args),
+                                       absl::StrCat(::testing::TempDir(), "/server_", name, ".log"),
+                                       nofile_limit);
   WaitUntil(
       [this] {
         const std::string log = process_->log();

@@ -495,7 +495,8 @@ TEST(SessionStream, AResponseAboveTheMessageLimitEndsTheSessionNamingTheLimit) {
   f.stream->RequestDrain();
   ASSERT_TRUE(f.WaitUntil([](const FakeTransport::State& s) { return s.finished; }));
   EXPECT_EQ(f.transport.status().code(), absl::StatusCode::kResourceExhausted);
-  EXPECT_THAT(std::string(f.transport.status().message()), testing::HasSubstr("--max_message_bytes"));
+  EXPECT_THAT(std::string(f.transport.status().message()),
+              testing::HasSubstr("--max_message_bytes"));
   for (const v1::RefineResponse& response : f.transport.written()) {
     EXPECT_FALSE(response.has_checkpoint());
   }
@@ -515,8 +516,9 @@ TEST(SessionStream, TheOutboxIsBoundedInBytes) {
     f.transport.DeliverRead(*f.stream, FrameRequest(sequence));
   }
   // 3 handled (the outbox is full: one in flight, two queued), 3 in the inbox.
-  ASSERT_TRUE(f.WaitUntil([&f](const FakeTransport::State&) { return f.control.handled_count() == 3; },
-                          /*complete_writes=*/false));
+  ASSERT_TRUE(
+      f.WaitUntil([&f](const FakeTransport::State&) { return f.control.handled_count() == 3; },
+                  /*complete_writes=*/false));
   absl::SleepFor(absl::Milliseconds(50));  // a wrong bound would let the worker go on
   EXPECT_EQ(f.control.handled_count(), 3);
   EXPECT_FALSE(f.transport.state().read_pending);
@@ -535,7 +537,8 @@ TEST(SessionStream, CheckTimeoutsEndsSilentAndIdleStreams) {
     EXPECT_TRUE(f.stream->CheckTimeouts(absl::Now() + absl::Seconds(11)));
     EXPECT_TRUE(f.transport.state().finished);
     EXPECT_EQ(f.transport.status().code(), absl::StatusCode::kDeadlineExceeded);
-    EXPECT_THAT(std::string(f.transport.status().message()), testing::HasSubstr("--open_timeout_s"));
+    EXPECT_THAT(std::string(f.transport.status().message()),
+                testing::HasSubstr("--open_timeout_s"));
   }
   {
     Fixture f(8, 8, false, [](SessionStream::Options& options) {
@@ -548,11 +551,12 @@ TEST(SessionStream, CheckTimeoutsEndsSilentAndIdleStreams) {
     EXPECT_FALSE(f.stream->CheckTimeouts(absl::Now() + absl::Seconds(30)));  // opened, not idle
     EXPECT_TRUE(f.stream->CheckTimeouts(absl::Now() + absl::Seconds(61)));
     EXPECT_EQ(f.transport.cancels(), 1);
-    EXPECT_FALSE(f.transport.state().finished);  // not with a write in flight
+    EXPECT_FALSE(f.transport.state().finished);   // not with a write in flight
     f.transport.CompleteWrite(*f.stream, false);  // what the cancellation does
     EXPECT_TRUE(f.transport.state().finished);
     EXPECT_EQ(f.transport.status().code(), absl::StatusCode::kDeadlineExceeded);
-    EXPECT_THAT(std::string(f.transport.status().message()), testing::HasSubstr("--idle_timeout_s"));
+    EXPECT_THAT(std::string(f.transport.status().message()),
+                testing::HasSubstr("--idle_timeout_s"));
     EXPECT_EQ(f.transport.violations(), 0);
   }
 }

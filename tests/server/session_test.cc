@@ -3,8 +3,8 @@
 
 #include <cstdio>
 #include <limits>
-#include <utility>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -263,14 +263,14 @@ TEST(Session, RefusesAForeignOrCorruptedResumeCheckpoint) {
 // the window filled, inputs with problems pending, counters grown. Printed
 // for docs/reliability.md ("Limits").
 TEST(Session, EveryCheckpointFitsTheWorstCaseBound) {
-  for (const auto& [skeleton, lag_ms] :
-       std::vector<std::pair<std::string, int>>{{"lower6", 0}, {"cmu21", 0}, {"cmu21", 1000},
-                                                {"cmu21", 5000}}) {
+  for (const auto& [skeleton, lag_ms] : std::vector<std::pair<std::string, int>>{
+           {"lower6", 0}, {"cmu21", 0}, {"cmu21", 1000}, {"cmu21", 5000}}) {
     SCOPED_TRACE(absl::StrCat(skeleton, " lag ", lag_ms));
     Session session = MakeSession();
     std::vector<v1::RefineResponse> out;
-    ASSERT_THAT(session.Handle(Open(skeleton, "default", lag_ms, /*checkpoint_interval=*/7), 0, out),
-                IsOk());
+    ASSERT_THAT(
+        session.Handle(Open(skeleton, "default", lag_ms, /*checkpoint_interval=*/7), 0, out),
+        IsOk());
     const int64_t bound = session.WorstCaseCheckpointBytes();
     std::printf("%s, default, lag %d ms at 30 Hz: worst-case checkpoint %lld bytes\n",
                 skeleton.c_str(), lag_ms, static_cast<long long>(bound));
