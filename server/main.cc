@@ -2,6 +2,7 @@
 // SIGTERM/SIGINT and exits 0. Logs are JSON lines on stderr.
 #include <pthread.h>
 #include <signal.h>
+#include <sys/resource.h>
 
 #include <cstdio>
 #include <string>
@@ -26,6 +27,30 @@ ABSL_FLAG(int, max_sessions, 256, "open sessions; beyond it new streams get RESO
 ABSL_FLAG(int, inbox_frames, 64, "frames buffered per session before the server stops reading");
 ABSL_FLAG(int, outbox_messages, 64, "responses buffered per session before its worker pauses");
 ABSL_FLAG(int, max_message_bytes, 1 << 20, "largest request or response message, bytes");
+ABSL_FLAG(int, inbox_bytes, 256 << 10, "bytes of frames buffered per session before reading stops");
+ABSL_FLAG(int, outbox_bytes, 1 << 20,
+          "bytes of responses buffered per session before its worker pauses");
+ABSL_FLAG(int, max_checkpoint_bytes_per_frame, 16 << 10,
+          "checkpoint bytes per refined frame a session may cost; a smaller checkpoint interval "
+          "is refused at open");
+ABSL_FLAG(double, open_timeout_s, 10.0,
+          "a stream that sends no SessionOpen within this ends DEADLINE_EXCEEDED; 0 = never");
+ABSL_FLAG(
+    double, idle_timeout_s, 300.0,
+    "a stream on which nothing is read or written for this ends DEADLINE_EXCEEDED; 0 = never");
+ABSL_FLAG(double, keepalive_time_s, 60.0, "HTTP/2 ping on a connection quiet for this long");
+ABSL_FLAG(double, keepalive_timeout_s, 20.0, "a ping unanswered this long closes the connection");
+ABSL_FLAG(double, max_connection_idle_s, 300.0,
+          "a connection without any call for this long is closed (GOAWAY)");
+ABSL_FLAG(double, handshake_timeout_s, 10.0,
+          "a connection that has not finished its TLS/HTTP/2 handshake within this is closed");
+ABSL_FLAG(double, listener_check_interval_s, 5.0,
+          "how often the server connects to its own gRPC port; 3 failures in a row = NOT_SERVING; "
+          "0 = never");
+ABSL_FLAG(int, max_streams_per_connection, 128,
+          "concurrent streams per TCP connection (HTTP/2 MAX_CONCURRENT_STREAMS)");
+ABSL_FLAG(int, http2_stream_window_bytes, 64 << 10,
+          "per-stream HTTP/2 receive window, bytes (fixed: no BDP probing)");
 ABSL_FLAG(std::string, default_method, "default", "method for METHOD_UNSPECIFIED (a CLI name)");
 ABSL_FLAG(uint32_t, checkpoint_interval_frames, 300,
           "frames between checkpoints when the client does not choose; 0 = only on drain");
@@ -37,8 +62,14 @@ ABSL_FLAG(std::string, tls_client_ca, "",
           "PEM CA bundle; clients must present a certificate it signed (mutual TLS)");
 ABSL_FLAG(std::string, auth_tokens_file, "",
           "file with one bearer token per line; calls need 'authorization: Bearer <token>'");
+ABSL_FLAG(std::string, checkpoint_key_file, "",
+          "file with the HMAC-SHA256 key of checkpoints (>= 32 bytes), the same on every replica; "
+          "empty = checkpoints are not authenticated");
 ABSL_FLAG(std::string, metrics_address, "",
           "HOST:PORT for the Prometheus /metrics endpoint; empty = none");
+ABSL_FLAG(int, metrics_threads, 4, "threads serving /metrics");
+ABSL_FLAG(double, metrics_request_timeout_s, 2.0,
+          "a /metrics connection that sends no complete request within this is dropped");
 ABSL_FLAG(double, drain_timeout_s, 10.0,
           "seconds from SIGTERM until open calls are cancelled and the server exits");
 
@@ -76,6 +107,17 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
   mocap::server::JsonLogger logger(stderr);
+  // Every connection is a descriptor: with a low soft limit (often 1024)
+  // accept fails with EMFILE long before the hard limit allows.
+  if (rlimit nofile{}; getrlimit(RLIMIT_NOFILE, &nofile) == 0) {
+    const rlim_t before = nofile.rlim_cur;
+    nofile.rlim_cur = nofile.rlim_max;
+    const bool raised = before == nofile.rlim_max || setrlimit(RLIMIT_NOFILE, &nofile) == 0;
+    logger.Info("file_descriptor_limit", "",
+                {{"soft_before", static_cast<uint64_t>(before)},
+                 {"soft", static_cast<uint64_t>(raised ? nofile.rlim_max : before)},
+                 {"hard", static_cast<uint64_t>(nofile.rlim_max)}});
+  }
   mocap::server::ServerOptions options;
   options.listen_address = absl::GetFlag(FLAGS_listen);
   options.health_listen_address = absl::GetFlag(FLAGS_health_listen);
@@ -85,6 +127,18 @@ int main(int argc, char** argv) {
   options.inbox_capacity = absl::GetFlag(FLAGS_inbox_frames);
   options.outbox_capacity = absl::GetFlag(FLAGS_outbox_messages);
   options.max_message_bytes = absl::GetFlag(FLAGS_max_message_bytes);
+  options.inbox_bytes = absl::GetFlag(FLAGS_inbox_bytes);
+  options.outbox_bytes = absl::GetFlag(FLAGS_outbox_bytes);
+  options.max_checkpoint_bytes_per_frame = absl::GetFlag(FLAGS_max_checkpoint_bytes_per_frame);
+  options.open_timeout_s = absl::GetFlag(FLAGS_open_timeout_s);
+  options.idle_timeout_s = absl::GetFlag(FLAGS_idle_timeout_s);
+  options.keepalive_time_s = absl::GetFlag(FLAGS_keepalive_time_s);
+  options.keepalive_timeout_s = absl::GetFlag(FLAGS_keepalive_timeout_s);
+  options.max_streams_per_connection = absl::GetFlag(FLAGS_max_streams_per_connection);
+  options.max_connection_idle_s = absl::GetFlag(FLAGS_max_connection_idle_s);
+  options.handshake_timeout_s = absl::GetFlag(FLAGS_handshake_timeout_s);
+  options.listener_check_interval_s = absl::GetFlag(FLAGS_listener_check_interval_s);
+  options.http2_stream_window_bytes = absl::GetFlag(FLAGS_http2_stream_window_bytes);
   options.default_method = absl::GetFlag(FLAGS_default_method);
   options.checkpoint_interval_frames = absl::GetFlag(FLAGS_checkpoint_interval_frames);
   options.max_abs_coordinate_m = absl::GetFlag(FLAGS_max_abs_coordinate_m);
@@ -92,7 +146,10 @@ int main(int argc, char** argv) {
   options.tls_key_file = absl::GetFlag(FLAGS_tls_key);
   options.tls_client_ca_file = absl::GetFlag(FLAGS_tls_client_ca);
   options.auth_tokens_file = absl::GetFlag(FLAGS_auth_tokens_file);
+  options.checkpoint_key_file = absl::GetFlag(FLAGS_checkpoint_key_file);
   options.metrics_address = absl::GetFlag(FLAGS_metrics_address);
+  options.metrics_threads = absl::GetFlag(FLAGS_metrics_threads);
+  options.metrics_request_timeout_s = absl::GetFlag(FLAGS_metrics_request_timeout_s);
   options.drain_timeout_s = absl::GetFlag(FLAGS_drain_timeout_s);
 
   absl::StatusOr<std::unique_ptr<mocap::server::RefinerServer>> server =

@@ -1,11 +1,20 @@
 #include "server/refiner_server.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <exception>
 #include <fstream>
 #include <sstream>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
@@ -13,6 +22,7 @@
 #include "grpcpp/health_check_service_interface.h"
 #include "grpcpp/security/server_credentials.h"
 #include "grpcpp/server_builder.h"
+#include "server/checkpoint_state.h"
 
 namespace mocap::server {
 namespace {
@@ -40,14 +50,44 @@ absl::Status ServerOptions::Validate() const {
   if (listen_address.empty()) return absl::InvalidArgumentError("listen: an address is needed");
   if (workers < 0)
     return absl::InvalidArgumentError(absl::StrCat("workers: must be >= 0, got ", workers));
-  for (const auto& [value, name] : {std::pair<int, absl::string_view>{max_sessions, "max_sessions"},
-                                    {inbox_capacity, "inbox_capacity"},
-                                    {outbox_capacity, "outbox_capacity"},
-                                    {max_message_bytes, "max_message_bytes"}}) {
+  for (const auto& [value, name] :
+       {std::pair<int, absl::string_view>{max_sessions, "max_sessions"},
+        {inbox_capacity, "inbox_capacity"},
+        {outbox_capacity, "outbox_capacity"},
+        {max_message_bytes, "max_message_bytes"},
+        {inbox_bytes, "inbox_bytes"},
+        {outbox_bytes, "outbox_bytes"},
+        {max_checkpoint_bytes_per_frame, "max_checkpoint_bytes_per_frame"},
+        {max_streams_per_connection, "max_streams_per_connection"},
+        {http2_stream_window_bytes, "http2_stream_window_bytes"},
+        {metrics_threads, "metrics_threads"}}) {
     if (absl::Status status = positive(value, name); !status.ok()) return status;
   }
   if (!std::isfinite(max_abs_coordinate_m) || max_abs_coordinate_m <= 0.0) {
     return absl::InvalidArgumentError("max_abs_coordinate_m: must be a positive distance");
+  }
+  for (const auto& [value, name] :
+       {std::pair<double, absl::string_view>{open_timeout_s, "open_timeout_s"},
+        {idle_timeout_s, "idle_timeout_s"}}) {
+    if (!std::isfinite(value) || value < 0.0 || value > 86400.0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(name, ": must be in [0, 86400] seconds (0 = never), got ", value));
+    }
+  }
+  for (const auto& [value, name] :
+       {std::pair<double, absl::string_view>{keepalive_time_s, "keepalive_time_s"},
+        {keepalive_timeout_s, "keepalive_timeout_s"},
+        {metrics_request_timeout_s, "metrics_request_timeout_s"},
+        {max_connection_idle_s, "max_connection_idle_s"},
+        {handshake_timeout_s, "handshake_timeout_s"}}) {
+    if (!std::isfinite(value) || value < 1.0 || value > 86400.0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(name, ": must be in [1, 86400] seconds, got ", value));
+    }
+  }
+  if (!std::isfinite(listener_check_interval_s) || listener_check_interval_s < 0.0 ||
+      listener_check_interval_s > 3600.0) {
+    return absl::InvalidArgumentError("listener_check_interval_s: must be in [0, 3600] seconds");
   }
   if (!std::isfinite(drain_timeout_s) || drain_timeout_s < 0.0) {
     return absl::InvalidArgumentError("drain_timeout_s: must be >= 0 seconds");
@@ -83,10 +123,35 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
   service_options.max_sessions = options.max_sessions;
   service_options.inbox_capacity = options.inbox_capacity;
   service_options.outbox_capacity = options.outbox_capacity;
+  service_options.inbox_bytes = options.inbox_bytes;
+  service_options.outbox_bytes = options.outbox_bytes;
+  service_options.max_message_bytes = options.max_message_bytes;
+  service_options.max_checkpoint_bytes_per_frame = options.max_checkpoint_bytes_per_frame;
+  auto timeout = [](double seconds) {
+    return seconds > 0.0 ? absl::Seconds(seconds) : absl::InfiniteDuration();
+  };
+  service_options.open_timeout = timeout(options.open_timeout_s);
+  service_options.idle_timeout = timeout(options.idle_timeout_s);
   service_options.run_cheap_inline = options.inline_cheap_sessions;
   service_options.defaults.method = *pipeline::ParseMethodName(options.default_method);
   service_options.defaults.checkpoint_interval_frames = options.checkpoint_interval_frames;
   service_options.limits.max_abs_coordinate_m = options.max_abs_coordinate_m;
+  if (!options.checkpoint_key_file.empty()) {
+    absl::StatusOr<std::string> key = ReadFile(options.checkpoint_key_file, "checkpoint_key_file");
+    if (!key.ok()) return key.status();
+    while (!key->empty() && (key->back() == '\n' || key->back() == '\r')) key->pop_back();
+    if (key->size() < kMinCheckpointKeyBytes) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("checkpoint_key_file: the key has ", key->size(), " bytes, at least ",
+                       kMinCheckpointKeyBytes, " are needed (e.g. openssl rand -base64 48)"));
+    }
+    service_options.checkpoint_key = *std::move(key);
+  } else {
+    logger->Warning("checkpoints_unauthenticated", "",
+                    {{"message",
+                      "no --checkpoint_key_file: a client can forge checkpoints; give "
+                      "every replica the same key"}});
+  }
   if (!options.auth_tokens_file.empty()) {
     absl::StatusOr<TokenAuthenticator> tokens =
         TokenAuthenticator::FromFile(options.auth_tokens_file);
@@ -121,7 +186,13 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
 
   if (!options.metrics_address.empty()) {
     try {
-      server->exposer_ = std::make_unique<prometheus::Exposer>(options.metrics_address, 1);
+      // Several threads and a short request timeout: an idle connection holds
+      // one civetweb worker until the timeout (30 s by default), so with one
+      // thread a single idle peer blocked every scrape.
+      server->exposer_ = std::make_unique<prometheus::Exposer>(std::vector<std::string>{
+          "listening_ports", options.metrics_address, "num_threads",
+          std::to_string(options.metrics_threads), "request_timeout_ms",
+          std::to_string(static_cast<int>(options.metrics_request_timeout_s * 1000.0))});
     } catch (const std::exception& error) {
       return absl::UnavailableError(absl::StrCat("metrics_address: cannot listen on '",
                                                  options.metrics_address, "': ", error.what()));
@@ -142,6 +213,27 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
   builder.RegisterService(server->service_.get());
   builder.SetMaxReceiveMessageSize(options.max_message_bytes);
   builder.SetMaxSendMessageSize(options.max_message_bytes);
+  // Silent peers: pings find half-open connections (gRPC's default waits
+  // 2 h), on idle connections too; clients may ping every 10 s.
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS,
+                             static_cast<int>(options.keepalive_time_s * 1000.0));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS,
+                             static_cast<int>(options.keepalive_timeout_s * 1000.0));
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
+  // One connection cannot hold every session slot; beyond the cap gRPC
+  // queues the client's new streams on its side.
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, options.max_streams_per_connection);
+  // Idle and never-finished connections give their descriptor back.
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_IDLE_MS,
+                             static_cast<int>(options.max_connection_idle_s * 1000.0));
+  builder.AddChannelArgument(GRPC_ARG_SERVER_HANDSHAKE_TIMEOUT_MS,
+                             static_cast<int>(options.handshake_timeout_s * 1000.0));
+  // A fixed per-stream receive window instead of one grown by BDP probing
+  // (several MB per stalled stream on loopback).
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES,
+                             options.http2_stream_window_bytes);
   server->server_ = builder.BuildAndStart();
   if (server->server_ == nullptr || server->port_ == 0 ||
       (!options.health_listen_address.empty() && server->health_port_ == 0)) {
@@ -152,6 +244,10 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
                          : absl::StrCat(" and '", options.health_listen_address, "'")));
   }
   server->server_->GetHealthCheckService()->SetServingStatus(kServiceName, true);
+  if (options.listener_check_interval_s > 0.0) {
+    absl::MutexLock lock(&server->listener_check_mutex_);
+    server->listener_check_ = std::thread([raw = server.get()] { raw->CheckListenerLoop(); });
+  }
 
   logger->Info("server_started", "",
                {{"listen", options.listen_address},
@@ -161,11 +257,87 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
                 {"workers", server->pool_.thread_count()},
                 {"inline_cheap_sessions", options.inline_cheap_sessions},
                 {"max_sessions", options.max_sessions},
+                {"max_message_bytes", options.max_message_bytes},
+                {"open_timeout_s", options.open_timeout_s},
+                {"idle_timeout_s", options.idle_timeout_s},
+                {"max_streams_per_connection", options.max_streams_per_connection},
                 {"tls", tls},
                 {"mutual_tls", !options.tls_client_ca_file.empty()},
                 {"tokens", !options.auth_tokens_file.empty()},
+                {"checkpoint_key", !options.checkpoint_key_file.empty()},
                 {"default_method", options.default_method}});
   return server;
+}
+
+bool RefinerServer::ListenerAccepts() const {
+  // The listen address's host, or loopback for a wildcard one.
+  std::string host = options_.listen_address.substr(0, options_.listen_address.rfind(':'));
+  if (host.size() >= 2 && host.front() == '[') host = host.substr(1, host.size() - 2);
+  if (host.empty() || host == "0.0.0.0" || host == "::" || host == "localhost") host = "127.0.0.1";
+  const bool v6 = host.find(':') != std::string::npos;
+  sockaddr_storage address{};
+  socklen_t length = 0;
+  if (v6) {
+    auto* in6 = reinterpret_cast<sockaddr_in6*>(&address);
+    in6->sin6_family = AF_INET6;
+    in6->sin6_port = htons(static_cast<uint16_t>(port_));
+    if (inet_pton(AF_INET6, host.c_str(), &in6->sin6_addr) != 1) return true;  // a name: skip
+    length = sizeof(sockaddr_in6);
+  } else {
+    auto* in4 = reinterpret_cast<sockaddr_in*>(&address);
+    in4->sin_family = AF_INET;
+    in4->sin_port = htons(static_cast<uint16_t>(port_));
+    if (inet_pton(AF_INET, host.c_str(), &in4->sin_addr) != 1) return true;  // a name: skip
+    length = sizeof(sockaddr_in);
+  }
+  const int fd = socket(v6 ? AF_INET6 : AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+  if (fd < 0) return false;  // out of descriptors: the listener is too
+  bool accepted = false;
+  if (connect(fd, reinterpret_cast<sockaddr*>(&address), length) == 0) {
+    accepted = true;
+  } else if (errno == EINPROGRESS) {
+    pollfd waiting{fd, POLLOUT, 0};
+    int error = 0;
+    socklen_t error_length = sizeof(error);
+    accepted = poll(&waiting, 1, 2000) == 1 &&
+               getsockopt(fd, SOL_SOCKET, SO_ERROR, &error, &error_length) == 0 && error == 0;
+  }
+  close(fd);
+  return accepted;
+}
+
+void RefinerServer::CheckListenerLoop() {
+  constexpr int kFailuresForNotServing = 3;
+  int failures = 0;
+  bool serving = true;
+  for (;;) {
+    {
+      absl::MutexLock lock(&drain_mutex_);
+      auto stop = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(drain_mutex_) {
+        return drain_start_.has_value();
+      };
+      if (drain_mutex_.AwaitWithTimeout(absl::Condition(&stop),
+                                        absl::Seconds(options_.listener_check_interval_s))) {
+        return;  // draining: health is NOT_SERVING for good
+      }
+    }
+    failures = ListenerAccepts() ? 0 : failures + 1;
+    const bool now_serving = failures < kFailuresForNotServing;
+    if (now_serving == serving) continue;
+    serving = now_serving;
+    absl::MutexLock lock(&drain_mutex_);
+    if (drain_start_.has_value()) return;
+    server_->GetHealthCheckService()->SetServingStatus(serving);
+    if (serving) {
+      logger_->Info("listener_recovered", "", {{"port", port_}});
+    } else {
+      logger_->Error(
+          "listener_not_accepting", "",
+          {{"port", port_},
+           {"failures", failures},
+           {"message", "the gRPC port does not accept connections: health NOT_SERVING"}});
+    }
+  }
 }
 
 void RefinerServer::StartDrain() {
@@ -178,6 +350,11 @@ void RefinerServer::StartDrain() {
 
 void RefinerServer::Drain() {
   StartDrain();
+  {
+    // The check loop ends once a drain has started.
+    absl::MutexLock lock(&listener_check_mutex_);
+    if (listener_check_.joinable()) listener_check_.join();
+  }
   absl::MutexLock lock(&drain_mutex_);
   if (drained_) return;
   drained_ = true;

@@ -22,6 +22,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -49,6 +50,27 @@ struct ServerOptions {
   int inbox_capacity = 64;                    // frames buffered per session before reading stops
   int outbox_capacity = 64;                   // responses buffered per session
   int max_message_bytes = 1 << 20;            // largest request or response message, bytes
+  int inbox_bytes = 256 << 10;                // bytes of frames buffered per session
+  int outbox_bytes = 1 << 20;                 // bytes of responses buffered per session
+  // Checkpoint bytes per refined frame a session may cost: a checkpoint
+  // interval below (largest checkpoint / this) is refused at open.
+  int max_checkpoint_bytes_per_frame = 16 << 10;
+  // A stream that sends no SessionOpen within this ends DEADLINE_EXCEEDED; 0 = never.
+  double open_timeout_s = 10.0;
+  // A stream on which nothing is read or written for this ends; 0 = never.
+  double idle_timeout_s = 300.0;
+  double keepalive_time_s = 60.0;        // server HTTP/2 pings on a quiet connection after this
+  double keepalive_timeout_s = 20.0;     // no ping answer within this: the connection is closed
+  int max_streams_per_connection = 128;  // HTTP/2 SETTINGS_MAX_CONCURRENT_STREAMS
+  double max_connection_idle_s = 300.0;  // a connection without calls this long is closed
+  double handshake_timeout_s = 10.0;     // a connection still handshaking after this is closed
+  // Every this many seconds the server connects to its own gRPC port; three
+  // failures in a row set health NOT_SERVING (until one succeeds): a listener
+  // that stopped accepting (EMFILE) must not look healthy. 0 = no checks.
+  double listener_check_interval_s = 5.0;
+  // Per-stream HTTP/2 receive window (BDP probing off), bytes: what a stream
+  // can have in flight towards the server beyond its inbox.
+  int http2_stream_window_bytes = 64 << 10;
   std::string default_method = "default";     // METHOD_UNSPECIFIED means this (a CLI name)
   uint32_t checkpoint_interval_frames = 300;  // periodic Checkpoint; 0 = only on drain
   double max_abs_coordinate_m = 100.0;        // beyond it a joint is absurd (missing), metres
@@ -56,7 +78,12 @@ struct ServerOptions {
   std::string tls_key_file;        // PEM private key
   std::string tls_client_ca_file;  // PEM CA bundle: require and verify client certificates (mTLS)
   std::string auth_tokens_file;    // one bearer token per line; empty = no tokens required
+  // The HMAC-SHA256 key of checkpoints, shared by the replicas (at least 32
+  // bytes; a trailing newline is dropped); empty = checkpoints unauthenticated.
+  std::string checkpoint_key_file;
   std::string metrics_address;     // HOST:PORT of the Prometheus endpoint; empty = none
+  int metrics_threads = 4;         // threads serving /metrics
+  double metrics_request_timeout_s = 2.0;  // a connection silent this long is dropped
   double drain_timeout_s = 10.0;   // from drain start to forced Shutdown, seconds
 
   // INVALID_ARGUMENT naming the field.
@@ -93,6 +120,11 @@ class RefinerServer final {
 
  private:
   RefinerServer(const ServerOptions& options, JsonLogger* logger, ServiceOptions service_options);
+  // Whether a TCP connect to the gRPC port succeeds (within 2 s).
+  bool ListenerAccepts() const;
+  // Every listener_check_interval_s until a drain starts: ListenerAccepts,
+  // health NOT_SERVING after three failures in a row, SERVING again after a success.
+  void CheckListenerLoop();
 
   const ServerOptions options_;
   JsonLogger* const logger_;
@@ -107,6 +139,8 @@ class RefinerServer final {
   absl::Mutex drain_mutex_;
   std::optional<absl::Time> drain_start_ ABSL_GUARDED_BY(drain_mutex_);
   bool drained_ ABSL_GUARDED_BY(drain_mutex_) = false;
+  absl::Mutex listener_check_mutex_;
+  std::thread listener_check_ ABSL_GUARDED_BY(listener_check_mutex_);
 };
 
 }  // namespace mocap::server
