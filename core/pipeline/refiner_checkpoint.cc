@@ -16,6 +16,7 @@
 //
 // Restore trusts nothing: magic, checksum, version, binding, every count and
 // every index-like integer are checked before the state is used.
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <limits>
@@ -596,6 +597,28 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
   s.frames_pushed = r.I64();
   if (s.frames_pushed < 0) r.Fail();
   if (!r.ok() || !r.empty()) return refuse("malformed payload");
+  // Values a session could have made: finite filter states and covariances
+  // within the bank's coordinate limit, bone lengths NaN (not yet) or in
+  // [0, 10] m. A forged state with NaN or ±1e308 would otherwise refine to NaN.
+  const double limit_m = s.options.filter.max_abs_coordinate_m * 10.0;
+  for (const filters::JointState& joint : s.bank_state.joints) {
+    if (!joint.initialized) continue;
+    for (const filters::AxisState& axis : joint.axes) {
+      if (!axis.x.allFinite() || !axis.P.allFinite() || std::abs(axis.x[0]) > limit_m ||
+          !(axis.P(0, 0) >= 0.0) || !(axis.P(1, 1) >= 0.0)) {
+        return refuse("a filter state is not finite or out of range");
+      }
+    }
+  }
+  for (const Eigen::Matrix3d& covariance : s.covariances_m2) {
+    if (!covariance.allFinite()) return refuse("a covariance is not finite");
+  }
+  for (Eigen::Index m = 0; m < estimator.lengths_m.size(); ++m) {
+    const double length = estimator.lengths_m[m];
+    if (!std::isnan(length) && !(length >= 0.0 && length <= 10.0)) {
+      return refuse("a bone length is out of range");
+    }
+  }
   if (!s.estimator->ImportState(estimator).ok()) return refuse("bone-length estimator state");
   if (!SetEngineWords(words, s.rng)) return refuse("random engine state");
   return refiner;

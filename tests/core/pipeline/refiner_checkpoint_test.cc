@@ -1,6 +1,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -256,6 +257,14 @@ TEST(RefinerCheckpoint, TooNewAndForgedCheckpointsAreRefusedEvenWithAValidChecks
   forged[next_slot + 3] = 0x7F;
   EXPECT_THAT(Refiner::Restore(sample.take.skeleton, sample.options, Reseal(forged)),
               StatusIs(absl::StatusCode::kInvalidArgument, ::testing::_));
+  // Joint 0's x-axis position (the first double after the joint count and
+  // its 2 flags) forged to NaN and to 1e308: refused, not refined into NaN.
+  for (const double value : {std::numeric_limits<double>::quiet_NaN(), 1e308}) {
+    forged = sample.bytes;
+    std::memcpy(&forged[20 + 4 + 2], &value, sizeof value);
+    EXPECT_THAT(Refiner::Restore(sample.take.skeleton, sample.options, Reseal(forged)),
+                StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("filter state")));
+  }
   // Each byte anywhere replaced by random garbage, resealed: refused or, if
   // accepted, still runs (no crash, no out-of-range access under ASan).
   std::mt19937_64 rng(11);
