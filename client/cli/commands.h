@@ -16,6 +16,8 @@ int RunEval(int argc, char** argv);      // eval_command.cc
 int RunTune(int argc, char** argv);      // tune_command.cc
 int RunStream(int argc, char** argv);    // stream_command.cc
 int RunLoadtest(int argc, char** argv);  // loadtest_command.cc
+int RunRefine(int argc, char** argv);    // refine_command.cc
+int RunSkeletons(int argc, char** argv); // skeletons_command.cc
 
 }  // namespace mocap::cli
 

@@ -9,6 +9,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "core/angles/joint_angles.h"
+#include "client/cli/recording_flags.h"
 #include "core/io/recording_spec.h"
 #include "core/metrics/angle_errors.h"
 #include "core/metrics/bone_length_errors.h"
@@ -103,6 +104,7 @@ void AddNoiseFlags(FlagSet& flags, const std::string& default_noise, const std::
   flags.Add("noise", "MODEL", "awgn | dmocap | none", default_noise);
   flags.Add("sigma", "M", "AWGN standard deviation per axis, metres", "0.07");
   flags.Add("seed", "N", seed_help, "1");
+  AddRecordingFlags(flags);
 }
 
 absl::Status ReadNoiseFlags(const FlagSet& flags, EvalSetup& setup) {
@@ -118,6 +120,9 @@ absl::Status ReadNoiseFlags(const FlagSet& flags, EvalSetup& setup) {
   setup.noise.model = *model;
   setup.noise.awgn.sigma_m = sigma->value_or(0.07);
   setup.seed = static_cast<uint64_t>(seed->value_or(1));
+  absl::StatusOr<io::LoadOptions> load = ReadRecordingFlags(flags);
+  if (!load.ok()) return load.status();
+  setup.load = *std::move(load);
   return setup.noise.Validate();
 }
 
@@ -126,9 +131,10 @@ absl::StatusOr<std::vector<EvalCase>> PrepareCases(const EvalSetup& setup) {
   for (size_t i = 0; i < setup.inputs.size(); ++i) {
     EvalCase c;
     c.spec = setup.inputs[i];
-    absl::StatusOr<motion::Recording> clean = io::LoadRecording(c.spec);
+    absl::StatusOr<motion::Recording> clean = io::LoadRecording(c.spec, setup.load);
     if (!clean.ok()) return clean.status();
     c.clean = *std::move(clean);
+    PrintWarnings("reader", c.clean.warnings);
     if (setup.rate_hz > 0.0 && c.clean.nominal_rate_hz > 0.0) {
       const double factor = c.clean.nominal_rate_hz / setup.rate_hz;
       const int whole = static_cast<int>(std::lround(factor));

@@ -16,6 +16,7 @@
 #include "absl/status/statusor.h"
 #include "client/cli/flags.h"
 #include "client/cli/params.h"
+#include "core/io/recording_spec.h"
 #include "core/motion/motion.h"
 #include "core/noise/noise_model.h"
 #include "core/pipeline/refiner.h"
@@ -27,11 +28,14 @@ struct EvalSetup {
   double rate_hz = 0.0;             // 0: native; else decimate to this rate (integer factor)
   noise::NoiseOptions noise;        // model and its options
   uint64_t seed = 1;                // case i uses seed + i for its noise
+  io::LoadOptions load;             // how the recordings are read (--skeleton, --units, ...)
 };
 
 // The flags that turn clean recordings into an EvalSetup's inputs: --rate,
-// --noise (default `default_noise`), --sigma and --seed (`seed_help`). --input
-// is each command's own (one file for convert, repeatable for eval and tune).
+// --noise (default `default_noise`), --sigma and --seed (`seed_help`), and
+// how recordings are read (AddRecordingFlags: --skeleton, --units,
+// --joint_map, --skip_frames, --body_id). --input is each command's own (one
+// file for convert, repeatable for eval and tune).
 void AddNoiseFlags(FlagSet& flags, const std::string& default_noise, const std::string& seed_help);
 // Reads those flags into setup.rate_hz, setup.noise and setup.seed;
 // INVALID_ARGUMENT naming the flag or the bad noise option.

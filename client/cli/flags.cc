@@ -79,6 +79,9 @@ std::string FlagSet::Usage() const {
       absl::StrAppend(&usage, " (default ", *definition.default_value, ")");
     absl::StrAppend(&usage, "\n");
   }
+  absl::StrAppend(&usage,
+                  "\nexit codes: 0 success, 1 I/O failure (a file or server that cannot be read "
+                  "or written), 2 bad usage or bad input content\n");
   return usage;
 }
 

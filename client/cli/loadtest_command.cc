@@ -50,6 +50,7 @@
 #include "client/cli/evaluation.h"
 #include "client/cli/flags.h"
 #include "client/cli/json_writer.h"
+#include "client/cli/recording_flags.h"
 #include "client/cli/streaming_flags.h"
 #include "client/lib/async_session.h"
 #include "client/lib/refiner_client.h"
@@ -733,6 +734,7 @@ int RunLoadtest(int argc, char** argv) {
   flags.Add("input", "SPEC",
             "recording spec: A.asf+M.amc (CMU), FILE.tsv (Kinect v2), synthetic[:S], ...",
             "synthetic:20");
+  AddRecordingFlags(flags);
   flags.Add("rate", "HZ", "decimate the recording to this rate (0: native)", "0");
   flags.Add("method", "NAME", "refinement method (the eval names)", "default");
   flags.Add("seed", "N", "the sessions' seed", "1");
@@ -819,6 +821,9 @@ int RunLoadtest(int argc, char** argv) {
   setup.inputs = {*flags.Get("input")};
   setup.rate_hz = rate->value_or(0.0);
   setup.seed = static_cast<uint64_t>(seed->value_or(1));
+  absl::StatusOr<io::LoadOptions> load = ReadRecordingFlags(flags);
+  if (!load.ok()) return Fail(load.status());
+  setup.load = *std::move(load);
   absl::StatusOr<std::vector<EvalCase>> cases = PrepareCases(setup);
   if (!cases.ok()) return Fail(cases.status());
   const EvalCase& input = cases->front();

@@ -11,6 +11,9 @@ namespace {
 
 const std::vector<Command>& Commands() {
   static const auto* const kCommands = new std::vector<Command>{
+      {"refine", "refines recordings in process: positions, angles, report, quality numbers",
+       RunRefine},
+      {"skeletons", "lists the built-in skeletons: joints, bones, angles", RunSkeletons},
       {"convert", "loads a recording spec, optionally adds noise, writes CSV/TRC", RunConvert},
       {"eval", "evaluates methods offline against the truth (the paper's tables)", RunEval},
       {"tune", "searches method parameters on named clips, writes a --params file", RunTune},

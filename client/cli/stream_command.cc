@@ -31,6 +31,7 @@
 #include "client/cli/evaluation.h"
 #include "client/cli/flags.h"
 #include "client/cli/json_writer.h"
+#include "client/cli/recording_flags.h"
 #include "client/cli/streaming_flags.h"
 #include "client/lib/refiner_client.h"
 #include "client/lib/resuming_session.h"
@@ -152,6 +153,7 @@ int RunStream(int argc, char** argv) {
   flags.Add("input", "SPEC",
             "recording spec: FILE.bvh, FILE.csv, FILE.tsv, A.asf+M.amc, synthetic[:S]",
             "synthetic");
+  AddRecordingFlags(flags);
   flags.Add("rate", "HZ", "decimate to this rate (0: native)", "0");
   flags.Add("noise", "MODEL", "awgn | dmocap | none (with noise, the clean input is the truth)",
             "none");
@@ -197,6 +199,15 @@ int RunStream(int argc, char** argv) {
   setup.noise.model = *model;
   setup.noise.awgn.sigma_m = sigma->value_or(0.07);
   setup.seed = static_cast<uint64_t>(seed->value_or(1));
+  absl::StatusOr<io::LoadOptions> load = ReadRecordingFlags(flags);
+  if (!load.ok()) return Fail(load.status());
+  setup.load = *std::move(load);
+  if (pipeline::IsOfflineMethodName(*flags.Get("method"))) {
+    return Fail(absl::InvalidArgumentError(absl::StrCat(
+        "--method ", *flags.Get("method"), " needs the whole recording at once; a stream has "
+        "one frame at a time. Use `mocap-refine refine --method ", *flags.Get("method"),
+        "` (in process, no server)")));
+  }
   const bool truth_known = *model != noise::NoiseModel::kNone;
   absl::StatusOr<pipeline::MethodChoice> method = pipeline::ParseMethodName(*flags.Get("method"));
   if (!method.ok()) return Fail(method.status());

@@ -2,29 +2,37 @@ mocap_core_library(io
   SOURCES
     asf_amc_reader.cc
     axis_rotation.cc
+    azure_kinect_json_reader.cc
+    column_map.cc
     bvh_reader.cc
     csv.cc
     fixed_format.cc
     json_string.cc
+    json_value.cc
     kinect_tsv_reader.cc
     median_rate.cc
     mot_writer.cc
     recording_spec.cc
     text_file.cc
+    trc_reader.cc
     trc_writer.cc
   HEADERS
     asf_amc_reader.h
     axis_rotation.h
+    azure_kinect_json_reader.h
+    column_map.h
     bvh_reader.h
     csv.h
     fixed_format.h
     json_string.h
+    json_value.h
     kinect_tsv_reader.h
     median_rate.h
     mot_writer.h
     recording_spec.h
     skeleton_choice.h
     text_file.h
+    trc_reader.h
     trc_writer.h
   DEPS
     mocap::synth

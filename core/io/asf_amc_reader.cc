@@ -555,7 +555,8 @@ absl::StatusOr<AsfSkeleton> ReadAsf(const std::string& path) {
   return AsfParser(*std::move(file)).Parse();
 }
 
-absl::StatusOr<std::vector<AmcFrame>> ReadAmc(const std::string& path, const AsfSkeleton& asf) {
+absl::StatusOr<std::vector<AmcFrame>> ReadAmc(const std::string& path, const AsfSkeleton& asf,
+                                              std::vector<std::string>* warnings) {
   absl::StatusOr<TextFile> read = TextFile::Read(path);
   if (!read.ok()) return read.status();
   TextFile& file = *read;
@@ -570,6 +571,7 @@ absl::StatusOr<std::vector<AmcFrame>> ReadAmc(const std::string& path, const Asf
   std::vector<AmcFrame> frames;
   std::vector<int> seen_line(bone_count + 1, 0);  // slot 0 = root, 1 + b = bone b
   int frame_line = 0;
+  int truncated_line = 0;  // > 0: the file ends inside the last frame, on this line
 
   // A frame is complete when the root and every bone with dofs appeared.
   auto check_complete = [&]() -> absl::Status {
@@ -618,7 +620,14 @@ absl::StatusOr<std::vector<AmcFrame>> ReadAmc(const std::string& path, const Asf
       frame_line = file.line_number();
       continue;
     }
+    // The file's last line, in a frame after the first: an unreadable line
+    // there is where the file was cut off.
+    const bool last_line = frames.size() > 1 && file.RestIsBlank();
     auto it = index.find(tokens[0]);
+    if (it == index.end() && last_line) {
+      truncated_line = file.line_number();
+      break;
+    }
     if (it == index.end()) {
       double ignored = 0.0;
       if (tokens.size() == 1 && ParseFiniteDouble(tokens[0], &ignored)) {
@@ -639,13 +648,22 @@ absl::StatusOr<std::vector<AmcFrame>> ReadAmc(const std::string& path, const Asf
     const std::vector<AsfDof>& dofs = bone == kAsfRoot ? asf.root.order : asf.bones[bone].dofs;
     const int first = bone == kAsfRoot ? 0 : asf.bones[bone].first_value;
     const size_t got = tokens.size() - 1;
+    if (got < dofs.size() && last_line) {
+      truncated_line = file.line_number();  // the file ends inside this line
+      break;
+    }
     if (got != dofs.size()) {
       return file.Error(
           absl::StrCat("expected ", dofs.size(), " values for '", tokens[0], "', got ", got));
     }
     Eigen::VectorXd& values = frames.back().values;
-    for (size_t i = 0; i < dofs.size(); ++i) {
+    bool unreadable = false;
+    for (size_t i = 0; i < dofs.size() && !unreadable; ++i) {
       double value = 0.0;
+      if (!ParseFiniteDouble(tokens[i + 1], &value) && last_line) {
+        unreadable = true;
+        continue;
+      }
       if (!ParseFiniteDouble(tokens[i + 1], &value)) {
         return file.Error(absl::StrCat("'", tokens[i + 1], "' is not a number (value ", i + 1,
                                        " of '", tokens[0], "')"));
@@ -653,8 +671,25 @@ absl::StatusOr<std::vector<AmcFrame>> ReadAmc(const std::string& path, const Asf
       values[first + static_cast<int>(i)] =
           value * DofScale(dofs[i], angle_to_rad, asf.length_to_m);
     }
+    if (unreadable) {
+      truncated_line = file.line_number();
+      break;
+    }
   }
   if (frames.empty()) return file.FileError("no frames");
+  if (truncated_line == 0 && frames.size() > 1) {
+    if (absl::Status status = check_complete(); !status.ok()) truncated_line = file.line_number();
+  }
+  if (truncated_line > 0) {
+    // The file ends inside its last frame: keep the complete ones before it.
+    if (warnings != nullptr) {
+      warnings->push_back(absl::StrCat(path, ":", truncated_line, ": the last frame (",
+                                       frames.back().number, ") is cut off; kept the ",
+                                       frames.size() - 1, " complete frames before it"));
+    }
+    frames.pop_back();
+    return frames;
+  }
   if (absl::Status status = check_complete(); !status.ok()) return status;
   return frames;
 }
@@ -767,10 +802,10 @@ absl::StatusOr<motion::Recording> ReadAsfAmc(const std::string& asf_path,
       if (b >= 0) asf->bones[b].length_m = 0.0;
     }
   }
-  absl::StatusOr<std::vector<AmcFrame>> frames = ReadAmc(amc_path, *asf);
+  motion::Recording recording;
+  absl::StatusOr<std::vector<AmcFrame>> frames = ReadAmc(amc_path, *asf, &recording.warnings);
   if (!frames.ok()) return frames.status();
 
-  motion::Recording recording;
   std::vector<int> columns;
   if (options.skeleton == SkeletonChoice::kCmu21) {
     absl::StatusOr<skeleton::Skeleton> cmu21 = skeleton::BuiltIn("cmu21");

@@ -123,8 +123,12 @@ absl::StatusOr<AsfSkeleton> ReadAsf(const std::string& path);
 
 // Reads the frames of an AMC file for this skeleton. Every bone with dofs and
 // the root must appear once per frame with exactly its dof count; frame
-// numbers must count up by one. Errors as ReadAsf.
-absl::StatusOr<std::vector<AmcFrame>> ReadAmc(const std::string& path, const AsfSkeleton& asf);
+// numbers must count up by one. Errors as ReadAsf, except that a file ending
+// inside its last frame (bones missing from it, or its last line cut short or
+// unreadable), when an earlier frame is complete, keeps the complete frames
+// and appends "PATH:LINE: ..." to warnings (when given).
+absl::StatusOr<std::vector<AmcFrame>> ReadAmc(const std::string& path, const AsfSkeleton& asf,
+                                              std::vector<std::string>* warnings = nullptr);
 
 // Forward kinematics (A1)-(A4) of one frame: column 0 is the root, column
 // 1 + b the end point of bone b; metres. The frame must come from ReadAmc

@@ -13,6 +13,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/strip.h"
+#include "core/io/column_map.h"
 #include "core/io/fixed_format.h"
 #include "core/io/median_rate.h"
 #include "core/io/text_file.h"
@@ -36,10 +37,11 @@ constexpr const char* kSuffixes[] = {"_x", "_y", "_z", "_confidence"};
 struct Header {
   std::vector<Column> columns;
   std::vector<std::string> joints;  // in order of first appearance
+  std::vector<std::string> ignored;  // columns a joint map leaves out (joint "")
   int line = 0;
 };
 
-absl::StatusOr<Header> ReadHeader(TextFile& file) {
+absl::StatusOr<Header> ReadHeader(TextFile& file, const ColumnMap& joint_map) {
   absl::string_view line;
   while (file.NextLine(&line)) {
     if (!absl::StripAsciiWhitespace(line).empty()) break;
@@ -75,18 +77,33 @@ absl::StatusOr<Header> ReadHeader(TextFile& file) {
       return file.Error(
           absl::StrCat("column '", name, "' is not <Joint>_x, _y, _z or _confidence"));
     }
+    if (!joint_map.empty()) {
+      // With a map, the columns it does not name are not joints of the skeleton.
+      column.joint = joint_map.JointFor(column.joint);
+      if (column.joint.empty()) {
+        header.ignored.push_back(std::string(name));
+        header.columns.push_back(std::move(column));
+        continue;
+      }
+    }
     bool known = false;
     for (const std::string& joint : header.joints) known = known || joint == column.joint;
     if (!known) header.joints.push_back(column.joint);
     header.columns.push_back(std::move(column));
   }
+  if (header.joints.empty()) {
+    return file.Error(joint_map.empty() ? "no joint columns after time_s"
+                                        : absl::StrCat("no column that ", joint_map.path(),
+                                                       " maps to a joint"));
+  }
   return header;
 }
 
-// The built-in whose joints are exactly the header's, or an error naming an
-// unknown joint against the closest built-in.
+// The smallest built-in that has every joint the header names (a file may
+// hold a subset of a skeleton's joints), or an error naming an unknown joint
+// against the closest built-in.
 absl::StatusOr<skeleton::Skeleton> InferSkeleton(const TextFile& file, const Header& header) {
-  std::optional<skeleton::Skeleton> closest;
+  std::optional<skeleton::Skeleton> best, closest;
   int closest_overlap = -1;
   for (const std::string& name : skeleton::BuiltInNames()) {
     absl::StatusOr<skeleton::Skeleton> candidate = skeleton::BuiltIn(name);
@@ -95,14 +112,15 @@ absl::StatusOr<skeleton::Skeleton> InferSkeleton(const TextFile& file, const Hea
     for (const std::string& joint : header.joints) {
       if (candidate->FindJoint(joint) != skeleton::kNoJoint) ++overlap;
     }
-    if (overlap == static_cast<int>(header.joints.size()) && overlap == candidate->joint_count()) {
-      return *std::move(candidate);
+    if (overlap == static_cast<int>(header.joints.size())) {
+      if (!best || candidate->joint_count() < best->joint_count()) best = *candidate;
     }
     if (overlap > closest_overlap) {
       closest_overlap = overlap;
       closest = *std::move(candidate);
     }
   }
+  if (best) return *std::move(best);
   for (const std::string& joint : header.joints) {
     if (closest->FindJoint(joint) == skeleton::kNoJoint) {
       return file.ErrorAt(header.line,
@@ -110,27 +128,30 @@ absl::StatusOr<skeleton::Skeleton> InferSkeleton(const TextFile& file, const Hea
                                        "': the header matches no built-in "
                                        "skeleton (closest: ",
                                        closest->name(), ", of ",
-                                       absl::StrJoin(skeleton::BuiltInNames(), ", "), ")"));
-    }
-  }
-  for (const std::string& joint : closest->joint_names()) {
-    bool present = false;
-    for (const std::string& name : header.joints) present = present || name == joint;
-    if (!present) {
-      return file.ErrorAt(header.line,
-                          absl::StrCat("no columns for joint '", joint, "' of ", closest->name()));
+                                       absl::StrJoin(skeleton::BuiltInNames(), ", "),
+                                       "; --skeleton and --joint_map say what the columns are)"));
     }
   }
   return file.ErrorAt(header.line, "the header matches no built-in skeleton");
 }
 
+// A cell that says "no value": empty, or nan in any case.
+bool IsMissingCell(absl::string_view field) {
+  return field.empty() || absl::EqualsIgnoreCase(field, "nan");
+}
+
 absl::StatusOr<motion::Recording> ReadRows(TextFile& file, const Header& header,
-                                           skeleton::Skeleton skeleton) {
+                                           skeleton::Skeleton skeleton, double scale_to_m) {
   const int joint_count = skeleton.joint_count();
-  // Column -> (joint index, component); every joint needs x, y and z.
+  // Column -> (joint index or -1 for an ignored column, component). A joint
+  // needs all of x, y and z or none (then it is missing in every frame).
   std::vector<std::pair<int, int>> targets;
   std::vector<int> found(joint_count * 4, 0);
   for (const Column& column : header.columns) {
+    if (column.joint.empty()) {
+      targets.push_back({-1, column.component});
+      continue;
+    }
     const int j = skeleton.FindJoint(column.joint);
     if (j == skeleton::kNoJoint) {
       return file.ErrorAt(header.line, absl::StrCat("unknown joint '", column.joint, "' (skeleton ",
@@ -139,7 +160,13 @@ absl::StatusOr<motion::Recording> ReadRows(TextFile& file, const Header& header,
     targets.push_back({j, column.component});
     found[j * 4 + column.component] = 1;
   }
+  std::vector<bool> absent(joint_count, false);
   for (int j = 0; j < joint_count; ++j) {
+    const int axes = found[j * 4] + found[j * 4 + 1] + found[j * 4 + 2];
+    if (axes == 0) {
+      absent[j] = true;
+      continue;
+    }
     for (int component = 0; component < 3; ++component) {
       if (!found[j * 4 + component]) {
         return file.ErrorAt(
@@ -149,12 +176,27 @@ absl::StatusOr<motion::Recording> ReadRows(TextFile& file, const Header& header,
     }
   }
   const size_t field_count = header.columns.size() + 1;
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   motion::Recording recording;
   recording.source = file.path();
+  if (!header.ignored.empty()) {
+    recording.warnings.push_back(absl::StrCat(file.path(), ":", header.line, ": ignored ",
+                                              header.ignored.size(),
+                                              " column(s) the joint map does not name, e.g. '",
+                                              header.ignored.front(), "'"));
+  }
   absl::string_view line;
+  std::vector<bool> missing(joint_count);
   while (file.NextLine(&line)) {
     if (absl::StripAsciiWhitespace(line).empty()) continue;
     std::vector<absl::string_view> fields = SplitFields(line, ',');
+    if (fields.size() < field_count && !recording.frames.empty() && file.RestIsBlank()) {
+      recording.warnings.push_back(absl::StrCat(
+          file.path(), ":", file.line_number(), ": the last frame is cut off (", fields.size(),
+          " of ", field_count, " fields); kept the ", recording.frames.size(),
+          " complete frames before it"));
+      break;
+    }
     if (fields.size() != field_count) {
       return file.Error(absl::StrCat("expected ", field_count, " fields, got ", fields.size()));
     }
@@ -168,15 +210,25 @@ absl::StatusOr<motion::Recording> ReadRows(TextFile& file, const Header& header,
         frame.capture_time_us <= recording.frames.back().capture_time_us) {
       return file.Error(absl::StrCat("time ", time_field, " s does not increase"));
     }
+    missing.assign(joint_count, false);
     for (size_t i = 1; i < field_count; ++i) {
+      const auto [j, component] = targets[i - 1];
+      if (j < 0) continue;
       const absl::string_view field = absl::StripAsciiWhitespace(fields[i]);
+      if (IsMissingCell(field)) {
+        if (component == 3) {
+          frame.confidence[j] = 0.0;
+        } else {
+          missing[j] = true;
+        }
+        continue;
+      }
       double value = 0.0;
       if (!ParseFiniteDouble(field, &value)) {
         return file.Error(absl::StrCat("'", field, "' is not a number (",
                                        header.columns[i - 1].joint,
                                        kSuffixes[header.columns[i - 1].component], ")"));
       }
-      const auto [j, component] = targets[i - 1];
       if (component == 3) {
         if (value < 0.0 || value > 1.0) {
           return file.Error(absl::StrCat("confidence ", field, " of '", header.columns[i - 1].joint,
@@ -184,7 +236,13 @@ absl::StatusOr<motion::Recording> ReadRows(TextFile& file, const Header& header,
         }
         frame.confidence[j] = value;
       } else {
-        frame.positions_m(component, j) = value;
+        frame.positions_m(component, j) = value * scale_to_m;
+      }
+    }
+    for (int j = 0; j < joint_count; ++j) {
+      if (missing[j] || absent[j]) {
+        frame.positions_m.col(j).setConstant(kNaN);
+        frame.confidence[j] = 0.0;
       }
     }
     recording.frames.push_back(std::move(frame));
@@ -198,6 +256,9 @@ absl::StatusOr<motion::Recording> ReadRows(TextFile& file, const Header& header,
 }  // namespace
 
 absl::Status CsvReadOptions::Validate() const {
+  if (!std::isfinite(scale_to_m) || scale_to_m <= 0.0) {
+    return absl::InvalidArgumentError(absl::StrCat("scale_to_m must be > 0, got ", scale_to_m));
+  }
   if (skeleton.empty()) return absl::OkStatus();
   absl::StatusOr<skeleton::Skeleton> built_in = skeleton::BuiltIn(skeleton);
   if (!built_in.ok()) return absl::InvalidArgumentError(built_in.status().message());
@@ -208,22 +269,38 @@ absl::StatusOr<motion::Recording> ReadCsv(const std::string& path, const CsvRead
   if (absl::Status status = options.Validate(); !status.ok()) return status;
   absl::StatusOr<TextFile> file = TextFile::Read(path);
   if (!file.ok()) return file.status();
-  absl::StatusOr<Header> header = ReadHeader(*file);
+  absl::StatusOr<Header> header = ReadHeader(*file, options.joint_map);
   if (!header.ok()) return header.status();
   absl::StatusOr<skeleton::Skeleton> skeleton = options.skeleton.empty()
                                                     ? InferSkeleton(*file, *header)
                                                     : skeleton::BuiltIn(options.skeleton);
+  if (!skeleton.ok() && !options.joint_map.empty()) {
+    // Name the map's line when it is the map that names no built-in joint.
+    for (const ColumnMap::Entry& entry : options.joint_map.entries()) {
+      bool known = false;
+      for (const std::string& name : skeleton::BuiltInNames()) {
+        known = known || skeleton::BuiltIn(name)->FindJoint(entry.joint) != skeleton::kNoJoint;
+      }
+      if (!known) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(options.joint_map.path(), ":", entry.line, ": joint '", entry.joint,
+                         "' is not a joint of any built-in skeleton (see mocap-refine skeletons)"));
+      }
+    }
+  }
   if (!skeleton.ok()) return skeleton.status();
-  return ReadRows(*file, *header, *std::move(skeleton));
+  if (absl::Status checked = options.joint_map.CheckJoints(*skeleton); !checked.ok())
+    return checked;
+  return ReadRows(*file, *header, *std::move(skeleton), options.scale_to_m);
 }
 
 absl::StatusOr<motion::Recording> ReadCsv(const std::string& path,
                                           const skeleton::Skeleton& skeleton) {
   absl::StatusOr<TextFile> file = TextFile::Read(path);
   if (!file.ok()) return file.status();
-  absl::StatusOr<Header> header = ReadHeader(*file);
+  absl::StatusOr<Header> header = ReadHeader(*file, ColumnMap());
   if (!header.ok()) return header.status();
-  return ReadRows(*file, *header, skeleton);
+  return ReadRows(*file, *header, skeleton, 1.0);
 }
 
 std::string FormatCsv(const motion::Recording& recording, const CsvWriteOptions& options) {

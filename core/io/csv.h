@@ -5,10 +5,14 @@
 //   0.000000,0.587911,0.942887,-1.698960,...,1.000000,1.000000,...
 //
 // time_s is the capture time in seconds (to the microsecond), positions are
-// metres, confidences in [0, 1] and optional (1 when absent). A reader takes
-// the columns in any order after time_s; it needs the skeleton: by name
-// (CsvReadOptions::skeleton), passed in, or inferred as the built-in whose
-// joint names equal the header's. The writer is byte-deterministic: fixed
+// metres (or CsvReadOptions::scale_to_m), confidences in [0, 1] and optional
+// (1 when absent). A reader takes the columns in any order after time_s; it
+// needs the skeleton: by name (CsvReadOptions::skeleton), passed in, or
+// inferred as the smallest built-in that has every joint the header names.
+// A joint is missing (confidence 0, position NaN) in a frame where one of its
+// cells is blank or `nan`, and in every frame when it has no columns: a file
+// may hold a subset of the skeleton's joints. A last row cut short (fewer
+// fields, nothing after it) is dropped with a warning in Recording::warnings. The writer is byte-deterministic: fixed
 // "%.6f", the time printed from integer microseconds, "-0.000000" as
 // "0.000000". The nominal rate of a read recording is 1 / median Δt.
 //
@@ -24,6 +28,7 @@
 #include "Eigen/Core"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/io/column_map.h"
 #include "core/motion/motion.h"
 #include "core/skeleton/skeleton.h"
 
@@ -31,10 +36,14 @@ namespace mocap::io {
 
 struct CsvReadOptions {
   // Built-in skeleton (core/skeleton/builtin.h) the columns name; empty: the
-  // built-in whose joint names are exactly the header's.
+  // smallest built-in that has every joint the header names.
   std::string skeleton;
+  double scale_to_m = 1.0;  // metres per unit of the positions (--units cm: 0.01)
+  // Column prefix -> joint; when given, columns it does not name are ignored
+  // (with a warning) and its joints must be the skeleton's.
+  ColumnMap joint_map;
 
-  // INVALID_ARGUMENT unless skeleton is empty or a built-in name.
+  // INVALID_ARGUMENT unless skeleton is empty or a built-in name and scale_to_m > 0.
   absl::Status Validate() const;
 };
 
@@ -46,7 +55,8 @@ struct CsvWriteOptions {
 // "PATH:LINE: problem" for an empty file, a header without time_s first, a
 // column not <Joint>_x/_y/_z/_confidence, an unknown joint (named), a joint
 // without all three coordinates, a row with the wrong field count, a
-// non-number or nan/inf, a confidence outside [0, 1], or times not increasing.
+// non-number (other than blank or nan) or inf, a confidence outside [0, 1],
+// or times not increasing.
 absl::StatusOr<motion::Recording> ReadCsv(const std::string& path,
                                           const CsvReadOptions& options = {});
 // The same with the skeleton given (any skeleton, e.g. a full ASF one).

@@ -9,7 +9,8 @@
 // its nearest ancestor that the file has (HandTipLeft at HandLeft, ThumbLeft
 // at WristLeft), never NaN. Capture times are the file's own (irregular:
 // jitter and dropped frames), rounded to the microsecond; the nominal rate
-// is 1 / median Δt.
+// is 1 / median Δt. A last row cut short (fewer fields, nothing after it) is
+// dropped with a warning in Recording::warnings.
 //
 //   absl::StatusOr<motion::Recording> take = ReadKinectTsv("kinect_v2_krajjat_sequence.tsv");
 //   take->frame_count();      // 1100

@@ -4,6 +4,8 @@
 //   FILE.bvh                   BVH motion (ReadBvh)
 //   FILE.csv                   joint positions (ReadCsv)
 //   FILE.tsv                   Kinect v2 export of the Krajjat toolbox (ReadKinectTsv)
+//   FILE.trc                   OpenSim / Pose2Sim markers (ReadTrc)
+//   FILE.json                  Azure Kinect Body Tracking JSON (ReadAzureKinectJson)
 //   SKELETON.asf+MOTION.amc    CMU ASF skeleton and AMC motion (ReadAsfAmc)
 //   synthetic, synthetic:SECONDS   the synthetic walk (core/synth/walk.h), 10 s by default
 //
@@ -25,9 +27,16 @@
 namespace mocap::io {
 
 struct LoadOptions {
-  // CSV: the built-in skeleton its columns name (empty: inferred from the
+  // CSV, TRC: the built-in skeleton its columns name (empty: inferred from the
   // header). Synthetic: the walk's skeleton, "cmu21" or "lower6" (empty: cmu21).
   std::string skeleton;
+  // CSV: the positions' units, "m", "cm" or "mm" (empty: m); TRC: overrides
+  // the header's Units (empty: the header's).
+  std::string units;
+  // CSV, TRC: a `column_name,joint` file (ColumnMap) saying which joint each
+  // column or marker holds; empty: matched by name.
+  std::string joint_map;
+  int body_id = -1;  // Azure Kinect JSON: the body to read (-1: the first)
   bool to_cmu21 = true;        // ASF+AMC and BVH: cmu21 (true) or the file's own joints
   double amc_rate_hz = 120.0;  // ASF+AMC frame rate, Hz (AMC files store none; CMU: 120)
   // ASF+AMC as cmu21: zero the thorax and wrist bones the way the CMU BVH
@@ -37,7 +46,8 @@ struct LoadOptions {
   int bvh_skip_frames = 0;  // BVH frames dropped at the start (CMU BVH T-pose: 1)
   uint64_t seed = 1;        // synthetic: seeds the walk's speed, cadence and height
 
-  // INVALID_ARGUMENT unless amc_rate_hz is finite and > 0 and bvh_skip_frames ≥ 0.
+  // INVALID_ARGUMENT unless amc_rate_hz is finite and > 0, bvh_skip_frames ≥ 0,
+  // units is empty or known and body_id ≥ -1.
   absl::Status Validate() const;
 };
 
@@ -47,7 +57,10 @@ std::string RecordingSpecForms();
 // Loads the recording the spec names. INVALID_ARGUMENT for an empty spec, an
 // unknown extension, an AMC without its ASF, or a bad SECONDS (explaining the
 // accepted forms); otherwise the reader's own status (NOT_FOUND for a missing
-// file, INVALID_ARGUMENT "PATH:LINE: problem" for a malformed one).
+// file, INVALID_ARGUMENT "PATH:LINE: problem" for a malformed one). A file
+// whose bones are implausibly long or short for its units is INVALID_ARGUMENT
+// (CheckPlausibleUnits). What a reader accepted with a warning (a cut-off last
+// frame) is in the result's `warnings`.
 absl::StatusOr<motion::Recording> LoadRecording(absl::string_view spec,
                                                 const LoadOptions& options = {});
 

@@ -1,5 +1,8 @@
 #include "core/io/text_file.h"
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -63,6 +66,13 @@ bool TextFile::IsBlank() const {
   return true;
 }
 
+bool TextFile::RestIsBlank() const {
+  for (size_t i = position_; i < text_.size(); ++i) {
+    if (!absl::ascii_isspace(static_cast<unsigned char>(text_[i]))) return false;
+  }
+  return true;
+}
+
 absl::Status TextFile::Error(absl::string_view message) const {
   return ErrorAt(line_number_, message);
 }
@@ -93,7 +103,14 @@ bool ParseFiniteDouble(absl::string_view token, double* value) {
 bool ParseInt(absl::string_view token, int* value) { return absl::SimpleAtoi(token, value); }
 
 absl::Status WriteTextFile(const std::string& path, absl::string_view text) {
-  std::FILE* stream = std::fopen(path.c_str(), "wb");
+  // A regular file (or none yet) is written beside itself and renamed over,
+  // so a reader never sees half a file and a failed write leaves nothing
+  // under the name; a device or pipe (/dev/stdout) is written in place.
+  struct stat existing;
+  const bool in_place = ::stat(path.c_str(), &existing) == 0 && !S_ISREG(existing.st_mode);
+  const std::string temporary =
+      in_place ? path : absl::StrCat(path, ".tmp-", static_cast<long>(::getpid()));
+  std::FILE* stream = std::fopen(temporary.c_str(), "wb");
   if (stream == nullptr) {
     const int error = errno;
     return absl::ErrnoToStatus(error, absl::StrCat("cannot open '", path, "' for writing"));
@@ -105,7 +122,14 @@ absl::Status WriteTextFile(const std::string& path, absl::string_view text) {
     if (!failed) error = errno;
     failed = true;
   }
-  if (failed) return absl::ErrnoToStatus(error, absl::StrCat("cannot write '", path, "'"));
+  if (!failed && !in_place && std::rename(temporary.c_str(), path.c_str()) != 0) {
+    error = errno;
+    failed = true;
+  }
+  if (failed) {
+    if (!in_place) std::remove(temporary.c_str());
+    return absl::ErrnoToStatus(error, absl::StrCat("cannot write '", path, "'"));
+  }
   return absl::OkStatus();
 }
 

@@ -48,6 +48,9 @@ class TextFile final {
   const std::string& path() const { return path_; }
   // True when the file holds nothing but whitespace.
   bool IsBlank() const;
+  // True when nothing but whitespace follows the line NextLine returned last:
+  // that line was the file's last (how the readers tell a cut-off last frame).
+  bool RestIsBlank() const;
 
   // INVALID_ARGUMENT "PATH:LINE: message" for the current line, or for `line`.
   absl::Status Error(absl::string_view message) const;
@@ -75,7 +78,9 @@ bool ParseFiniteDouble(absl::string_view token, double* value);
 // Parses a decimal integer; false for anything else.
 bool ParseInt(absl::string_view token, int* value);
 
-// Writes text to a file, replacing it; the operating system's error as
+// Writes text to a file, replacing it: through a temporary file beside it
+// and a rename, so nothing partial ever stands under the name (a device such
+// as /dev/stdout is written in place). The operating system's error as
 // absl::ErrnoToStatus maps it (NOT_FOUND for a missing folder, ...), naming the path.
 absl::Status WriteTextFile(const std::string& path, absl::string_view text);
 

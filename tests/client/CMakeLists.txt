@@ -35,3 +35,18 @@ mocap_test(offline_commands_test
 target_compile_definitions(offline_commands_test PRIVATE
   MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
 add_dependencies(offline_commands_test mocap-refine)
+
+mocap_test(refine_command_test
+  SOURCES refine_command_test.cc
+  DEPS mocap::io mocap::pipeline)
+target_compile_definitions(refine_command_test PRIVATE
+  MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
+add_dependencies(refine_command_test mocap-refine)
+
+# Renders the HTML reports in headless Chromium; skipped where it is absent.
+mocap_test(report_browser_test
+  SOURCES report_browser_test.cc
+  LABELS browser)
+target_compile_definitions(report_browser_test PRIVATE
+  MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
+add_dependencies(report_browser_test mocap-refine)

@@ -456,14 +456,13 @@ TEST(AmcReader, RejectsBadInputNamingFileAndLine) {
   EXPECT_THAT(
       ReadAmc(WriteTempFile("header_only.amc", ":FULLY-SPECIFIED\n:DEGREES\n"), *asf),
       StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("header_only.amc: no frames")));
-  // Cut after frame 3's bone a: b is missing from the last frame.
-  const std::string text = kTinyAmc;
-  EXPECT_THAT(ReadAmc(WriteTempFile("truncated.amc", text.substr(0, text.rfind("b 90"))), *asf),
+  // A frame missing a bone before the last frame is damage.
+  EXPECT_THAT(ReadAmc(WriteTempFile("missing_b.amc", TinyAmcWith("b 0 0\n2", "2")), *asf),
               StatusIs(absl::StatusCode::kInvalidArgument,
-                       HasSubstr("truncated.amc:11: frame 3 has no values for 'b'")));
-  EXPECT_THAT(ReadAmc(WriteTempFile("count.amc", TinyAmcWith("b 90 90", "b 90")), *asf),
+                       HasSubstr("missing_b.amc:3: frame 1 has no values for 'b'")));
+  EXPECT_THAT(ReadAmc(WriteTempFile("count.amc", TinyAmcWith("b 0 0\n2", "b 0\n2")), *asf),
               StatusIs(absl::StatusCode::kInvalidArgument,
-                       HasSubstr("count.amc:14: expected 2 values for 'b', got 1")));
+                       HasSubstr("count.amc:6: expected 2 values for 'b', got 1")));
   EXPECT_THAT(ReadAmc(WriteTempFile("number.amc", TinyAmcWith("a 90", "a 9O")), *asf),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("number.amc:5: '9O' is not a number (value 1 of 'a')")));
@@ -479,6 +478,25 @@ TEST(AmcReader, RejectsBadInputNamingFileAndLine) {
   EXPECT_THAT(ReadAmc(WriteTempFile("orphan.amc", "a 90\n"), *asf),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("orphan.amc:1: values for 'a' before the first frame number")));
+}
+
+TEST(AmcReader, KeepsTheCompleteFramesBeforeACutOffLastFrame) {
+  absl::StatusOr<AsfSkeleton> asf = ReadAsf(WriteTempFile("tiny_cut.asf", kTinyAsf));
+  ASSERT_THAT(asf, IsOk());
+  const std::string text = kTinyAmc;
+  // Cut after frame 3's bone a (b missing), and inside b's line ("b 90").
+  for (const std::string& cut :
+       {text.substr(0, text.rfind("b 90")), text.substr(0, text.rfind(" 90"))}) {
+    std::vector<std::string> warnings;
+    absl::StatusOr<std::vector<AmcFrame>> frames =
+        ReadAmc(WriteTempFile("cut.amc", cut), *asf, &warnings);
+    ASSERT_THAT(frames, IsOk());
+    ASSERT_EQ(frames->size(), 2u);
+    EXPECT_EQ(frames->back().number, 2);
+    ASSERT_EQ(warnings.size(), 1u);
+    EXPECT_THAT(warnings[0], HasSubstr("cut.amc:"));
+    EXPECT_THAT(warnings[0], HasSubstr("the last frame (3) is cut off; kept the 2 complete"));
+  }
 }
 
 // Every prefix of a valid file is either still valid or INVALID_ARGUMENT:
@@ -505,9 +523,11 @@ TEST(AsfAmcReader, EveryTruncationIsAnErrorOrValidNeverACrash) {
       EXPECT_EQ(frames.status().code(), absl::StatusCode::kInvalidArgument) << length;
     }
   }
-  // Valid prefixes end a frame: "...b 0 0" and "...b 0 0\n" after frames 1
-  // and 2, and "...b 90 9" (a shorter number) and "...b 90 90" in frame 3.
-  EXPECT_EQ(valid, 6);
+  // Valid: every prefix that holds frame 1 whole: ending frame 1 ("...b 0 0"
+  // and "...b 0 0\n") or reaching into frame 2 or 3, whose cut-off last frame
+  // is dropped. Counted below from the text itself.
+  const size_t frame1_end = amc_text.find("b 0 0") + std::string("b 0 0").size();
+  EXPECT_EQ(valid, static_cast<int>(amc_text.size() - frame1_end));
 }
 
 }  // namespace

@@ -163,8 +163,9 @@ TEST(Csv, RejectsBadInputNamingFileAndLine) {
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("no column 'RightAnkle_z'")));
   EXPECT_THAT(ReadCsv(WriteTempFile("twice.csv", Lower6Csv(",LeftHip_x", ""))),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("column 'LeftHip_x' twice")));
-  // A row cut short (a truncated file).
-  EXPECT_THAT(ReadCsv(WriteTempFile("short.csv", Lower6Csv("", std::string(kRow) + "\n0.1,1,2"))),
+  // A row cut short before the last row is damage, not a cut-off end.
+  EXPECT_THAT(ReadCsv(WriteTempFile("short.csv", Lower6Csv("", std::string(kRow) + "\n0.1,1,2\n" +
+                                                                   "0.2" + (kRow + 1)))),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("short.csv:3: expected 19 fields, got 3")));
   EXPECT_THAT(ReadCsv(WriteTempFile("word.csv", Lower6Csv("",
@@ -172,10 +173,10 @@ TEST(Csv, RejectsBadInputNamingFileAndLine) {
                                                           "14,15,16,17,18"))),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("word.csv:2: 'x' is not a number (LeftHip_z)")));
-  EXPECT_THAT(ReadCsv(WriteTempFile("nan.csv", Lower6Csv("",
-                                                         "0,nan,2,3,4,5,6,7,8,9,10,11,12,13,"
+  EXPECT_THAT(ReadCsv(WriteTempFile("inf.csv", Lower6Csv("",
+                                                         "0,inf,2,3,4,5,6,7,8,9,10,11,12,13,"
                                                          "14,15,16,17,18"))),
-              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("'nan' is not a number")));
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("'inf' is not a number")));
   EXPECT_THAT(ReadCsv(WriteTempFile("conf.csv",
                                     Lower6Csv(",LeftHip_confidence", std::string(kRow) + ",1.5"))),
               StatusIs(absl::StatusCode::kInvalidArgument,
@@ -189,6 +190,81 @@ TEST(Csv, RejectsBadInputNamingFileAndLine) {
                                            HasSubstr("unknown skeleton 'octopus'")));
   EXPECT_THAT(WriteCsv(TempPath("no_such_dir/x.csv"), TwoJointTake()),
               StatusIs(absl::StatusCode::kNotFound, HasSubstr("no_such_dir/x.csv")));
+}
+
+TEST(Csv, BlankAndNanCellsAndAbsentColumnsAreMissingJoints) {
+  // LeftAnkle and RightAnkle have no columns; LeftKnee is blank in row 1,
+  // RightHip nan in row 2; the header is a subset of lower6 only.
+  const std::string path = WriteTempFile(
+      "subset.csv",
+      "time_s,LeftHip_x,LeftHip_y,LeftHip_z,LeftKnee_x,LeftKnee_y,LeftKnee_z,RightHip_x,"
+      "RightHip_y,RightHip_z,RightKnee_x,RightKnee_y,RightKnee_z\n"
+      "0.0,0,1,0,0,0.5,0,,,,0.2,0.5,0\n"
+      "0.1,0,1,0,,0.5,0,NaN,1,0,0.2,0.5,0\n");
+  absl::StatusOr<motion::Recording> take = ReadCsv(path);
+  ASSERT_THAT(take, IsOk());
+  EXPECT_EQ(take->skeleton.name(), "lower6");
+  ASSERT_EQ(take->frame_count(), 2);
+  const skeleton::Skeleton& s = take->skeleton;
+  for (const char* absent : {"LeftAnkle", "RightAnkle"}) {
+    for (const motion::Frame& frame : take->frames) {
+      EXPECT_EQ(frame.confidence[s.FindJoint(absent)], 0.0) << absent;
+      EXPECT_TRUE(frame.positions_m.col(s.FindJoint(absent)).array().isNaN().all()) << absent;
+    }
+  }
+  EXPECT_EQ(take->frames[0].confidence[s.FindJoint("RightHip")], 0.0);  // blank cells
+  EXPECT_EQ(take->frames[1].confidence[s.FindJoint("LeftKnee")], 0.0);  // one blank cell
+  EXPECT_EQ(take->frames[1].confidence[s.FindJoint("RightHip")], 0.0);  // NaN
+  EXPECT_EQ(take->frames[0].confidence[s.FindJoint("LeftKnee")], 1.0);
+  EXPECT_TRUE(MatricesNear(take->frames[1].positions_m.col(s.FindJoint("RightKnee")),
+                           Eigen::Vector3d(0.2, 0.5, 0), 0.0));
+}
+
+TEST(Csv, UnitsScaleAndAJointMapRenamesColumns) {
+  const std::string map = WriteTempFile("map.csv",
+                                        "column_name,joint\nlhip,LeftHip\nlknee,LeftKnee\n");
+  absl::StatusOr<ColumnMap> joint_map = ColumnMap::Read(map);
+  ASSERT_THAT(joint_map, IsOk());
+  CsvReadOptions options;
+  options.scale_to_m = 0.001;  // millimetres
+  options.joint_map = *joint_map;
+  const std::string path = WriteTempFile(
+      "mm.csv",
+      "time_s,lhip_x,lhip_y,lhip_z,lknee_x,lknee_y,lknee_z,marker9_x,marker9_y,marker9_z\n"
+      "0.0,0,1000,0,0,550,20,1,2,3\n");
+  absl::StatusOr<motion::Recording> take = ReadCsv(path, options);
+  ASSERT_THAT(take, IsOk());
+  EXPECT_EQ(take->skeleton.name(), "lower6");  // the smallest built-in with LeftHip, LeftKnee
+  const int knee = take->skeleton.FindJoint("LeftKnee");
+  EXPECT_TRUE(
+      MatricesNear(take->frames[0].positions_m.col(knee), Eigen::Vector3d(0, 0.55, 0.02), 1e-15));
+  // The unmapped marker9 columns are ignored, with a warning naming them.
+  ASSERT_EQ(take->warnings.size(), 1u);
+  EXPECT_THAT(take->warnings[0], HasSubstr("mm.csv:1: ignored 3 column(s)"));
+  EXPECT_THAT(take->warnings[0], HasSubstr("marker9_x"));
+
+  // A map naming a joint no built-in has: its file and line.
+  absl::StatusOr<ColumnMap> bad =
+      ColumnMap::Parse("bad_map.csv", "lhip,LeftHip\nlknee,LeftKneee\n");
+  ASSERT_THAT(bad, IsOk());
+  options.joint_map = *bad;
+  EXPECT_THAT(ReadCsv(path, options),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("bad_map.csv:2: joint 'LeftKneee' is not a joint of any")));
+  options.skeleton = "lower6";
+  EXPECT_THAT(ReadCsv(path, options),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("bad_map.csv:2: joint 'LeftKneee' is not a joint of lower6")));
+}
+
+TEST(Csv, ACutOffLastRowIsDroppedWithAWarningNamingFileAndLine) {
+  const std::string path = WriteTempFile(
+      "cut.csv", Lower6Csv("", std::string(kRow) + "\n0.1" + (kRow + 1) + "\n0.2,1,2"));
+  absl::StatusOr<motion::Recording> take = ReadCsv(path);
+  ASSERT_THAT(take, IsOk());
+  EXPECT_EQ(take->frame_count(), 2);
+  ASSERT_EQ(take->warnings.size(), 1u);
+  EXPECT_THAT(take->warnings[0], HasSubstr("cut.csv:4: the last frame is cut off (3 of 19"));
 }
 
 TEST(WriteTable, WritesTimeThenColumns) {

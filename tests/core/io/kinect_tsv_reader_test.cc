@@ -117,9 +117,10 @@ TEST(KinectTsvReader, RejectsBadInputNamingFileAndLine) {
   EXPECT_THAT(ReadKinectTsv(WriteTempFile("partial.tsv", SmallTsv("\tKneeLeft_X", kRows))),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("joint 'KneeLeft' lacks one of its _X, _Y, _Z columns")));
-  // The last row cut short (a truncated file).
-  EXPECT_THAT(ReadKinectTsv(WriteTempFile(
-                  "cut.tsv", SmallTsv("", "0.0\t1\t2\t3\t4\t5\t6\t7\t8\t9\n0.05\t1\t2"))),
+  // A row cut short with rows after it: damage, not a cut-off end.
+  EXPECT_THAT(ReadKinectTsv(WriteTempFile("cut.tsv", SmallTsv("", "0.0\t1\t2\t3\t4\t5\t6\t7\t8\t9\n"
+                                                                  "0.05\t1\t2\n"
+                                                                  "0.1\t1\t2\t3\t4\t5\t6\t7\t8\t9\n"))),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("cut.tsv:5: expected 10 fields, got 3")));
   EXPECT_THAT(
@@ -135,6 +136,16 @@ TEST(KinectTsvReader, RejectsBadInputNamingFileAndLine) {
                                                        "0.05\t1\t2\t3\t4\t5\t6\t7\t8\t9\n"))),
       StatusIs(absl::StatusCode::kInvalidArgument,
                HasSubstr("back.tsv:5: Timestamp 0.05 s does not increase")));
+}
+
+TEST(KinectTsvReader, KeepsTheCompleteFramesBeforeACutOffLastRow) {
+  absl::StatusOr<motion::Recording> take = ReadKinectTsv(WriteTempFile(
+      "cut_end.tsv", SmallTsv("", "0.0\t1\t2\t3\t4\t5\t6\t7\t8\t9\n0.05\t1\t2")));
+  ASSERT_THAT(take, IsOk());
+  EXPECT_EQ(take->frame_count(), 1);
+  ASSERT_EQ(take->warnings.size(), 1u);
+  EXPECT_THAT(take->warnings[0],
+              HasSubstr("cut_end.tsv:5: the last frame is cut off (3 of 10 fields); kept the 1"));
 }
 
 // Every prefix of a valid file is either still valid or INVALID_ARGUMENT.

@@ -129,5 +129,69 @@ TEST(LoadRecording, RejectsMalformedSpecsExplainingTheForms) {
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("skeleton")));
 }
 
+// A lower6 CSV of two frames whose thighs are 0.45 units long.
+std::string Lower6Walk(double thigh) {
+  motion::Recording take;
+  take.skeleton = *skeleton::BuiltIn("lower6");
+  for (int k = 0; k < 2; ++k) {
+    motion::Frame frame = motion::Frame::Zero(6, 10000 * k);
+    const auto at = [&](const char* joint, double x, double y) {
+      frame.positions_m.col(take.skeleton.FindJoint(joint)) = Eigen::Vector3d(x, y, 0.0);
+    };
+    at("LeftHip", -0.1 * thigh / 0.45, thigh * 2);
+    at("RightHip", 0.1 * thigh / 0.45, thigh * 2);
+    at("LeftKnee", -0.1 * thigh / 0.45, thigh);
+    at("RightKnee", 0.1 * thigh / 0.45, thigh);
+    at("LeftAnkle", -0.1 * thigh / 0.45, 0.0);
+    at("RightAnkle", 0.1 * thigh / 0.45, 0.0);
+    take.frames.push_back(frame);
+  }
+  return FormatCsv(take);
+}
+
+TEST(LoadRecording, RefusesUnitsThatMakeAFemurFortyMetresLong) {
+  // The file holds millimetres (450 mm thighs) but is read as metres.
+  const std::string mm = WriteTempFile("mm_as_m.csv", Lower6Walk(450.0));
+  EXPECT_THAT(LoadRecording(mm),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("mm_as_m.csv: bone 'LeftHip-LeftKnee' is 450 m long")));
+  EXPECT_THAT(LoadRecording(mm), StatusIs(absl::StatusCode::kInvalidArgument,
+                                          HasSubstr("the units look wrong (--units m|cm|mm)")));
+  LoadOptions millimetres;
+  millimetres.units = "mm";
+  absl::StatusOr<motion::Recording> take = LoadRecording(mm, millimetres);
+  ASSERT_THAT(take, IsOk());
+  const skeleton::Skeleton& s = take->skeleton;
+  EXPECT_NEAR((take->frames[0].positions_m.col(s.FindJoint("LeftKnee")) -
+               take->frames[0].positions_m.col(s.FindJoint("LeftHip")))
+                  .norm(),
+              0.45, 1e-9);
+  // Metres read as millimetres: every bone under a millimetre.
+  const std::string m = WriteTempFile("m_as_mm.csv", Lower6Walk(0.45));
+  EXPECT_THAT(LoadRecording(m, millimetres),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("the longest bone is")));
+  LoadOptions feet;
+  feet.units = "ft";
+  EXPECT_THAT(LoadRecording(m, feet),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("unknown units 'ft'")));
+}
+
+TEST(LoadRecording, ReadsTrcAndAppliesAJointMapFile) {
+  const std::string trc = WriteTempFile(
+      "spec.TRC",
+      "PathFileType\t4\t(X/Y/Z)\tx.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n"
+      "30\t30\t2\t2\tcm\nFrame#\tTime\tlk\t\t\tla\t\t\n\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n\n"
+      "1\t0\t0\t45\t0\t0\t0\t0\n2\t0.033333\t0\t45\t1\t0\t0\t1\n");
+  LoadOptions options;
+  options.joint_map = WriteTempFile("lk.csv", "lk,LeftKnee\nla,LeftAnkle\n");
+  absl::StatusOr<motion::Recording> take = LoadRecording(trc, options);
+  ASSERT_THAT(take, IsOk());
+  EXPECT_EQ(take->skeleton.name(), "lower6");
+  EXPECT_NEAR(take->frames[0].positions_m(1, take->skeleton.FindJoint("LeftKnee")), 0.45, 1e-12);
+  options.joint_map = TempPath("no_such_map.csv");
+  EXPECT_THAT(LoadRecording(trc, options),
+              StatusIs(absl::StatusCode::kNotFound, HasSubstr("no_such_map.csv")));
+}
+
 }  // namespace
 }  // namespace mocap::io

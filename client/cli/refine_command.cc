@@ -1,0 +1,451 @@
+// mocap-refine refine: refines recordings in process (no server) and writes
+// what a gait lab opens: positions (.csv, OpenSim .trc), joint angles (.csv,
+// OpenSim .mot), an HTML report and a JSON summary of reference-free quality
+// numbers (a user's file has no truth).
+//
+//   mocap-refine refine --input walk.tsv --method offline --output walk.trc
+//       --angles_output walk.mot --report walk.html --json walk.json
+//   mocap-refine refine --input captures/ --output_dir refined/ --output .trc
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_replace.h"
+#include "client/cli/commands.h"
+#include "client/cli/evaluation.h"
+#include "client/cli/flags.h"
+#include "client/cli/json_writer.h"
+#include "client/cli/params.h"
+#include "client/cli/recording_flags.h"
+#include "client/cli/refine_quality.h"
+#include "client/cli/report_html.h"
+#include "core/io/csv.h"
+#include "core/io/mot_writer.h"
+#include "core/io/recording_spec.h"
+#include "core/io/text_file.h"
+#include "core/io/trc_writer.h"
+#include "core/pipeline/batch.h"
+
+namespace mocap::cli {
+namespace {
+
+constexpr char kCommand[] = "refine";
+
+// Exit codes: bad usage or bad input content (2), a file that cannot be
+// written (1).
+int Usage(const std::string& message) {
+  std::fprintf(stderr, "mocap-refine %s: %s\n", kCommand, message.c_str());
+  return 2;
+}
+int Usage(const absl::Status& status) { return Usage(std::string(status.message())); }
+int IoFailure(const absl::Status& status) {
+  std::fprintf(stderr, "mocap-refine %s: %s\n", kCommand, std::string(status.message()).c_str());
+  return 1;
+}
+
+// A progress bar on stderr, drawn only when stderr is a terminal.
+class Progress final {
+ public:
+  explicit Progress(int64_t total_frames)
+      : enabled_(::isatty(2) == 1 && total_frames > 0), total_(total_frames) {}
+  void Set(int64_t done, const std::string& label) {
+    if (!enabled_) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (done < total_ && now - last_ < std::chrono::milliseconds(100)) return;
+    last_ = now;
+    constexpr int kWidth = 30;
+    const double fraction = std::min(1.0, static_cast<double>(done) / static_cast<double>(total_));
+    const int filled = static_cast<int>(fraction * kWidth);
+    std::fprintf(stderr, "\r[%s%s] %3.0f%% %-40.40s", std::string(filled, '#').c_str(),
+                 std::string(kWidth - filled, ' ').c_str(), 100 * fraction, label.c_str());
+    std::fflush(stderr);
+  }
+  // Erases the bar, so that a line printed next stands alone.
+  void Clear() {
+    if (enabled_) std::fprintf(stderr, "\r\033[K");
+  }
+
+ private:
+  bool enabled_;
+  int64_t total_;
+  std::chrono::steady_clock::time_point last_{};
+};
+
+// Where one input's outputs go; empty: not written.
+struct OutputPaths {
+  std::string positions, angles, report;
+};
+
+bool HasExtension(const std::string& path, std::initializer_list<const char*> extensions) {
+  for (const char* extension : extensions) {
+    if (absl::EndsWithIgnoreCase(path, extension)) return true;
+  }
+  return false;
+}
+
+std::string Extension(const std::string& path, const std::string& fallback) {
+  if (path.empty()) return fallback;
+  const size_t dot = path.find_last_of('.');
+  return dot == std::string::npos ? fallback : absl::AsciiStrToLower(path.substr(dot));
+}
+
+// A file-name stem for a spec: "a/02_01.amc" -> "02_01", "synthetic:60" -> "synthetic_60".
+std::string StemOf(const std::string& spec) {
+  std::string stem = spec;
+  if (const size_t plus = absl::AsciiStrToLower(spec).find(".asf+"); plus != std::string::npos)
+    stem = spec.substr(plus + 5);
+  stem = io::FileStem(stem);
+  return absl::StrReplaceAll(stem, {{":", "_"}, {"/", "_"}});
+}
+
+absl::Status WriteAngles(const std::string& path, const skeleton::Skeleton& skeleton,
+                         const std::vector<pipeline::RefinedFrame>& frames) {
+  std::vector<std::string> names;
+  for (const skeleton::AngleDefinition& angle : skeleton.angles()) names.push_back(angle.name);
+  std::vector<double> time_s;
+  Eigen::MatrixXd values(static_cast<Eigen::Index>(frames.size()),
+                         static_cast<Eigen::Index>(names.size()));
+  for (size_t k = 0; k < frames.size(); ++k) {
+    time_s.push_back(static_cast<double>(frames[k].capture_time_us) * 1e-6);
+    for (size_t a = 0; a < names.size(); ++a) {
+      values(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(a)) =
+          static_cast<Eigen::Index>(a) < frames[k].angles_deg.size() ? frames[k].angles_deg[a]
+                                                                      : std::nan("");
+    }
+  }
+  if (HasExtension(path, {".mot"})) return io::WriteMot(path, names, time_s, values);
+  return io::WriteTable(path, names, time_s, values);
+}
+
+std::string SummaryHtml(const std::string& method, const Quality& q,
+                        const skeleton::Skeleton& skeleton,
+                        const std::vector<std::string>& warnings) {
+  std::string html = absl::StrFormat(
+      "<p>Method <b>%s</b>. The file has no truth: the numbers are reference-free (a rigid bone "
+      "keeps its length, so a smaller spread is better; jitter is the RMS second difference of "
+      "the positions).</p>\n<table><tr><th>frames</th><th>missing joint-frames</th>"
+      "<th>jitter raw → refined (mm)</th><th>bone-length SD raw → refined (mm, mean over "
+      "bones)</th><th>mean position σ (mm)</th></tr>\n<tr><td>%d</td><td>%d</td><td>%.2f → "
+      "%.2f</td><td>%.2f → %.2f</td><td>%.2f</td></tr></table>\n",
+      HtmlEscape(method), q.frames, q.missing_joint_frames, 1e3 * q.raw_jitter_m,
+      1e3 * q.refined_jitter_m, 1e3 * MeanFinite(q.raw_bone_sd_m),
+      1e3 * MeanFinite(q.refined_bone_sd_m), 1e3 * q.mean_position_sigma_m);
+  html += "<table><tr><th>bone</th><th>SD raw (mm)</th><th>SD refined (mm)</th></tr>\n";
+  for (int m = 0; m < skeleton.bone_count(); ++m) {
+    absl::StrAppendFormat(&html, "<tr><td class=\"name\">%s</td><td>%.2f</td><td>%.2f</td></tr>\n",
+                          HtmlEscape(skeleton.bones()[m].name), 1e3 * q.raw_bone_sd_m[m],
+                          1e3 * q.refined_bone_sd_m[m]);
+  }
+  html += "</table>\n";
+  for (const std::string& warning : warnings)
+    absl::StrAppend(&html, "<p>Warning: ", HtmlEscape(warning), "</p>\n");
+  return html;
+}
+
+void QualityJson(JsonWriter& json, const Quality& q, const skeleton::Skeleton& skeleton) {
+  json.Key("frames").Number(static_cast<double>(q.frames));
+  json.Key("joints").Number(skeleton.joint_count());
+  json.Key("missing_joint_frames").Number(static_cast<double>(q.missing_joint_frames));
+  json.Key("jitter_m");
+  json.BeginObject();
+  json.Key("raw").Number(q.raw_jitter_m);
+  json.Key("refined").Number(q.refined_jitter_m);
+  json.EndObject();
+  json.Key("bone_length_sd_m");
+  json.BeginObject();
+  json.Key("raw").Number(MeanFinite(q.raw_bone_sd_m));
+  json.Key("refined").Number(MeanFinite(q.refined_bone_sd_m));
+  json.Key("by_bone");
+  json.BeginObject();
+  for (int m = 0; m < skeleton.bone_count(); ++m) {
+    json.Key(skeleton.bones()[m].name);
+    json.BeginObject();
+    json.Key("raw").Number(q.raw_bone_sd_m[m]);
+    json.Key("refined").Number(q.refined_bone_sd_m[m]);
+    json.EndObject();
+  }
+  json.EndObject();
+  json.EndObject();
+  json.Key("mean_position_sigma_m").Number(q.mean_position_sigma_m);
+}
+
+// The method as refine runs it: streaming options or whole-recording options.
+struct MethodSetup {
+  std::string name;
+  bool whole_recording = false;
+  pipeline::Options streaming;
+  pipeline::OfflineOptions offline;
+};
+
+absl::StatusOr<MethodSetup> SetUpMethod(const std::string& name, int lag_ms,
+                                        const Params& params) {
+  MethodSetup setup;
+  setup.name = name;
+  setup.whole_recording = pipeline::IsOfflineMethodName(name);
+  if (setup.whole_recording) {
+    if (lag_ms > 0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--method ", name, " smooths the whole recording; --lag_ms does not apply"));
+    }
+    absl::StatusOr<pipeline::OfflineOptions> options = params.OfflineOptions(name);
+    if (!options.ok()) return options.status();
+    setup.offline = *std::move(options);
+    return setup;
+  }
+  absl::StatusOr<pipeline::MethodChoice> choice = pipeline::ParseMethodName(name);
+  if (!choice.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("--method: unknown method '", name,
+                                                   "'; known: ",
+                                                   absl::StrJoin(EvalMethodNames(), ", ")));
+  }
+  if (choice->bone_lengths == pipeline::BoneLengthSource::kGiven) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--method ", name, " needs the true bone lengths, which a recording without truth "
+        "does not have (use `mocap-refine eval` for it, or a _tkf / _raw variant)"));
+  }
+  if (lag_ms > 0 && !pipeline::SupportsLag(choice->method)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--method ", name, " does not support --lag_ms"));
+  }
+  absl::StatusOr<pipeline::Options> options = params.StreamingOptions(name);
+  if (!options.ok()) return options.status();
+  options->lag_ms = lag_ms;
+  setup.streaming = *std::move(options);
+  return setup;
+}
+
+absl::StatusOr<std::vector<pipeline::RefinedFrame>> Refine(const MethodSetup& setup,
+                                                           const motion::Recording& recording,
+                                                           Progress& progress, int64_t done_before,
+                                                           const std::string& label) {
+  const double rate = recording.nominal_rate_hz > 0 ? recording.nominal_rate_hz : 30.0;
+  if (setup.whole_recording) {
+    pipeline::OfflineOptions options = setup.offline;
+    options.streaming.nominal_rate_hz = rate;
+    absl::StatusOr<std::vector<pipeline::RefinedFrame>> out =
+        pipeline::RefineOffline(recording, options);
+    progress.Set(done_before + recording.frame_count(), label);
+    return out;
+  }
+  pipeline::Options options = setup.streaming;
+  options.nominal_rate_hz = rate;
+  absl::StatusOr<pipeline::Refiner> refiner = pipeline::Refiner::Create(recording.skeleton, options);
+  if (!refiner.ok()) return refiner.status();
+  std::vector<pipeline::RefinedFrame> out;
+  out.reserve(recording.frames.size());
+  for (size_t k = 0; k < recording.frames.size(); ++k) {
+    if (absl::Status pushed = refiner->Push(k, recording.frames[k], out); !pushed.ok())
+      return pushed;
+    if (k % 512 == 0) progress.Set(done_before + static_cast<int64_t>(k), label);
+  }
+  refiner->Flush(out);
+  progress.Set(done_before + recording.frame_count(), label);
+  return out;
+}
+
+bool IsDirectory(const std::string& path) {
+  struct stat info;
+  return ::stat(path.c_str(), &info) == 0 && S_ISDIR(info.st_mode);
+}
+
+}  // namespace
+
+int RunRefine(int argc, char** argv) {
+  FlagSet flags(kCommand,
+                "Refines recordings in process (no server) and writes positions, angles, a report\n"
+                "and reference-free quality numbers.");
+  flags.Add("input", "SPEC", absl::StrCat(InputHelp(), "; repeatable, or a folder"));
+  flags.Add("method", "NAME",
+            absl::StrCat("refinement method: ", absl::StrJoin(EvalMethodNames(), ", ")),
+            "default");
+  flags.Add("lag_ms", "N", "fixed-lag smoothing for the streaming methods that support it", "0");
+  flags.Add("params", "FILE", "method parameters written by `mocap-refine tune`");
+  AddRecordingFlags(flags);
+  flags.Add("output", "FILE", "refined positions, .csv or .trc (OpenSim)");
+  flags.Add("angles_output", "FILE", "refined joint angles, .csv or .mot (OpenSim)");
+  flags.Add("report", "FILE.html", "a self-contained HTML report with plots");
+  flags.Add("output_dir", "DIR",
+            "one set of outputs per input: DIR/STEM.refined.csv, STEM.angles.csv, "
+            "STEM.report.html (--output .trc, --angles_output .mot pick those formats)");
+  flags.Add("json", "FILE", "per input: frames, missing joint-frames, quality raw -> refined");
+  if (absl::Status parsed = flags.Parse(argc, argv); !parsed.ok()) return Usage(parsed);
+  if (flags.help_requested()) {
+    std::printf("%s", flags.Usage().c_str());
+    return 0;
+  }
+
+  absl::StatusOr<std::vector<std::string>> inputs = ExpandInputs(flags.All("input"));
+  if (!inputs.ok()) return Usage(inputs.status());
+  if (inputs->empty()) return Usage("--input is required");
+  absl::StatusOr<io::LoadOptions> load = ReadRecordingFlags(flags);
+  if (!load.ok()) return Usage(load.status());
+  absl::StatusOr<std::optional<int64_t>> lag = flags.GetInt("lag_ms");
+  if (!lag.ok()) return Usage(lag.status());
+  if (lag->value_or(0) < 0 || lag->value_or(0) > 10000) {
+    return Usage("--lag_ms must be between 0 and 10000");
+  }
+  Params params;
+  if (std::optional<std::string> file = flags.Get("params")) {
+    absl::StatusOr<Params> read = Params::ReadFile(*file);
+    if (!read.ok()) return Usage(read.status());
+    params = *std::move(read);
+  }
+  absl::StatusOr<MethodSetup> method =
+      SetUpMethod(*flags.Get("method"), static_cast<int>(lag->value_or(0)), params);
+  if (!method.ok()) return Usage(method.status());
+
+  const std::string output = flags.Get("output").value_or("");
+  const std::string angles_output = flags.Get("angles_output").value_or("");
+  const std::string report = flags.Get("report").value_or("");
+  const std::string output_dir = flags.Get("output_dir").value_or("");
+  if (!output.empty() && !HasExtension(output, {".csv", ".trc"})) {
+    return Usage(absl::StrCat("--output ", output, ": expected a .csv or .trc file"));
+  }
+  if (!angles_output.empty() && !HasExtension(angles_output, {".csv", ".mot"})) {
+    return Usage(absl::StrCat("--angles_output ", angles_output, ": expected a .csv or .mot file"));
+  }
+  if (!report.empty() && !HasExtension(report, {".html", ".htm"})) {
+    return Usage(absl::StrCat("--report ", report, ": expected an .html file"));
+  }
+  // Every input's outputs.
+  std::vector<OutputPaths> paths(inputs->size());
+  if (!output_dir.empty()) {
+    if (!IsDirectory(output_dir) && ::mkdir(output_dir.c_str(), 0777) != 0) {
+      return IoFailure(absl::ErrnoToStatus(errno, absl::StrCat("--output_dir ", output_dir)));
+    }
+    std::map<std::string, std::string> stems;
+    for (size_t i = 0; i < inputs->size(); ++i) {
+      const std::string stem = StemOf((*inputs)[i]);
+      if (auto [at, inserted] = stems.emplace(stem, (*inputs)[i]); !inserted) {
+        return Usage(absl::StrCat("--output_dir: ", at->second, " and ", (*inputs)[i],
+                                  " would both write ", stem, ".*"));
+      }
+      const std::string base = absl::StrCat(output_dir, "/", stem);
+      paths[i] = {absl::StrCat(base, ".refined", Extension(output, ".csv")),
+                  absl::StrCat(base, ".angles", Extension(angles_output, ".csv")),
+                  absl::StrCat(base, ".report.html")};
+    }
+  } else {
+    if (inputs->size() > 1 && (!output.empty() || !angles_output.empty() || !report.empty())) {
+      return Usage(absl::StrCat(inputs->size(),
+                                " inputs: --output, --angles_output and --report name one "
+                                "file; use --output_dir for one set per input"));
+    }
+    paths[0] = {output, angles_output, report};
+  }
+
+  // Load everything first: bad content stops the run before anything is written.
+  std::vector<motion::Recording> recordings;
+  int64_t total_frames = 0;
+  for (const std::string& spec : *inputs) {
+    absl::StatusOr<motion::Recording> recording = io::LoadRecording(spec, *load);
+    if (!recording.ok()) return Usage(recording.status());
+    if (recording->frame_count() < 2) return Usage(absl::StrCat(spec, " has fewer than 2 frames"));
+    PrintWarnings(kCommand, recording->warnings);
+    total_frames += recording->frame_count();
+    recordings.push_back(*std::move(recording));
+  }
+
+  Progress progress(total_frames);
+  JsonWriter json;
+  json.BeginObject();
+  json.Key("method").String(method->name);
+  json.Key("lag_ms").Number(static_cast<double>(lag->value_or(0)));
+  json.Key("params").String(flags.Get("params").value_or(""));
+  json.Key("inputs");
+  json.BeginArray();
+  int64_t done = 0;
+  for (size_t i = 0; i < recordings.size(); ++i) {
+    const motion::Recording& recording = recordings[i];
+    const std::string& spec = (*inputs)[i];
+    const std::string label = absl::StrCat(i + 1, "/", recordings.size(), " ", spec);
+    const auto start = std::chrono::steady_clock::now();
+    absl::StatusOr<std::vector<pipeline::RefinedFrame>> refined =
+        Refine(*method, recording, progress, done, label);
+    if (!refined.ok()) {
+      progress.Clear();
+      return Usage(absl::StrCat(spec, ": ", refined.status().message()));
+    }
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    done += recording.frame_count();
+    const Quality quality = MeasureQuality(recording, *refined);
+
+    const OutputPaths& out = paths[i];
+    if (!out.positions.empty()) {
+      const motion::Recording estimate = pipeline::ToRecording(*refined, recording);
+      const absl::Status written = HasExtension(out.positions, {".trc"})
+                                       ? io::WriteTrc(out.positions, estimate)
+                                       : io::WriteCsv(out.positions, estimate);
+      if (!written.ok()) return IoFailure(written);
+    }
+    if (!out.angles.empty()) {
+      if (absl::Status written = WriteAngles(out.angles, recording.skeleton, *refined);
+          !written.ok()) {
+        return IoFailure(written);
+      }
+    }
+    if (!out.report.empty()) {
+      ReportContent content;
+      content.title = absl::StrCat("mocap-refine refine: ", StemOf(spec));
+      content.spec = spec;
+      content.input = &recording;
+      content.methods = {{method->name, &*refined}};
+      content.summary_html = SummaryHtml(method->name, quality, recording.skeleton,
+                                         recording.warnings);
+      if (absl::Status written = io::WriteTextFile(out.report, FormatHtmlReport(content));
+          !written.ok()) {
+        return IoFailure(written);
+      }
+    }
+    json.BeginObject();
+    json.Key("input").String(spec);
+    json.Key("skeleton").String(recording.skeleton.name());
+    json.Key("rate_hz").Number(recording.nominal_rate_hz);
+    QualityJson(json, quality, recording.skeleton);
+    json.Key("seconds").Number(seconds);
+    json.Key("warnings");
+    json.BeginArray();
+    for (const std::string& warning : recording.warnings) json.String(warning);
+    json.EndArray();
+    json.Key("outputs");
+    json.BeginObject();
+    if (!out.positions.empty()) json.Key("positions").String(out.positions);
+    if (!out.angles.empty()) json.Key("angles").String(out.angles);
+    if (!out.report.empty()) json.Key("report").String(out.report);
+    json.EndObject();
+    json.EndObject();
+    {
+      progress.Clear();
+      std::fprintf(stderr,
+                   "refine: %s: %d frames of %s, %s in %.3f s; jitter %.2f -> %.2f mm, bone SD "
+                   "%.2f -> %.2f mm\n",
+                   spec.c_str(), recording.frame_count(), recording.skeleton.name().c_str(),
+                   method->name.c_str(), seconds, 1e3 * quality.raw_jitter_m,
+                   1e3 * quality.refined_jitter_m, 1e3 * MeanFinite(quality.raw_bone_sd_m),
+                   1e3 * MeanFinite(quality.refined_bone_sd_m));
+    }
+  }
+  json.EndArray();
+  json.EndObject();
+  if (std::optional<std::string> path = flags.Get("json")) {
+    if (absl::Status written = io::WriteTextFile(*path, json.Take() + "\n"); !written.ok())
+      return IoFailure(written);
+  }
+  return 0;
+}
+
+}  // namespace mocap::cli
