@@ -134,7 +134,7 @@ absl::StatusOr<std::vector<EvalCase>> PrepareCases(const EvalSetup& setup) {
     absl::StatusOr<motion::Recording> clean = io::LoadRecording(c.spec, setup.load);
     if (!clean.ok()) return clean.status();
     c.clean = *std::move(clean);
-    PrintWarnings("reader", c.clean.warnings);
+    PrintWarnings("", c.clean.warnings);
     if (setup.rate_hz > 0.0 && c.clean.nominal_rate_hz > 0.0) {
       const double factor = c.clean.nominal_rate_hz / setup.rate_hz;
       const int whole = static_cast<int>(std::lround(factor));

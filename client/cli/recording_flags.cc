@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -108,7 +109,8 @@ absl::StatusOr<std::vector<std::string>> ExpandInputs(const std::vector<std::str
 
 void PrintWarnings(const std::string& command, const std::vector<std::string>& warnings) {
   for (const std::string& warning : warnings) {
-    std::fprintf(stderr, "mocap-refine %s: warning: %s\n", command.c_str(), warning.c_str());
+    std::fprintf(stderr, "mocap-refine%s%s: warning: %s\n", command.empty() ? "" : " ",
+                 command.c_str(), warning.c_str());
   }
 }
 

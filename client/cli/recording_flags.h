@@ -36,7 +36,8 @@ absl::StatusOr<io::LoadOptions> ReadRecordingFlags(const FlagSet& flags);
 // recordings.
 absl::StatusOr<std::vector<std::string>> ExpandInputs(const std::vector<std::string>& specs);
 
-// Prints each of the recording's warnings on stderr as "mocap-refine COMMAND: warning: ...".
+// Prints each of the recording's warnings on stderr as "mocap-refine COMMAND: warning: ..."
+// ("mocap-refine: warning: ..." for an empty command).
 void PrintWarnings(const std::string& command, const std::vector<std::string>& warnings);
 
 }  // namespace mocap::cli

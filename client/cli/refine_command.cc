@@ -10,6 +10,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <initializer_list>
+#include <optional>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -130,6 +133,11 @@ absl::Status WriteAngles(const std::string& path, const skeleton::Skeleton& skel
   return io::WriteTable(path, names, time_s, values);
 }
 
+// Metres as millimetres with two decimals; "–" for an unknown value.
+std::string Millimetres(double metres) {
+  return std::isfinite(metres) ? absl::StrFormat("%.2f", 1e3 * metres) : "–";
+}
+
 std::string SummaryHtml(const std::string& method, const Quality& q,
                         const skeleton::Skeleton& skeleton,
                         const std::vector<std::string>& warnings) {
@@ -145,9 +153,9 @@ std::string SummaryHtml(const std::string& method, const Quality& q,
       1e3 * MeanFinite(q.refined_bone_sd_m), 1e3 * q.mean_position_sigma_m);
   html += "<table><tr><th>bone</th><th>SD raw (mm)</th><th>SD refined (mm)</th></tr>\n";
   for (int m = 0; m < skeleton.bone_count(); ++m) {
-    absl::StrAppendFormat(&html, "<tr><td class=\"name\">%s</td><td>%.2f</td><td>%.2f</td></tr>\n",
-                          HtmlEscape(skeleton.bones()[m].name), 1e3 * q.raw_bone_sd_m[m],
-                          1e3 * q.refined_bone_sd_m[m]);
+    absl::StrAppend(&html, "<tr><td class=\"name\">", HtmlEscape(skeleton.bones()[m].name),
+                    "</td><td>", Millimetres(q.raw_bone_sd_m[m]), "</td><td>",
+                    Millimetres(q.refined_bone_sd_m[m]), "</td></tr>\n");
   }
   html += "</table>\n";
   for (const std::string& warning : warnings)

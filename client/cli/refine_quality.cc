@@ -1,5 +1,6 @@
 #include "client/cli/refine_quality.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -100,11 +101,17 @@ Quality MeasureQuality(const motion::Recording& input,
   q.raw_jitter_m = raw_count > 0 ? std::sqrt(raw_sum / static_cast<double>(raw_count)) : kNaN;
   q.refined_jitter_m =
       refined_count > 0 ? std::sqrt(refined_sum / static_cast<double>(refined_count)) : kNaN;
+  // σ of the joints the input observed at least once (a joint the file never
+  // has is only ever predicted: its σ grows without bound and says nothing).
+  std::vector<bool> ever_observed(J, false);
+  for (const motion::Frame& frame : input.frames) {
+    for (int j = 0; j < J; ++j) ever_observed[j] = ever_observed[j] || Observed(frame, j);
+  }
   double sigma_sum = 0.0;
   int64_t sigma_count = 0;
   for (int k = 0; k < R; ++k) {
-    for (Eigen::Index j = 0; j < refined[k].position_sigma_m.size(); ++j) {
-      if (std::isfinite(refined[k].position_sigma_m[j])) {
+    for (Eigen::Index j = 0; j < refined[k].position_sigma_m.size() && j < J; ++j) {
+      if (ever_observed[j] && std::isfinite(refined[k].position_sigma_m[j])) {
         sigma_sum += refined[k].position_sigma_m[j];
         ++sigma_count;
       }

@@ -9,7 +9,8 @@
 //                    raw counts the triples where the joint was observed
 //   missing joint-frames   (frame, joint) pairs with confidence 0 or a
 //                    non-finite position in the input
-//   mean position σ  mean of the refined frames' position_sigma_m
+//   mean position σ  mean of the refined frames' position_sigma_m over the
+//                    joints the input observed at least once
 //
 //   Quality q = MeasureQuality(recording, refined);
 //   q.refined_jitter_m < q.raw_jitter_m;   // smoothing lowers the jitter

@@ -256,7 +256,7 @@ std::string SvgLinePlot(const std::string& title, const std::string& x_label,
     if (path.empty()) continue;
     absl::StrAppendFormat(&svg,
                           "<path class=\"series\" data-label=\"%s\" d=\"%s\" fill=\"none\" "
-                          "stroke=\"%s\" stroke-width=\"%.1f\"%s/>\n",
+                          "stroke=\"%s\" stroke-width=\"%.1f\" stroke-opacity=\"0.85\"%s/>\n",
                           HtmlEscape(s.label), path, s.colour, s.width,
                           s.dashed ? " stroke-dasharray=\"5 3\"" : "");
   }
