@@ -11,13 +11,13 @@ struct Command {
   int (*run)(int argc, char** argv);
 };
 
-int RunConvert(int argc, char** argv);   // convert_command.cc
-int RunEval(int argc, char** argv);      // eval_command.cc
-int RunTune(int argc, char** argv);      // tune_command.cc
-int RunStream(int argc, char** argv);    // stream_command.cc
-int RunLoadtest(int argc, char** argv);  // loadtest_command.cc
-int RunRefine(int argc, char** argv);    // refine_command.cc
-int RunSkeletons(int argc, char** argv); // skeletons_command.cc
+int RunConvert(int argc, char** argv);    // convert_command.cc
+int RunEval(int argc, char** argv);       // eval_command.cc
+int RunTune(int argc, char** argv);       // tune_command.cc
+int RunStream(int argc, char** argv);     // stream_command.cc
+int RunLoadtest(int argc, char** argv);   // loadtest_command.cc
+int RunRefine(int argc, char** argv);     // refine_command.cc
+int RunSkeletons(int argc, char** argv);  // skeletons_command.cc
 
 }  // namespace mocap::cli
 

@@ -37,7 +37,8 @@ void AddRecordingFlags(FlagSet& flags) {
             "the built-in skeleton a CSV or TRC holds (default: inferred from its names; "
             "`mocap-refine skeletons` lists them)");
   flags.Add("units", "m|cm|mm", "units of CSV positions (TRC: overrides the header's)");
-  flags.Add("joint_map", "FILE", "CSV `column_name,joint`: the joint each CSV column or TRC marker is");
+  flags.Add("joint_map", "FILE",
+            "CSV `column_name,joint`: the joint each CSV column or TRC marker is");
   flags.Add("skip_frames", "N", "BVH frames dropped at the start (CMU BVH T-pose: 1)", "0");
   flags.Add("body_id", "N", "Azure Kinect JSON: the body to read (default: the first)");
 }
@@ -47,14 +48,14 @@ absl::StatusOr<io::LoadOptions> ReadRecordingFlags(const FlagSet& flags) {
   if (std::optional<std::string> skeleton = flags.Get("skeleton")) {
     absl::StatusOr<skeleton::Skeleton> built_in = skeleton::BuiltIn(*skeleton);
     if (!built_in.ok()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("--skeleton: ", built_in.status().message()));
+      return absl::InvalidArgumentError(absl::StrCat("--skeleton: ", built_in.status().message()));
     }
     options.skeleton = *skeleton;
   }
   if (std::optional<std::string> units = flags.Get("units")) {
     absl::StatusOr<double> scale = io::UnitsToMetres(*units);
-    if (!scale.ok()) return absl::InvalidArgumentError(absl::StrCat("--units: ", scale.status().message()));
+    if (!scale.ok())
+      return absl::InvalidArgumentError(absl::StrCat("--units: ", scale.status().message()));
     options.units = *units;
   }
   options.joint_map = flags.Get("joint_map").value_or("");
@@ -94,7 +95,8 @@ absl::StatusOr<std::vector<std::string>> ExpandInputs(const std::vector<std::str
       if (name.empty() || name[0] == '.' || !IsRecordingFile(name)) continue;
       const std::string path = absl::StrCat(spec, absl::EndsWith(spec, "/") ? "" : "/", name);
       struct stat file_info;
-      if (::stat(path.c_str(), &file_info) == 0 && S_ISREG(file_info.st_mode)) names.push_back(path);
+      if (::stat(path.c_str(), &file_info) == 0 && S_ISREG(file_info.st_mode))
+        names.push_back(path);
     }
     ::closedir(folder);
     if (names.empty()) {

@@ -11,12 +11,12 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <initializer_list>
-#include <optional>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
 #include <map>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -126,7 +126,7 @@ absl::Status WriteAngles(const std::string& path, const skeleton::Skeleton& skel
     for (size_t a = 0; a < names.size(); ++a) {
       values(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(a)) =
           static_cast<Eigen::Index>(a) < frames[k].angles_deg.size() ? frames[k].angles_deg[a]
-                                                                      : std::nan("");
+                                                                     : std::nan("");
     }
   }
   if (HasExtension(path, {".mot"})) return io::WriteMot(path, names, time_s, values);
@@ -198,8 +198,7 @@ struct MethodSetup {
   pipeline::OfflineOptions offline;
 };
 
-absl::StatusOr<MethodSetup> SetUpMethod(const std::string& name, int lag_ms,
-                                        const Params& params) {
+absl::StatusOr<MethodSetup> SetUpMethod(const std::string& name, int lag_ms, const Params& params) {
   MethodSetup setup;
   setup.name = name;
   setup.whole_recording = pipeline::IsOfflineMethodName(name);
@@ -215,14 +214,14 @@ absl::StatusOr<MethodSetup> SetUpMethod(const std::string& name, int lag_ms,
   }
   absl::StatusOr<pipeline::MethodChoice> choice = pipeline::ParseMethodName(name);
   if (!choice.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat("--method: unknown method '", name,
-                                                   "'; known: ",
-                                                   absl::StrJoin(EvalMethodNames(), ", ")));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--method: unknown method '", name, "'; known: ", absl::StrJoin(EvalMethodNames(), ", ")));
   }
   if (choice->bone_lengths == pipeline::BoneLengthSource::kGiven) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--method ", name, " needs the true bone lengths, which a recording without truth "
-        "does not have (use `mocap-refine eval` for it, or a _tkf / _raw variant)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--method ", name,
+                     " needs the true bone lengths, which a recording without truth "
+                     "does not have (use `mocap-refine eval` for it, or a _tkf / _raw variant)"));
   }
   if (lag_ms > 0 && !pipeline::SupportsLag(choice->method)) {
     return absl::InvalidArgumentError(
@@ -250,7 +249,8 @@ absl::StatusOr<std::vector<pipeline::RefinedFrame>> Refine(const MethodSetup& se
   }
   pipeline::Options options = setup.streaming;
   options.nominal_rate_hz = rate;
-  absl::StatusOr<pipeline::Refiner> refiner = pipeline::Refiner::Create(recording.skeleton, options);
+  absl::StatusOr<pipeline::Refiner> refiner =
+      pipeline::Refiner::Create(recording.skeleton, options);
   if (!refiner.ok()) return refiner.status();
   std::vector<pipeline::RefinedFrame> out;
   out.reserve(recording.frames.size());
@@ -277,8 +277,7 @@ int RunRefine(int argc, char** argv) {
                 "and reference-free quality numbers.");
   flags.Add("input", "SPEC", absl::StrCat(InputHelp(), "; repeatable, or a folder"));
   flags.Add("method", "NAME",
-            absl::StrCat("refinement method: ", absl::StrJoin(EvalMethodNames(), ", ")),
-            "default");
+            absl::StrCat("refinement method: ", absl::StrJoin(EvalMethodNames(), ", ")), "default");
   flags.Add("lag_ms", "N", "fixed-lag smoothing for the streaming methods that support it", "0");
   flags.Add("params", "FILE", "method parameters written by `mocap-refine tune`");
   AddRecordingFlags(flags);
@@ -412,8 +411,8 @@ int RunRefine(int argc, char** argv) {
       content.spec = spec;
       content.input = &recording;
       content.methods = {{method->name, &*refined}};
-      content.summary_html = SummaryHtml(method->name, quality, recording.skeleton,
-                                         recording.warnings);
+      content.summary_html =
+          SummaryHtml(method->name, quality, recording.skeleton, recording.warnings);
       if (absl::Status written = io::WriteTextFile(out.report, FormatHtmlReport(content));
           !written.ok()) {
         return IoFailure(written);

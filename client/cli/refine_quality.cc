@@ -61,8 +61,8 @@ Quality MeasureQuality(const motion::Recording& input,
     for (int m = 0; m < B; ++m) {
       const skeleton::Bone& bone = skeleton.bones()[m];
       if (Observed(frame, bone.parent) && Observed(frame, bone.child)) {
-        raw_bones[m].Add((frame.positions_m.col(bone.child) - frame.positions_m.col(bone.parent))
-                             .norm());
+        raw_bones[m].Add(
+            (frame.positions_m.col(bone.child) - frame.positions_m.col(bone.parent)).norm());
       }
       if (k < R) {
         const double length =
@@ -82,8 +82,8 @@ Quality MeasureQuality(const motion::Recording& input,
     for (int j = 0; j < J; ++j) {
       if (Observed(input.frames[k - 1], j) && Observed(input.frames[k], j) &&
           Observed(input.frames[k + 1], j)) {
-        raw_sum += (input.frames[k + 1].positions_m.col(j) - 2 * input.frames[k].positions_m.col(j) +
-                    input.frames[k - 1].positions_m.col(j))
+        raw_sum += (input.frames[k + 1].positions_m.col(j) -
+                    2 * input.frames[k].positions_m.col(j) + input.frames[k - 1].positions_m.col(j))
                        .squaredNorm();
         raw_count += 3;
       }

@@ -17,9 +17,9 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Distinct hues for the methods (none grey or black: raw is grey, truth black).
-constexpr const char* kMethodColours[] = {
-    "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2",
-    "#17becf", "#bcbd22", "#3969ac", "#11a579", "#e73f74", "#7f3c8d", "#f2b701"};
+constexpr const char* kMethodColours[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd",
+                                          "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#3969ac",
+                                          "#11a579", "#e73f74", "#7f3c8d", "#f2b701"};
 constexpr char kRawColour[] = "#9a9a9a";
 constexpr char kTruthColour[] = "#000000";
 // A panel draws at most this many points per line (longer series are thinned).
@@ -29,9 +29,9 @@ std::vector<double> Times(const motion::Recording& recording) {
   std::vector<double> t;
   t.reserve(recording.frames.size());
   for (const motion::Frame& frame : recording.frames) {
-    t.push_back(static_cast<double>(frame.capture_time_us -
-                                    recording.frames.front().capture_time_us) *
-                1e-6);
+    t.push_back(
+        static_cast<double>(frame.capture_time_us - recording.frames.front().capture_time_us) *
+        1e-6);
   }
   return t;
 }
@@ -79,8 +79,7 @@ std::vector<int> LimbBones(const skeleton::Skeleton& skeleton) {
         if (angle.kind != kind || angle.side != side) continue;
         for (int m : {FindBone(skeleton, angle.proximal, angle.middle),
                       FindBone(skeleton, angle.middle, angle.distal)}) {
-          if (m >= 0 && std::find(bones.begin(), bones.end(), m) == bones.end())
-            bones.push_back(m);
+          if (m >= 0 && std::find(bones.begin(), bones.end(), m) == bones.end()) bones.push_back(m);
         }
       }
     }
@@ -98,7 +97,8 @@ Series Thinned(Series s) {
   for (size_t i = 0; i < s.x.size(); i += stride) {
     // A gap anywhere in the stride stays a gap.
     bool gap = false;
-    for (size_t k = i; k < std::min(i + stride, s.x.size()); ++k) gap = gap || !std::isfinite(s.y[k]);
+    for (size_t k = i; k < std::min(i + stride, s.x.size()); ++k)
+      gap = gap || !std::isfinite(s.y[k]);
     out.x.push_back(s.x[i]);
     out.y.push_back(gap ? kNaN : s.y[i]);
   }
@@ -159,8 +159,11 @@ std::vector<double> NiceTicks(double lo, double hi, int target_count) {
   const double raw = (hi - lo) / std::max(1, target_count);
   const double magnitude = std::pow(10.0, std::floor(std::log10(raw)));
   const double residual = raw / magnitude;
-  const double step =
-      (residual < 1.5 ? 1.0 : residual < 3.0 ? 2.0 : residual < 7.0 ? 5.0 : 10.0) * magnitude;
+  const double step = (residual < 1.5   ? 1.0
+                       : residual < 3.0 ? 2.0
+                       : residual < 7.0 ? 5.0
+                                        : 10.0) *
+                      magnitude;
   const double first = std::floor(lo / step + 1e-9);
   const double last = std::ceil(hi / step - 1e-9);
   std::vector<double> ticks;
@@ -290,7 +293,8 @@ std::string FormatHtmlReport(const ReportContent& content) {
     shown.push_back({&method, kMethodColours[m % (sizeof(kMethodColours) / sizeof(char*))]});
   }
   absl::StrAppend(&html, "<p>Plots: ", HtmlEscape(content.spec), ", ", K, " frames, ",
-                  HtmlEscape(input.skeleton.name()), ". Each panel shows one method (colour) "
+                  HtmlEscape(input.skeleton.name()),
+                  ". Each panel shows one method (colour) "
                   "against the raw input (grey)",
                   truth != nullptr ? " and the truth (black, dashed)"
                                    : "; the file has no truth, so none is drawn",
@@ -343,9 +347,10 @@ std::string FormatHtmlReport(const ReportContent& content) {
     q.of_refined = RefinedBone;
     q.index = m;
     for (const motion::Frame& f : input.frames) {
-      q.input.push_back(Present(f, bone.parent) && Present(f, bone.child)
-                            ? (f.positions_m.col(bone.child) - f.positions_m.col(bone.parent)).norm()
-                            : kNaN);
+      q.input.push_back(
+          Present(f, bone.parent) && Present(f, bone.child)
+              ? (f.positions_m.col(bone.child) - f.positions_m.col(bone.parent)).norm()
+              : kNaN);
     }
     if (truth != nullptr && truth->frame_count() > 0) {
       const Eigen::VectorXd lengths =
@@ -369,10 +374,10 @@ std::string FormatHtmlReport(const ReportContent& content) {
       for (const pipeline::RefinedFrame& f : *method->frames)
         refined.y.push_back(q.of_refined(f, q.index));
       plot.push_back(std::move(refined));
-      absl::StrAppend(&html, "<div class=\"panel\">",
-                      SvgLinePlot(absl::StrCat(q.title, ": ", method->name), "time (s)", q.y_label,
-                                  plot),
-                      "</div>\n");
+      absl::StrAppend(
+          &html, "<div class=\"panel\">",
+          SvgLinePlot(absl::StrCat(q.title, ": ", method->name), "time (s)", q.y_label, plot),
+          "</div>\n");
     }
     html += "</div>\n";
   }

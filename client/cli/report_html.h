@@ -50,12 +50,12 @@ struct ReportMethod {
 };
 
 struct ReportContent {
-  std::string title;                          // the page heading
-  std::string spec;                           // which recording the plots show
-  const motion::Recording* input = nullptr;   // what the methods refined
-  const motion::Recording* truth = nullptr;   // nullptr: the file has no truth
-  std::vector<ReportMethod> methods;          // "raw" gets no panel (it is the input)
-  std::string summary_html;                   // tables for the top, already escaped
+  std::string title;                         // the page heading
+  std::string spec;                          // which recording the plots show
+  const motion::Recording* input = nullptr;  // what the methods refined
+  const motion::Recording* truth = nullptr;  // nullptr: the file has no truth
+  std::vector<ReportMethod> methods;         // "raw" gets no panel (it is the input)
+  std::string summary_html;                  // tables for the top, already escaped
 };
 
 // The page; every method's frames must match the input's frame count.

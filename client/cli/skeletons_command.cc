@@ -85,8 +85,9 @@ void Print(const skeleton::Skeleton& s) {
 int RunSkeletons(int argc, char** argv) {
   FlagSet flags("skeletons",
                 "Lists the built-in skeletons: joints and their parents, bones, clinical angles.");
-  flags.Add("name", "NAME",
-            absl::StrCat("only this skeleton (", absl::StrJoin(skeleton::BuiltInNames(), ", "), ")"));
+  flags.Add(
+      "name", "NAME",
+      absl::StrCat("only this skeleton (", absl::StrJoin(skeleton::BuiltInNames(), ", "), ")"));
   flags.AddSwitch("json", "print JSON instead of text");
   if (absl::Status parsed = flags.Parse(argc, argv); !parsed.ok())
     return ReportFailure("skeletons", parsed);

@@ -63,8 +63,8 @@ absl::StatusOr<motion::Recording> ReadAzureKinectJson(const std::string& path,
 
   if (const JsonValue* names = document->Find("joint_names"); names != nullptr) {
     if (!names->is_array() || static_cast<int>(names->items().size()) != joint_count) {
-      return ErrorAt(path, *names, absl::StrCat("\"joint_names\" must list the ", joint_count,
-                                                " k4abt joints"));
+      return ErrorAt(path, *names,
+                     absl::StrCat("\"joint_names\" must list the ", joint_count, " k4abt joints"));
     }
   }
   const JsonValue* frames = document->Find("frames");
@@ -72,8 +72,8 @@ absl::StatusOr<motion::Recording> ReadAzureKinectJson(const std::string& path,
     return absl::InvalidArgumentError(absl::StrCat(path, ": no \"frames\" array"));
   }
   if (!frames->is_array()) {
-    return ErrorAt(path, *frames, absl::StrCat("\"frames\" is ", frames->TypeName(),
-                                               ", expected an array"));
+    return ErrorAt(path, *frames,
+                   absl::StrCat("\"frames\" is ", frames->TypeName(), ", expected an array"));
   }
 
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -119,8 +119,8 @@ absl::StatusOr<motion::Recording> ReadAzureKinectJson(const std::string& path,
                        absl::StrCat("\"joint_positions\" must hold ", joint_count, " [x, y, z]"));
       }
       const JsonValue* levels = body.Find("confidence_level");
-      if (levels != nullptr && (!levels->is_array() ||
-                                static_cast<int>(levels->items().size()) != joint_count)) {
+      if (levels != nullptr &&
+          (!levels->is_array() || static_cast<int>(levels->items().size()) != joint_count)) {
         return ErrorAt(path, *levels,
                        absl::StrCat("\"confidence_level\" must hold ", joint_count, " levels"));
       }
@@ -128,8 +128,9 @@ absl::StatusOr<motion::Recording> ReadAzureKinectJson(const std::string& path,
         const JsonValue& xyz = positions->items()[j];
         if (!xyz.is_array() || xyz.items().size() != 3 || !xyz.items()[0].is_number() ||
             !xyz.items()[1].is_number() || !xyz.items()[2].is_number()) {
-          return ErrorAt(path, xyz, absl::StrCat("joint ", azure->joint_names()[j],
-                                                 ": expected [x, y, z] in millimetres"));
+          return ErrorAt(path, xyz,
+                         absl::StrCat("joint ", azure->joint_names()[j],
+                                      ": expected [x, y, z] in millimetres"));
         }
         frame.positions_m(0, j) = xyz.items()[0].number() * 1e-3;
         frame.positions_m(1, j) = -xyz.items()[1].number() * 1e-3;
@@ -139,8 +140,9 @@ absl::StatusOr<motion::Recording> ReadAzureKinectJson(const std::string& path,
           const JsonValue& level = levels->items()[j];
           if (!level.is_number() || level.number() < 0 || level.number() > 3 ||
               level.number() != std::floor(level.number())) {
-            return ErrorAt(path, level, absl::StrCat("joint ", azure->joint_names()[j],
-                                                     ": a confidence level is 0, 1, 2 or 3"));
+            return ErrorAt(path, level,
+                           absl::StrCat("joint ", azure->joint_names()[j],
+                                        ": a confidence level is 0, 1, 2 or 3"));
           }
           confidence = ConfidenceOfLevel(static_cast<int>(level.number()));
         }
@@ -156,15 +158,15 @@ absl::StatusOr<motion::Recording> ReadAzureKinectJson(const std::string& path,
     return absl::InvalidArgumentError(
         options.body_id >= 0
             ? absl::StrCat(path, ": no frame has body_id ", options.body_id,
-                           other_ids.empty() ? ""
-                                             : absl::StrCat(" (ids: ", absl::StrJoin(other_ids, ", "),
-                                                            ")"))
+                           other_ids.empty()
+                               ? ""
+                               : absl::StrCat(" (ids: ", absl::StrJoin(other_ids, ", "), ")"))
             : absl::StrCat(path, ": no frame has a body"));
   }
   if (!other_ids.empty()) {
-    recording.warnings.push_back(absl::StrCat(path, ": read body_id ", body_id, "; the file also has ",
-                                              absl::StrJoin(other_ids, ", "),
-                                              " (--body_id chooses)"));
+    recording.warnings.push_back(
+        absl::StrCat(path, ": read body_id ", body_id, "; the file also has ",
+                     absl::StrJoin(other_ids, ", "), " (--body_id chooses)"));
   }
   recording.nominal_rate_hz = MedianRateHz(recording.frames);
   recording.skeleton = *std::move(azure);

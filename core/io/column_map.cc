@@ -43,8 +43,8 @@ absl::StatusOr<ColumnMap> ColumnMap::Parse(const std::string& path, std::string 
     if (line.empty() || line[0] == '#') continue;
     std::vector<absl::string_view> fields = SplitFields(line, ',');
     if (fields.size() != 2) {
-      return file.Error(absl::StrCat("expected 'column_name,joint', got ", fields.size(),
-                                     " field(s)"));
+      return file.Error(
+          absl::StrCat("expected 'column_name,joint', got ", fields.size(), " field(s)"));
     }
     Entry entry{std::string(absl::StripAsciiWhitespace(fields[0])),
                 std::string(absl::StripAsciiWhitespace(fields[1])), file.line_number()};

@@ -36,7 +36,7 @@ constexpr const char* kSuffixes[] = {"_x", "_y", "_z", "_confidence"};
 // The header after time_s, split into joint + component.
 struct Header {
   std::vector<Column> columns;
-  std::vector<std::string> joints;  // in order of first appearance
+  std::vector<std::string> joints;   // in order of first appearance
   std::vector<std::string> ignored;  // columns a joint map leaves out (joint "")
   int line = 0;
 };
@@ -92,9 +92,9 @@ absl::StatusOr<Header> ReadHeader(TextFile& file, const ColumnMap& joint_map) {
     header.columns.push_back(std::move(column));
   }
   if (header.joints.empty()) {
-    return file.Error(joint_map.empty() ? "no joint columns after time_s"
-                                        : absl::StrCat("no column that ", joint_map.path(),
-                                                       " maps to a joint"));
+    return file.Error(joint_map.empty()
+                          ? "no joint columns after time_s"
+                          : absl::StrCat("no column that ", joint_map.path(), " maps to a joint"));
   }
   return header;
 }
@@ -123,13 +123,13 @@ absl::StatusOr<skeleton::Skeleton> InferSkeleton(const TextFile& file, const Hea
   if (best) return *std::move(best);
   for (const std::string& joint : header.joints) {
     if (closest->FindJoint(joint) == skeleton::kNoJoint) {
-      return file.ErrorAt(header.line,
-                          absl::StrCat("unknown joint '", joint,
-                                       "': the header matches no built-in "
-                                       "skeleton (closest: ",
-                                       closest->name(), ", of ",
-                                       absl::StrJoin(skeleton::BuiltInNames(), ", "),
-                                       "; --skeleton and --joint_map say what the columns are)"));
+      return file.ErrorAt(
+          header.line,
+          absl::StrCat("unknown joint '", joint,
+                       "': the header matches no built-in "
+                       "skeleton (closest: ",
+                       closest->name(), ", of ", absl::StrJoin(skeleton::BuiltInNames(), ", "),
+                       "; --skeleton and --joint_map say what the columns are)"));
     }
   }
   return file.ErrorAt(header.line, "the header matches no built-in skeleton");
@@ -180,10 +180,9 @@ absl::StatusOr<motion::Recording> ReadRows(TextFile& file, const Header& header,
   motion::Recording recording;
   recording.source = file.path();
   if (!header.ignored.empty()) {
-    recording.warnings.push_back(absl::StrCat(file.path(), ":", header.line, ": ignored ",
-                                              header.ignored.size(),
-                                              " column(s) the joint map does not name, e.g. '",
-                                              header.ignored.front(), "'"));
+    recording.warnings.push_back(absl::StrCat(
+        file.path(), ":", header.line, ": ignored ", header.ignored.size(),
+        " column(s) the joint map does not name, e.g. '", header.ignored.front(), "'"));
   }
   absl::string_view line;
   std::vector<bool> missing(joint_count);
@@ -191,10 +190,10 @@ absl::StatusOr<motion::Recording> ReadRows(TextFile& file, const Header& header,
     if (absl::StripAsciiWhitespace(line).empty()) continue;
     std::vector<absl::string_view> fields = SplitFields(line, ',');
     if (fields.size() < field_count && !recording.frames.empty() && file.RestIsBlank()) {
-      recording.warnings.push_back(absl::StrCat(
-          file.path(), ":", file.line_number(), ": the last frame is cut off (", fields.size(),
-          " of ", field_count, " fields); kept the ", recording.frames.size(),
-          " complete frames before it"));
+      recording.warnings.push_back(
+          absl::StrCat(file.path(), ":", file.line_number(), ": the last frame is cut off (",
+                       fields.size(), " of ", field_count, " fields); kept the ",
+                       recording.frames.size(), " complete frames before it"));
       break;
     }
     if (fields.size() != field_count) {

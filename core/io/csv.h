@@ -12,7 +12,8 @@
 // A joint is missing (confidence 0, position NaN) in a frame where one of its
 // cells is blank or `nan`, and in every frame when it has no columns: a file
 // may hold a subset of the skeleton's joints. A last row cut short (fewer
-// fields, nothing after it) is dropped with a warning in Recording::warnings. The writer is byte-deterministic: fixed
+// fields, nothing after it) is dropped with a warning in Recording::warnings. The writer is
+// byte-deterministic: fixed
 // "%.6f", the time printed from integer microseconds, "-0.000000" as
 // "0.000000". The nominal rate of a read recording is 1 / median Δt.
 //

@@ -101,9 +101,9 @@ class JsonParser final {
   absl::Status Number(JsonValue& out) {
     const size_t start = at_;
     if (text_[at_] == '-') ++at_;
-    while (at_ < text_.size() && (absl::ascii_isdigit(static_cast<unsigned char>(text_[at_])) ||
-                                  text_[at_] == '.' || text_[at_] == 'e' || text_[at_] == 'E' ||
-                                  text_[at_] == '+' || text_[at_] == '-')) {
+    while (at_ < text_.size() &&
+           (absl::ascii_isdigit(static_cast<unsigned char>(text_[at_])) || text_[at_] == '.' ||
+            text_[at_] == 'e' || text_[at_] == 'E' || text_[at_] == '+' || text_[at_] == '-')) {
       ++at_;
     }
     const absl::string_view token = text_.substr(start, at_ - start);

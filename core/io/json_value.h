@@ -36,8 +36,8 @@ class JsonValue final {
   bool is_object() const { return type_ == Type::kObject; }
   int line() const { return line_; }
 
-  double number() const { return number_; }          // kNumber (also kBool: 0/1)
-  const std::string& string() const { return text_; }  // kString
+  double number() const { return number_; }                       // kNumber (also kBool: 0/1)
+  const std::string& string() const { return text_; }             // kString
   const std::vector<JsonValue>& items() const { return items_; }  // kArray
   const std::vector<std::pair<std::string, JsonValue>>& members() const { return members_; }
   // The member's value (the first of that key) of an object; nullptr otherwise.

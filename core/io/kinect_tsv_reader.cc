@@ -89,10 +89,10 @@ absl::StatusOr<motion::Recording> ReadKinectTsv(const std::string& path) {
     if (absl::StripAsciiWhitespace(line).empty()) continue;
     std::vector<absl::string_view> fields = SplitFields(line, '\t');
     if (fields.size() < field_count && !recording.frames.empty() && file.RestIsBlank()) {
-      recording.warnings.push_back(absl::StrCat(
-          path, ":", file.line_number(), ": the last frame is cut off (", fields.size(), " of ",
-          field_count, " fields); kept the ", recording.frames.size(),
-          " complete frames before it"));
+      recording.warnings.push_back(
+          absl::StrCat(path, ":", file.line_number(), ": the last frame is cut off (",
+                       fields.size(), " of ", field_count, " fields); kept the ",
+                       recording.frames.size(), " complete frames before it"));
       break;
     }
     if (fields.size() != field_count) {

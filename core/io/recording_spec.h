@@ -36,7 +36,7 @@ struct LoadOptions {
   // CSV, TRC: a `column_name,joint` file (ColumnMap) saying which joint each
   // column or marker holds; empty: matched by name.
   std::string joint_map;
-  int body_id = -1;  // Azure Kinect JSON: the body to read (-1: the first)
+  int body_id = -1;            // Azure Kinect JSON: the body to read (-1: the first)
   bool to_cmu21 = true;        // ASF+AMC and BVH: cmu21 (true) or the file's own joints
   double amc_rate_hz = 120.0;  // ASF+AMC frame rate, Hz (AMC files store none; CMU: 120)
   // ASF+AMC as cmu21: zero the thorax and wrist bones the way the CMU BVH

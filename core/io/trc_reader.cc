@@ -109,8 +109,8 @@ absl::StatusOr<motion::Recording> ReadTrc(const std::string& path, const TrcRead
     }
   }
   if (static_cast<int>(markers.size()) != marker_count) {
-    return file.Error(absl::StrCat(markers.size(), " marker names, but NumMarkers is ",
-                                   marker_count));
+    return file.Error(
+        absl::StrCat(markers.size(), " marker names, but NumMarkers is ", marker_count));
   }
   // Line 5: X1 Y1 Z1 ...
   if (!file.NextLine(&line)) return file.Error("no X1 Y1 Z1 line after the marker names");
@@ -133,11 +133,11 @@ absl::StatusOr<motion::Recording> ReadTrc(const std::string& path, const TrcRead
     }
   }
   if (!skeleton || CountMatches(*skeleton, options.joint_map, markers) == 0) {
-    return file.ErrorAt(names_line,
-                        absl::StrCat("no marker names a joint of ",
-                                     skeleton ? skeleton->name() : "any built-in skeleton",
-                                     " (first marker '", markers.front(),
-                                     "'; --skeleton and --joint_map say which marker is which)"));
+    return file.ErrorAt(
+        names_line,
+        absl::StrCat("no marker names a joint of ",
+                     skeleton ? skeleton->name() : "any built-in skeleton", " (first marker '",
+                     markers.front(), "'; --skeleton and --joint_map say which marker is which)"));
   }
   if (absl::Status checked = options.joint_map.CheckJoints(*skeleton); !checked.ok())
     return checked;
@@ -161,9 +161,8 @@ absl::StatusOr<motion::Recording> ReadTrc(const std::string& path, const TrcRead
   recording.source = path;
   if (!ignored.empty()) {
     recording.warnings.push_back(absl::StrCat(path, ":", names_line, ": ignored ", ignored.size(),
-                                              " marker(s) that name no joint of ",
-                                              skeleton->name(), ", e.g. '", ignored.front(),
-                                              "'"));
+                                              " marker(s) that name no joint of ", skeleton->name(),
+                                              ", e.g. '", ignored.front(), "'"));
   }
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   const size_t field_count = 2 + 3 * markers.size();
@@ -173,10 +172,10 @@ absl::StatusOr<motion::Recording> ReadTrc(const std::string& path, const TrcRead
     // Writers drop the empty cells of missing markers at a row's end.
     const bool short_row = fields.size() < field_count;
     if (short_row && !recording.frames.empty() && file.RestIsBlank()) {
-      recording.warnings.push_back(absl::StrCat(
-          path, ":", file.line_number(), ": the last frame is cut off (", fields.size(), " of ",
-          field_count, " fields); kept the ", recording.frames.size(),
-          " complete frames before it"));
+      recording.warnings.push_back(
+          absl::StrCat(path, ":", file.line_number(), ": the last frame is cut off (",
+                       fields.size(), " of ", field_count, " fields); kept the ",
+                       recording.frames.size(), " complete frames before it"));
       break;
     }
     if (fields.size() != field_count) {

@@ -90,8 +90,9 @@ TEST(RefineCommand, WritesEveryOutputAndQualityNumbersAnIndependentComputationCo
     double sum = 0.0;
     int64_t count = 0;
     for (int k = 1; k + 1 < r.frame_count(); ++k) {
-      sum += (r.frames[k + 1].positions_m - 2 * r.frames[k].positions_m + r.frames[k - 1].positions_m)
-                 .squaredNorm();
+      sum +=
+          (r.frames[k + 1].positions_m - 2 * r.frames[k].positions_m + r.frames[k - 1].positions_m)
+              .squaredNorm();
       count += 3 * r.skeleton.joint_count();
     }
     return std::sqrt(sum / static_cast<double>(count));
@@ -139,17 +140,17 @@ TEST(RefineCommand, WritesEveryOutputAndQualityNumbersAnIndependentComputationCo
 TEST(RefineCommand, TrcRoundTripGivesTheSamePositionsToTheTrcPrecision) {
   const std::string dir = ::testing::TempDir() + "refine_trc";
   ::mkdir(dir.c_str(), 0777);
-  ASSERT_EQ(RunCli(absl::StrCat("refine --input synthetic:2 --output ", dir, "/x.trc"),
-                   dir + "/a.out"),
-            0)
+  ASSERT_EQ(
+      RunCli(absl::StrCat("refine --input synthetic:2 --output ", dir, "/x.trc"), dir + "/a.out"),
+      0)
       << ReadWholeFile(dir + "/a.out.err");
-  ASSERT_EQ(RunCli(absl::StrCat("refine --input synthetic:2 --output ", dir, "/x.csv"),
-                   dir + "/b.out"),
-            0);
-  ASSERT_EQ(RunCli(absl::StrCat("refine --input ", dir, "/x.trc --method raw --output ", dir,
-                                "/y.csv"),
-                   dir + "/c.out"),
-            0)
+  ASSERT_EQ(
+      RunCli(absl::StrCat("refine --input synthetic:2 --output ", dir, "/x.csv"), dir + "/b.out"),
+      0);
+  ASSERT_EQ(
+      RunCli(absl::StrCat("refine --input ", dir, "/x.trc --method raw --output ", dir, "/y.csv"),
+             dir + "/c.out"),
+      0)
       << ReadWholeFile(dir + "/c.out.err");
   absl::StatusOr<motion::Recording> x = io::ReadCsv(dir + "/x.csv");
   absl::StatusOr<motion::Recording> y = io::ReadCsv(dir + "/y.csv");
@@ -161,7 +162,8 @@ TEST(RefineCommand, TrcRoundTripGivesTheSamePositionsToTheTrcPrecision) {
   double worst = 0.0;
   for (int k = 0; k < x->frame_count(); ++k) {
     EXPECT_EQ(y->frames[k].capture_time_us, x->frames[k].capture_time_us);
-    worst = std::max(worst, (y->frames[k].positions_m - x->frames[k].positions_m).cwiseAbs().maxCoeff());
+    worst = std::max(worst,
+                     (y->frames[k].positions_m - x->frames[k].positions_m).cwiseAbs().maxCoeff());
   }
   // Both print "%.6f" metres of the same refined positions: the TRC's precision, 1 µm.
   EXPECT_LE(worst, 1e-6 + 1e-12);
@@ -173,9 +175,9 @@ TEST(RefineCommand, EveryMethodRunsAndTheTruthOnlyOnesExplainWhyNot) {
   for (const char* name : {"offline", "rts", "butterworth"}) methods.push_back(name);
   for (const std::string& method : methods) {
     const bool needs_truth = method.size() > 4 && method.substr(method.size() - 4) == "_ref";
-    const int code = RunCli(absl::StrCat("refine --input synthetic:1 --method ", method, " --json ",
-                                         dir, "/m.json"),
-                            dir + "/m.out");
+    const int code = RunCli(
+        absl::StrCat("refine --input synthetic:1 --method ", method, " --json ", dir, "/m.json"),
+        dir + "/m.out");
     if (needs_truth) {
       EXPECT_EQ(code, 2) << method;
       EXPECT_THAT(ReadWholeFile(dir + "/m.out.err"), HasSubstr("needs the true bone lengths"));
@@ -215,9 +217,9 @@ TEST(RefineCommand, AFolderWithOutputDirWritesOneSetPerInput) {
   EXPECT_THAT(json, HasSubstr(absl::StrCat("\"input\": \"", in, "/a.csv\"")));
   EXPECT_THAT(json, HasSubstr(absl::StrCat("\"input\": \"", in, "/b.csv\"")));
   // Several inputs and one output name: a usage error.
-  EXPECT_EQ(RunCli(absl::StrCat("refine --input ", in, " --output ", dir, "/one.csv"),
-                   dir + "/r.out"),
-            2);
+  EXPECT_EQ(
+      RunCli(absl::StrCat("refine --input ", in, " --output ", dir, "/one.csv"), dir + "/r.out"),
+      2);
   EXPECT_THAT(ReadWholeFile(dir + "/r.out.err"), HasSubstr("use --output_dir"));
 }
 
@@ -230,11 +232,13 @@ TEST(RefineCommand, BadInputExitsTwoNamingFileAndLineAndWritesNothing) {
   };
   const std::string lower6_header =
       "time_s,LeftHip_x,LeftHip_y,LeftHip_z,LeftKnee_x,LeftKnee_y,LeftKnee_z\n";
-  const std::string femur = write("femur.csv", lower6_header + "0,0,900,0,0,500,0\n"
-                                                               "0.1,0,900,0,0,500,0\n");
+  const std::string femur = write("femur.csv", lower6_header +
+                                                   "0,0,900,0,0,500,0\n"
+                                                   "0.1,0,900,0,0,500,0\n");
   const std::string map = write("map.csv", "column_name,joint\nLeftHip,LeftHip\nLeftKnee,Knee\n");
-  const std::string small = write("small.csv", lower6_header + "0,0,0.9,0,0,0.5,0\n"
-                                                               "0.1,0,0.9,0,0,0.5,0\n");
+  const std::string small = write("small.csv", lower6_header +
+                                                   "0,0,0.9,0,0,0.5,0\n"
+                                                   "0.1,0,0.9,0,0,0.5,0\n");
   struct Case {
     std::string args, message;
   };
@@ -267,9 +271,8 @@ TEST(RefineCommand, BadInputExitsTwoNamingFileAndLineAndWritesNothing) {
   EXPECT_EQ(RunCli("refine --input " + femur + " --units mm --output " + out, dir + "/mm.out"), 0)
       << ReadWholeFile(dir + "/mm.out.err");
   // An output folder that does not exist: an I/O failure, 1.
-  EXPECT_EQ(RunCli("refine --input " + small + " --output " + dir + "/no_dir/x.csv",
-                   dir + "/io.out"),
-            1);
+  EXPECT_EQ(
+      RunCli("refine --input " + small + " --output " + dir + "/no_dir/x.csv", dir + "/io.out"), 1);
   EXPECT_THAT(ReadWholeFile(dir + "/io.out.err"), HasSubstr("no_dir/x.csv"));
 }
 
@@ -328,8 +331,7 @@ TEST(Subcommands, EveryHelpNamesTheExitCodes) {
   for (const char* command :
        {"refine", "skeletons", "convert", "eval", "tune", "stream", "loadtest"}) {
     ASSERT_EQ(RunCli(absl::StrCat(command, " --help"), dir + "/h.out"), 0) << command;
-    EXPECT_THAT(ReadWholeFile(dir + "/h.out"),
-                HasSubstr("exit codes: 0 success, 1 I/O failure"))
+    EXPECT_THAT(ReadWholeFile(dir + "/h.out"), HasSubstr("exit codes: 0 success, 1 I/O failure"))
         << command;
   }
   // Every command that reads recordings takes the reading flags.

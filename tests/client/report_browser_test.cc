@@ -72,12 +72,12 @@ std::string Probe(const std::string& chromium, const std::string& path, const st
   std::ofstream(probed) << html;
   const std::string profile = dir + "/chromium-profile";
   std::system(absl::StrCat("rm -rf ", profile).c_str());
-  const std::string command = absl::StrCat(
-      "timeout 90 ", chromium,
-      " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
-      "--disable-background-networking --disable-component-update --disable-sync "
-      "--virtual-time-budget=5000 --user-data-dir=",
-      profile, " --dump-dom file://", probed);
+  const std::string command =
+      absl::StrCat("timeout 90 ", chromium,
+                   " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
+                   "--disable-background-networking --disable-component-update --disable-sync "
+                   "--virtual-time-budget=5000 --user-data-dir=",
+                   profile, " --dump-dom file://", probed);
   RunCaptured(command, dir + "/dom.html");
   std::smatch match;
   const std::string dom = ReadWholeFile(dir + "/dom.html");

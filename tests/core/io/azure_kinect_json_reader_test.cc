@@ -37,14 +37,15 @@ std::string Frame(int64_t time_us, const std::string& bodies) {
 }
 
 std::string Document(const std::string& frames) {
-  return absl::StrCat("{\"k4abt_sdk_version\": \"1.1.2\",\n\"frames\": [\n", frames,
-                      "\n],\n\"joint_names\": [\"PELVIS\"",
-                      [] {
-                        std::string rest;
-                        for (int j = 1; j < 32; ++j) absl::StrAppend(&rest, ", \"J", j, "\"");
-                        return rest;
-                      }(),
-                      "]}\n");
+  return absl::StrCat(
+      "{\"k4abt_sdk_version\": \"1.1.2\",\n\"frames\": [\n", frames,
+      "\n],\n\"joint_names\": [\"PELVIS\"",
+      [] {
+        std::string rest;
+        for (int j = 1; j < 32; ++j) absl::StrAppend(&rest, ", \"J", j, "\"");
+        return rest;
+      }(),
+      "]}\n");
 }
 
 TEST(AzureKinectJsonReader, ReadsPositionsInMillimetresAndMapsConfidenceLevels) {
@@ -58,8 +59,8 @@ TEST(AzureKinectJsonReader, ReadsPositionsInMillimetresAndMapsConfidenceLevels) 
   EXPECT_EQ(take->frames[0].capture_time_us, 366666);
   EXPECT_EQ(take->frames[1].capture_time_us, 400000);
   // Joint 5 (level 1, LOW): (50, 1005, 2000) mm -> (0.05, -1.005, -2.0) m, confidence 0.5.
-  EXPECT_TRUE(MatricesNear(take->frames[0].positions_m.col(5), Eigen::Vector3d(0.05, -1.005, -2.0),
-                           1e-12));
+  EXPECT_TRUE(
+      MatricesNear(take->frames[0].positions_m.col(5), Eigen::Vector3d(0.05, -1.005, -2.0), 1e-12));
   EXPECT_EQ(take->frames[0].confidence[5], 0.5);
   EXPECT_EQ(take->frames[0].confidence[6], 1.0);  // MEDIUM
   EXPECT_EQ(take->frames[0].confidence[7], 1.0);  // HIGH

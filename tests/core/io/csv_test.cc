@@ -221,8 +221,8 @@ TEST(Csv, BlankAndNanCellsAndAbsentColumnsAreMissingJoints) {
 }
 
 TEST(Csv, UnitsScaleAndAJointMapRenamesColumns) {
-  const std::string map = WriteTempFile("map.csv",
-                                        "column_name,joint\nlhip,LeftHip\nlknee,LeftKnee\n");
+  const std::string map =
+      WriteTempFile("map.csv", "column_name,joint\nlhip,LeftHip\nlknee,LeftKnee\n");
   absl::StatusOr<ColumnMap> joint_map = ColumnMap::Read(map);
   ASSERT_THAT(joint_map, IsOk());
   CsvReadOptions options;

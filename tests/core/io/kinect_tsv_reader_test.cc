@@ -118,9 +118,10 @@ TEST(KinectTsvReader, RejectsBadInputNamingFileAndLine) {
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("joint 'KneeLeft' lacks one of its _X, _Y, _Z columns")));
   // A row cut short with rows after it: damage, not a cut-off end.
-  EXPECT_THAT(ReadKinectTsv(WriteTempFile("cut.tsv", SmallTsv("", "0.0\t1\t2\t3\t4\t5\t6\t7\t8\t9\n"
-                                                                  "0.05\t1\t2\n"
-                                                                  "0.1\t1\t2\t3\t4\t5\t6\t7\t8\t9\n"))),
+  EXPECT_THAT(ReadKinectTsv(WriteTempFile("cut.tsv", SmallTsv("",
+                                                              "0.0\t1\t2\t3\t4\t5\t6\t7\t8\t9\n"
+                                                              "0.05\t1\t2\n"
+                                                              "0.1\t1\t2\t3\t4\t5\t6\t7\t8\t9\n"))),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("cut.tsv:5: expected 10 fields, got 3")));
   EXPECT_THAT(
@@ -139,8 +140,8 @@ TEST(KinectTsvReader, RejectsBadInputNamingFileAndLine) {
 }
 
 TEST(KinectTsvReader, KeepsTheCompleteFramesBeforeACutOffLastRow) {
-  absl::StatusOr<motion::Recording> take = ReadKinectTsv(WriteTempFile(
-      "cut_end.tsv", SmallTsv("", "0.0\t1\t2\t3\t4\t5\t6\t7\t8\t9\n0.05\t1\t2")));
+  absl::StatusOr<motion::Recording> take = ReadKinectTsv(
+      WriteTempFile("cut_end.tsv", SmallTsv("", "0.0\t1\t2\t3\t4\t5\t6\t7\t8\t9\n0.05\t1\t2")));
   ASSERT_THAT(take, IsOk());
   EXPECT_EQ(take->frame_count(), 1);
   ASSERT_EQ(take->warnings.size(), 1u);

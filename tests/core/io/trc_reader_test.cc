@@ -112,12 +112,12 @@ TEST(TrcReader, RejectsBadInputNamingFileAndLine) {
   EXPECT_THAT(ReadTrc(WriteTempFile("empty.trc", "\n")),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("empty.trc: empty file")));
   std::string text = kPose2SimTrc;
-  EXPECT_THAT(ReadTrc(WriteTempFile("headless.trc", text.substr(text.find("1\t0.000")))),
-              StatusIs(absl::StatusCode::kInvalidArgument,
-                       HasSubstr("headless.trc:1: not a TRC file")));
-  EXPECT_THAT(ReadTrc(WriteTempFile("units.trc", ReplacedOnce(kPose2SimTrc, "\tmm\t", "\tyd\t"))),
-              StatusIs(absl::StatusCode::kInvalidArgument,
-                       HasSubstr("units.trc:3: unknown units 'yd'")));
+  EXPECT_THAT(
+      ReadTrc(WriteTempFile("headless.trc", text.substr(text.find("1\t0.000")))),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("headless.trc:1: not a TRC file")));
+  EXPECT_THAT(
+      ReadTrc(WriteTempFile("units.trc", ReplacedOnce(kPose2SimTrc, "\tmm\t", "\tyd\t"))),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("units.trc:3: unknown units 'yd'")));
   EXPECT_THAT(ReadTrc(WriteTempFile("count.trc", ReplacedOnce(kPose2SimTrc, "\t3\tmm", "\t4\tmm"))),
               StatusIs(absl::StatusCode::kInvalidArgument,
                        HasSubstr("count.trc:4: 3 marker names, but NumMarkers is 4")));
@@ -139,10 +139,10 @@ TEST(TrcReader, RejectsBadInputNamingFileAndLine) {
       ReadTrc(WriteTempFile("word.trc", ReplacedOnce(kPose2SimTrc, "\t101\t", "\tabc\t")), lower6),
       StatusIs(absl::StatusCode::kInvalidArgument,
                HasSubstr("word.trc:8: 'abc' is not a number (RHip X)")));
-  EXPECT_THAT(ReadTrc(WriteTempFile("back.trc", ReplacedOnce(kPose2SimTrc, "0.0333333", "0.01")),
-                      lower6),
-              StatusIs(absl::StatusCode::kInvalidArgument,
-                       HasSubstr("back.trc:9: Time 0.01 s does not increase")));
+  EXPECT_THAT(
+      ReadTrc(WriteTempFile("back.trc", ReplacedOnce(kPose2SimTrc, "0.0333333", "0.01")), lower6),
+      StatusIs(absl::StatusCode::kInvalidArgument,
+               HasSubstr("back.trc:9: Time 0.01 s does not increase")));
 }
 
 TEST(ColumnMap, ParsesAndRejectsBadLines) {
@@ -165,8 +165,8 @@ TEST(ColumnMap, ParsesAndRejectsBadLines) {
   EXPECT_EQ(*UnitsToMetres("MM"), 0.001);
   EXPECT_EQ(*UnitsToMetres("cm"), 0.01);
   EXPECT_EQ(*UnitsToMetres("meters"), 1.0);
-  EXPECT_THAT(UnitsToMetres("ft"), StatusIs(absl::StatusCode::kInvalidArgument,
-                                            HasSubstr("unknown units 'ft'")));
+  EXPECT_THAT(UnitsToMetres("ft"),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("unknown units 'ft'")));
 }
 
 // Every prefix of a valid file is either still valid or INVALID_ARGUMENT.
