@@ -357,8 +357,11 @@ int RunRefine(int argc, char** argv) {
   // Load everything first: bad content stops the run before anything is written.
   std::vector<motion::Recording> recordings;
   int64_t total_frames = 0;
+  const bool terminal = ::isatty(2) == 1;
   for (const std::string& spec : *inputs) {
+    if (terminal) std::fprintf(stderr, "\r\033[Kreading %s ...", spec.c_str());
     absl::StatusOr<motion::Recording> recording = io::LoadRecording(spec, *load);
+    if (terminal) std::fprintf(stderr, "\r\033[K");
     if (!recording.ok()) return Usage(recording.status());
     if (recording->frame_count() < 2) return Usage(absl::StrCat(spec, " has fewer than 2 frames"));
     PrintWarnings(kCommand, recording->warnings);

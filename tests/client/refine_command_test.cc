@@ -309,6 +309,26 @@ TEST(RefineCommand, RefinesTheKrajjatKinectRecording) {
   EXPECT_EQ(NumberAt(json, "missing_joint_frames"), 4 * 1100);
 }
 
+TEST(RefineCommand, DrawsAProgressBarOnlyOnATerminal) {
+  const std::string dir = ::testing::TempDir();
+  const std::string command = absl::StrCat(MOCAP_CLI_BINARY, " refine --input synthetic:2");
+  ASSERT_EQ(::mocap::testing::RunCaptured(command, dir + "/plain.out"), 0);
+  const std::string plain = ReadWholeFile(dir + "/plain.out.err");
+  EXPECT_THAT(plain, HasSubstr("refine: synthetic:2: 240 frames of cmu21"));
+  EXPECT_THAT(plain, Not(HasSubstr("%")));
+  EXPECT_THAT(plain, Not(HasSubstr("\r")));
+  // util-linux `script` runs the command on a pseudo-terminal.
+  if (::mocap::testing::RunCaptured("command -v script", dir + "/which.out") != 0) {
+    GTEST_SKIP() << "`script` (util-linux) is absent: cannot run refine on a terminal";
+  }
+  ASSERT_EQ(::mocap::testing::RunCaptured(absl::StrCat("script -qec '", command, "' /dev/null"),
+                                          dir + "/tty.out"),
+            0);
+  const std::string tty = ReadWholeFile(dir + "/tty.out");
+  EXPECT_THAT(tty, HasSubstr("] 100% 1/1 synthetic:2"));
+  EXPECT_THAT(tty, HasSubstr("refine: synthetic:2: 240 frames of cmu21"));
+}
+
 TEST(SkeletonsCommand, ListsEveryBuiltInWithJointsBonesAndAngles) {
   const std::string dir = ::testing::TempDir();
   ASSERT_EQ(RunCli("skeletons", dir + "/s.out"), 0);
