@@ -259,7 +259,24 @@ class BvhParser {
     if (frame_count == 0) return file_.Error("no frames ('Frames: 0')");
     bvh_.values.resize(bvh_.channel_count, frame_count);
     for (int k = 0; k < frame_count; ++k) {
-      if (!NextTokens(&tokens)) {
+      const bool read = NextTokens(&tokens);
+      // The file cut off after k complete frames (inside frame k's line, or
+      // before it): keep those, with a warning.
+      const bool cut_short = read && static_cast<int>(tokens.size()) < bvh_.channel_count &&
+                             file_.RestIsBlank();
+      bool unreadable = false;
+      for (size_t c = 0; read && c < tokens.size() && file_.RestIsBlank(); ++c) {
+        double ignored = 0.0;
+        unreadable = unreadable || !ParseFiniteDouble(tokens[c], &ignored);
+      }
+      if (k > 0 && (!read || cut_short || unreadable)) {
+        bvh_.warnings.push_back(absl::StrCat(
+            file_.path(), ":", file_.line_number(), ": the file ends inside frame ", k, " of ",
+            frame_count, " (cut off); kept the ", k, " complete frames before it"));
+        bvh_.values.conservativeResize(Eigen::NoChange, k);
+        break;
+      }
+      if (!read) {
         return file_.Error(
             absl::StrCat("file ends after ", k, " of ", frame_count, " frames (truncated file?)"));
       }
@@ -274,7 +291,7 @@ class BvhParser {
         }
       }
     }
-    if (NextTokens(&tokens)) {
+    if (bvh_.warnings.empty() && NextTokens(&tokens)) {
       return file_.Error(absl::StrCat("more frames than 'Frames: ", frame_count, "'"));
     }
     return absl::OkStatus();
@@ -413,6 +430,7 @@ absl::StatusOr<motion::Recording> ReadBvh(const std::string& path, const BvhOpti
                                                    " frames"));
   }
   motion::Recording recording;
+  recording.warnings = bvh->warnings;
   std::vector<int> joints;
   if (options.skeleton == SkeletonChoice::kCmu21) {
     absl::StatusOr<skeleton::Skeleton> cmu21 = skeleton::BuiltIn("cmu21");

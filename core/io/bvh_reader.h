@@ -55,6 +55,9 @@ struct BvhFile {
   int channel_count = 0;         // values per frame
   double frame_time_s = 0.0;     // `Frame Time:`
   Eigen::MatrixXd values;        // channel_count × frames, `MOTION` rows as columns
+  // A file that ends inside its motion table after k ≥ 1 complete frames
+  // keeps those k ("PATH:LINE: the file ends inside frame k ..." here).
+  std::vector<std::string> warnings;
 
   int frame_count() const { return static_cast<int>(values.cols()); }
   // Index of the joint with this name, or kNoJoint.

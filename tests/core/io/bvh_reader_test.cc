@@ -224,11 +224,11 @@ TEST(BvhReader, RejectsBadInputNamingFileAndLine) {
               StatusIs(absl::StatusCode::kNotFound, HasSubstr("absent.bvh")));
   EXPECT_THAT(ReadBvhFile(WriteTempFile("empty.bvh", " \n")),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("empty.bvh: empty file")));
-  // Truncated in the motion table: 1 of 2 frames.
+  // Truncated in the motion table before any complete frame.
   const std::string text = kThreeJointChain;
-  EXPECT_THAT(
-      ReadBvhFile(WriteTempFile("short.bvh", text.substr(0, text.rfind("0 0 0 0 0")))),
-      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("file ends after 1 of 2 frames")));
+  EXPECT_THAT(ReadBvhFile(WriteTempFile("short.bvh", text.substr(0, text.rfind("1 2 3 90 90")))),
+              StatusIs(absl::StatusCode::kInvalidArgument,
+                       HasSubstr("file ends after 0 of 2 frames")));
   // Truncated in the hierarchy.
   EXPECT_THAT(ReadBvhFile(WriteTempFile("cut.bvh", text.substr(0, text.find("End Site")))),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("cut.bvh:")));
@@ -266,6 +266,21 @@ TEST(BvhReader, RejectsBadInputNamingFileAndLine) {
 }
 
 // Every prefix of a valid file is either still valid or INVALID_ARGUMENT.
+TEST(BvhReader, KeepsTheCompleteFramesOfAFileCutOffInItsMotion) {
+  const std::string text = kThreeJointChain;
+  // Cut before frame 1's line, and inside it.
+  for (const std::string& cut :
+       {text.substr(0, text.rfind("0 0 0 0 0")), text.substr(0, text.rfind(" 0 0"))}) {
+    absl::StatusOr<BvhFile> bvh = ReadBvhFile(WriteTempFile("cut_motion.bvh", cut));
+    ASSERT_THAT(bvh, IsOk());
+    EXPECT_EQ(bvh->frame_count(), 1);
+    ASSERT_EQ(bvh->warnings.size(), 1u);
+    EXPECT_THAT(bvh->warnings[0], HasSubstr("cut_motion.bvh:"));
+    EXPECT_THAT(bvh->warnings[0],
+                HasSubstr("the file ends inside frame 1 of 2 (cut off); kept the 1 complete"));
+  }
+}
+
 TEST(BvhReader, EveryTruncationIsAnErrorOrValidNeverACrash) {
   const std::string text = kThreeJointChain;
   for (size_t length = 0; length < text.size(); ++length) {
