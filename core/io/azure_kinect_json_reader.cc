@@ -163,7 +163,7 @@ absl::StatusOr<motion::Recording> ReadAzureKinectJson(const std::string& path,
                                : absl::StrCat(" (ids: ", absl::StrJoin(other_ids, ", "), ")"))
             : absl::StrCat(path, ": no frame has a body"));
   }
-  if (!other_ids.empty()) {
+  if (!other_ids.empty() && options.body_id < 0) {
     recording.warnings.push_back(
         absl::StrCat(path, ": read body_id ", body_id, "; the file also has ",
                      absl::StrJoin(other_ids, ", "), " (--body_id chooses)"));

@@ -78,6 +78,7 @@ TEST(AzureKinectJsonReader, ReadsPositionsInMillimetresAndMapsConfidenceLevels) 
   // Frame 1 has no body 2: every joint missing there.
   EXPECT_TRUE((body2->frames[0].confidence.array() == 0.0).all());
   EXPECT_NEAR(body2->frames[1].positions_m(0, 1), 0.010, 1e-12);
+  EXPECT_TRUE(body2->warnings.empty());  // chosen, so nothing to warn about
   // Through LoadRecording, with --body_id.
   LoadOptions load;
   load.body_id = 2;
