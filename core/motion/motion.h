@@ -44,7 +44,7 @@ struct Recording {
   std::string source;            // where it came from (file paths, "synthetic:..." etc.)
   // What a reader accepted but the user should know ("PATH:LINE: ..."), e.g.
   // a cut-off last frame that was dropped.
-  std::vector<std::string> warnings;
+  std::vector<std::string> warnings = {};
 
   int frame_count() const { return static_cast<int>(frames.size()); }
   // Duration from the first to the last capture time, in seconds.
