@@ -32,6 +32,7 @@
 #include "client/cli/evaluation.h"
 #include "client/cli/flags.h"
 #include "client/cli/json_writer.h"
+#include "client/cli/recording_flags.h"
 #include "client/cli/streaming_flags.h"
 #include "client/lib/refiner_client.h"
 #include "client/lib/resuming_session.h"
@@ -153,14 +154,12 @@ int RunStream(int argc, char** argv) {
   flags.Add("input", "SPEC",
             "recording spec: FILE.bvh, FILE.csv, FILE.tsv, A.asf+M.amc, synthetic[:S]",
             "synthetic");
+  AddRecordingFlags(flags);
   flags.Add("rate", "HZ", "decimate to this rate (0: native)", "0");
   flags.Add("noise", "MODEL", "awgn | dmocap | none (with noise, the clean input is the truth)",
             "none");
   flags.Add("sigma", "M", "AWGN standard deviation per axis, metres", "0.07");
   flags.Add("seed", "N", "noise seed, and the session's seed", "1");
-  flags.Add("skeleton", "NAME",
-            "built-in skeleton the input's joints are (CSV columns, synthetic: cmu21 | lower6); "
-            "default: inferred from a CSV header, cmu21 for the others");
   flags.Add("method", "NAME", "refinement method (the eval names)", "default");
   flags.Add("lag_ms", "N", "fixed-lag smoothing for the methods that support it", "0");
   flags.Add("output", "FILE", "refined positions, .csv or .trc (OpenSim)");
@@ -194,15 +193,6 @@ int RunStream(int argc, char** argv) {
 
   EvalSetup setup;
   setup.inputs = {*flags.Get("input")};
-  if (flags.Has("skeleton")) {
-    const std::string name = *flags.Get("skeleton");
-    if (!skeleton::BuiltIn(name).ok()) {
-      return Fail(absl::InvalidArgumentError(
-          absl::StrCat("--skeleton ", name, ": not a built-in skeleton (",
-                       absl::StrJoin(skeleton::BuiltInNames(), ", "), ")")));
-    }
-    setup.skeleton = name;
-  }
   absl::StatusOr<std::optional<double>> rate = flags.GetDouble("rate");
   absl::StatusOr<std::optional<double>> sigma = flags.GetDouble("sigma");
   absl::StatusOr<std::optional<int64_t>> seed = flags.GetInt("seed");
@@ -220,6 +210,15 @@ int RunStream(int argc, char** argv) {
   setup.noise.model = *model;
   setup.noise.awgn.sigma_m = sigma->value_or(0.07);
   setup.seed = static_cast<uint64_t>(seed->value_or(1));
+  absl::StatusOr<io::LoadOptions> load = ReadRecordingFlags(flags);
+  if (!load.ok()) return Fail(load.status());
+  setup.load = *std::move(load);
+  if (pipeline::IsOfflineMethodName(*flags.Get("method"))) {
+    return Fail(absl::InvalidArgumentError(absl::StrCat(
+        "--method ", *flags.Get("method"), " needs the whole recording at once; a stream has "
+        "one frame at a time. Use `mocap-refine refine --method ", *flags.Get("method"),
+        "` (in process, no server)")));
+  }
   const bool truth_known = *model != noise::NoiseModel::kNone;
   absl::StatusOr<pipeline::MethodChoice> method = pipeline::ParseMethodName(*flags.Get("method"));
   if (!method.ok()) return Fail(method.status());

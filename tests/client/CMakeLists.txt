@@ -45,3 +45,18 @@ target_compile_definitions(command_line_test PRIVATE
   MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>"
   MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>")
 add_dependencies(command_line_test mocap-refine mocap-refine-server)
+
+mocap_test(refine_command_test
+  SOURCES refine_command_test.cc
+  DEPS mocap::io mocap::pipeline)
+target_compile_definitions(refine_command_test PRIVATE
+  MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
+add_dependencies(refine_command_test mocap-refine)
+
+# Renders the HTML reports in headless Chromium; skipped where it is absent.
+mocap_test(report_browser_test
+  SOURCES report_browser_test.cc
+  LABELS browser)
+target_compile_definitions(report_browser_test PRIVATE
+  MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
+add_dependencies(report_browser_test mocap-refine)
