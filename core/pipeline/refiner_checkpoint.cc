@@ -513,7 +513,11 @@ std::string Refiner::SerializeState() const {
   for (uint64_t sequence : s.ring_sequence) payload.U64(sequence);
   payload.U32(static_cast<uint32_t>(s.ring_report.size()));
   for (const FrameReport& report : s.ring_report) PutReport(report, payload);
-  payload.Dense(s.ring_observed);
+  // One byte per joint and slot (a 5 s lag window holds 600 slots).
+  payload.U32(static_cast<uint32_t>(s.ring_observed.size()));
+  for (Eigen::Index i = 0; i < s.ring_observed.size(); ++i) {
+    payload.Bool(s.ring_observed.data()[i] != 0.0);
+  }
   payload.I64(s.frames_pushed);
 
   Writer out;
@@ -589,10 +593,10 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
   if (r.Count(s.ring_report.size())) {
     for (FrameReport& report : s.ring_report) GetReport(r, report);
   }
-  r.Dense(s.ring_observed);
-  for (Eigen::Index i = 0; i < s.ring_observed.size(); ++i) {
-    const double flag = s.ring_observed.data()[i];
-    if (flag != 0.0 && flag != 1.0) r.Fail();
+  if (r.Count(static_cast<size_t>(s.ring_observed.size()))) {
+    for (Eigen::Index i = 0; i < s.ring_observed.size(); ++i) {
+      s.ring_observed.data()[i] = r.Bool() ? 1.0 : 0.0;
+    }
   }
   s.frames_pushed = r.I64();
   if (s.frames_pushed < 0) r.Fail();

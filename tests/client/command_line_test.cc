@@ -181,7 +181,7 @@ TEST(CliCommandLine, StreamSkeletonNamesTheInputsSkeleton) {
   EXPECT_THAT(ReadWholeFile(dir + "/csv.out.err"), HasSubstr("(skeleton cmu21)"));
   EXPECT_EQ(RunCli(base + "--input synthetic:1 --skeleton lower7", dir + "/csv.out"), 2);
   EXPECT_THAT(ReadWholeFile(dir + "/csv.out.err"),
-              HasSubstr("--skeleton lower7: not a built-in skeleton (cmu21, lower6"));
+              HasSubstr("--skeleton: unknown skeleton 'lower7'; known: cmu21, lower6"));
 }
 
 }  // namespace

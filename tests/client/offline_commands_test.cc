@@ -34,9 +34,14 @@ using ::testing::HasSubstr;
 std::string ResultObject(const std::string& json, const std::string& method) {
   const size_t at = json.find(absl::StrCat("\"method\": \"", method, "\""));
   if (at == std::string::npos) return "";
+  // The result's whole object: from its brace to the one that balances it.
   const size_t begin = json.rfind('{', at);
-  const size_t end = json.find('}', json.find("angle_rmse_by_angle_deg", at) + 1);
-  return json.substr(begin, json.find('}', end + 1) - begin + 1);
+  int depth = 0;
+  for (size_t i = begin; i < json.size(); ++i) {
+    if (json[i] == '{') ++depth;
+    if (json[i] == '}' && --depth == 0) return json.substr(begin, i - begin + 1);
+  }
+  return "";
 }
 
 // The number after "key": in text; NaN when absent.

@@ -269,8 +269,10 @@ TEST_F(BoneLengthEstimatorPriorOnCmu21, TableCoversCmu21SumsToOneAndIsSymmetric)
   EXPECT_NEAR(sum, 1.0, 1e-4);
   // cmu21 lists the left leg (bones 1-3) and the right leg (5-7) alike.
   for (int m : {1, 2, 3}) EXPECT_EQ(ratios_[m], ratios_[m + 4]) << cmu21_.bones()[m].name;
-  // A skeleton whose bone names the table does not know gets no table.
-  EXPECT_TRUE(BoneLengthEstimator::BuiltInBoneRatios(*skeleton::BuiltIn("kinect_v2")).empty());
+  // A skeleton whose bone names no table knows gets none.
+  EXPECT_TRUE(BoneLengthEstimator::BuiltInBoneRatios(
+                  *skeleton::Skeleton::Create("arm", {"Shoulder", "Elbow", "Wrist"}, {-1, 0, 1}))
+                  .empty());
 }
 
 TEST_F(BoneLengthEstimatorPriorOnCmu21, GivesLengthsFromTheFirstFrame) {
@@ -406,7 +408,9 @@ TEST(BoneLengthEstimator, CreateRejectsBadPriorOptions) {
   EXPECT_FALSE(BoneLengthEstimator::Create(cmu21, Options{})->uses_prior());
   options = {};
   options.prior_weight = 10.0;
-  EXPECT_FALSE(BoneLengthEstimator::Create(*skeleton::BuiltIn("kinect_v2"), options)->uses_prior());
+  const skeleton::Skeleton arm =
+      *skeleton::Skeleton::Create("arm", {"Shoulder", "Elbow", "Wrist"}, {-1, 0, 1});
+  EXPECT_FALSE(BoneLengthEstimator::Create(arm, options)->uses_prior());
 }
 
 }  // namespace
@@ -459,9 +463,13 @@ TEST(BoneLengthEstimator, TheRangeGuardStopsDebiasingFromCollapsingShortBones) {
       const auto [lower, upper] = estimator.SupportedRange(m);
       EXPECT_GE(estimator.lengths_m()[m], lower - 1e-12);
       EXPECT_LE(estimator.lengths_m()[m], upper + 1e-12);
-      // (E5) recovers the true 1 cm: L² ≈ m_u − 3v, so the 5 cm bone comes
-      // back within its sampling error (a few mm over 300 frames).
-      EXPECT_NEAR(estimator.lengths_m()[m], 0.05, 0.006) << skeleton.bones()[m].name;
+      // (E6)'s lower bound is m_u less the larger of 3 · 1.5 v̄ (v̄ the true
+      // 2 · (1 cm)² per coordinate, from the long bones) and the bone's own
+      // spread sqrt(V_u) ≈ 2 L sqrt(2v) (= 1.4e-3 m² here), and its sampling
+      // error: L² ≥ 0.0031 − 0.0014 − 2·0.0014/sqrt(300) ≈ 0.0016 m², 4 cm.
+      // Not the truth, but no collapse: at least 70 % of the 5 cm remain.
+      EXPECT_GT(estimator.lengths_m()[m], 0.035) << skeleton.bones()[m].name;
+      EXPECT_LT(estimator.lengths_m()[m], 0.055) << skeleton.bones()[m].name;
     }
   }
 }
