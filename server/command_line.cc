@@ -54,10 +54,10 @@ absl::Status CheckFlagNames(int argc, char** argv) {
     std::vector<std::string> known;
     for (const absl::CommandLineFlag* flag : ServerFlags()) known.emplace_back(flag->Name());
     const std::string nearest = cli::Nearest(name, known);
-    return absl::InvalidArgumentError(
-        absl::StrCat("unknown flag --", name,
-                     nearest.empty() ? std::string(" (see --help)")
-                                     : absl::StrCat(" (did you mean --", nearest, "? see --help)")));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "unknown flag --", name,
+        nearest.empty() ? std::string(" (see --help)")
+                        : absl::StrCat(" (did you mean --", nearest, "? see --help)")));
   }
   return absl::OkStatus();
 }
@@ -72,11 +72,9 @@ std::string FlagsHelp(absl::string_view usage) {
   for (const absl::CommandLineFlag* flag : flags) {
     const std::string default_value = flag->DefaultValue();
     absl::StrAppend(&help, "  --", flag->Name(), "=",
-                    default_value.empty() ? "\"\"" : default_value, "\n      ", flag->Help(),
-                    "\n");
+                    default_value.empty() ? "\"\"" : default_value, "\n      ", flag->Help(), "\n");
   }
-  absl::StrAppend(&help,
-                  "\n--helpfull lists the flags of the libraries too (gRPC, abseil).\n");
+  absl::StrAppend(&help, "\n--helpfull lists the flags of the libraries too (gRPC, abseil).\n");
   return help;
 }
 

@@ -46,12 +46,12 @@ struct ServerOptions {
   // Cheap sessions (no DE) run on gRPC's callback thread that read the frame
   // (session_stream.h has the rule); false: every frame goes to the workers.
   bool inline_cheap_sessions = true;
-  int max_sessions = 256;                     // open sessions; beyond -> RESOURCE_EXHAUSTED
-  int inbox_capacity = 64;                    // frames buffered per session before reading stops
-  int outbox_capacity = 64;                   // responses buffered per session
-  int max_message_bytes = 1 << 20;            // largest request or response message, bytes
-  int inbox_bytes = 256 << 10;                // bytes of frames buffered per session
-  int outbox_bytes = 1 << 20;                 // bytes of responses buffered per session
+  int max_sessions = 256;           // open sessions; beyond -> RESOURCE_EXHAUSTED
+  int inbox_capacity = 64;          // frames buffered per session before reading stops
+  int outbox_capacity = 64;         // responses buffered per session
+  int max_message_bytes = 1 << 20;  // largest request or response message, bytes
+  int inbox_bytes = 256 << 10;      // bytes of frames buffered per session
+  int outbox_bytes = 1 << 20;       // bytes of responses buffered per session
   // Checkpoint bytes per refined frame a session may cost: a checkpoint
   // interval below (largest checkpoint / this) is refused at open.
   int max_checkpoint_bytes_per_frame = 16 << 10;
@@ -81,10 +81,10 @@ struct ServerOptions {
   // The HMAC-SHA256 key of checkpoints, shared by the replicas (at least 32
   // bytes; a trailing newline is dropped); empty = checkpoints unauthenticated.
   std::string checkpoint_key_file;
-  std::string metrics_address;     // HOST:PORT of the Prometheus endpoint; empty = none
-  int metrics_threads = 4;         // threads serving /metrics
+  std::string metrics_address;             // HOST:PORT of the Prometheus endpoint; empty = none
+  int metrics_threads = 4;                 // threads serving /metrics
   double metrics_request_timeout_s = 2.0;  // a connection silent this long is dropped
-  double drain_timeout_s = 10.0;   // from drain start to forced Shutdown, seconds
+  double drain_timeout_s = 10.0;           // from drain start to forced Shutdown, seconds
 
   // INVALID_ARGUMENT naming the field.
   absl::Status Validate() const;

@@ -45,12 +45,12 @@
 namespace mocap::server {
 
 struct ServiceOptions {
-  int max_sessions = 256;                    // open sessions; one more -> RESOURCE_EXHAUSTED
-  int inbox_capacity = 64;                   // frames per session read and not yet refined
-  int outbox_capacity = 64;                  // responses per session produced and not yet written
-  int64_t inbox_bytes = 256 << 10;           // their serialised bytes, per session
-  int64_t outbox_bytes = 1 << 20;            // likewise for the outbox
-  int64_t max_message_bytes = 1 << 20;       // a larger response ends its session
+  int max_sessions = 256;               // open sessions; one more -> RESOURCE_EXHAUSTED
+  int inbox_capacity = 64;              // frames per session read and not yet refined
+  int outbox_capacity = 64;             // responses per session produced and not yet written
+  int64_t inbox_bytes = 256 << 10;      // their serialised bytes, per session
+  int64_t outbox_bytes = 1 << 20;       // likewise for the outbox
+  int64_t max_message_bytes = 1 << 20;  // a larger response ends its session
   // Session::Options: checkpoint bytes per frame above this -> refused at open.
   int64_t max_checkpoint_bytes_per_frame = 16 << 10;
   std::string checkpoint_key;  // Session::Options::checkpoint_key; empty = unauthenticated

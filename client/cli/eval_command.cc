@@ -64,19 +64,20 @@ void PrintTable3(const std::vector<MethodResult>& results) {
 // Against a reference by another system: the numbers with each joint's and
 // angle's constant offset removed, and the reference-free bone lengths.
 void PrintPairedTable(const std::vector<MethodResult>& results) {
-  std::printf("\nAgainst the reference (flexion = hip, knee, elbow flexion of both sides; "
-              "debiased = each joint's and angle's constant offset removed)\n");
-  std::printf("%-22s %9s %9s %8s   %9s %9s   %8s %8s %9s\n", "method", "flex °", "debiased",
-              "Δ%", "joint cm", "debiased", "bone SD", "Δ%", "median Δ%");
+  std::printf(
+      "\nAgainst the reference (flexion = hip, knee, elbow flexion of both sides; "
+      "debiased = each joint's and angle's constant offset removed)\n");
+  std::printf("%-22s %9s %9s %8s   %9s %9s   %8s %8s %9s\n", "method", "flex °", "debiased", "Δ%",
+              "joint cm", "debiased", "bone SD", "Δ%", "median Δ%");
   for (const MethodResult& r : results) {
     const std::string name =
         r.lag_ms > 0 ? absl::StrCat(r.method, " (lag ", r.lag_ms, " ms)") : r.method;
-    std::printf("%-22s %9.2f %9.2f %8s   %9.2f %9.2f   %8.2f %8s %9.1f\n", name.c_str(),
-                r.flexion_mean_rmse_deg, r.flexion_mean_rmse_debiased_deg,
-                Percent(r.flexion_mean_rmse_debiased_deg, r.raw_flexion_mean_rmse_debiased_deg)
-                    .c_str(),
-                100 * r.joint_rmse_m, 100 * r.joint_rmse_debiased_m, 100 * r.bone_sd_m,
-                Percent(r.bone_sd_m, r.raw_bone_sd_m).c_str(), r.bone_median_change_max_percent);
+    std::printf(
+        "%-22s %9.2f %9.2f %8s   %9.2f %9.2f   %8.2f %8s %9.1f\n", name.c_str(),
+        r.flexion_mean_rmse_deg, r.flexion_mean_rmse_debiased_deg,
+        Percent(r.flexion_mean_rmse_debiased_deg, r.raw_flexion_mean_rmse_debiased_deg).c_str(),
+        100 * r.joint_rmse_m, 100 * r.joint_rmse_debiased_m, 100 * r.bone_sd_m,
+        Percent(r.bone_sd_m, r.raw_bone_sd_m).c_str(), r.bone_median_change_max_percent);
   }
 }
 
@@ -222,9 +223,11 @@ int RunEval(int argc, char** argv) {
     std::fprintf(stderr, "eval: %zu recording(s) paired with a reference, %lld frames\n",
                  cases->size(), static_cast<long long>(frames));
     for (const EvalCase& c : *cases) {
-      std::fprintf(stderr, "eval:   %s: rate %.2f Hz, lag %+.3f s, %d of %d frames overlap, "
-                   "%.1f cm mean distance\n", c.spec.c_str(), c.alignment.rate_hz,
-                   c.alignment.lag_s, c.alignment.overlap_frames, c.noisy.frame_count(),
+      std::fprintf(stderr,
+                   "eval:   %s: rate %.2f Hz, lag %+.3f s, %d of %d frames overlap, "
+                   "%.1f cm mean distance\n",
+                   c.spec.c_str(), c.alignment.rate_hz, c.alignment.lag_s,
+                   c.alignment.overlap_frames, c.noisy.frame_count(),
                    100 * c.alignment.mean_distance_m);
     }
   }

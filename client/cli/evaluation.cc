@@ -10,8 +10,8 @@
 #include "absl/status/status.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
-#include "core/angles/joint_angles.h"
 #include "client/cli/recording_flags.h"
+#include "core/angles/joint_angles.h"
 #include "core/io/recording_spec.h"
 #include "core/metrics/angle_errors.h"
 #include "core/metrics/bone_length_errors.h"
@@ -113,10 +113,10 @@ double Median(std::vector<double> values) {
 struct MaskedErrors {
   double joint_rmse_m = NAN, joint_rmse_debiased_m = NAN, mpjpe_m = NAN;
   double bone_sd_m = NAN;
-  Eigen::VectorXd bone_median_m;                 // per bone
+  Eigen::VectorXd bone_median_m;                            // per bone
   Eigen::VectorXd angle_rmse_deg, angle_rmse_debiased_deg;  // per angle
-  Eigen::VectorXd angle_counted;                 // frames per angle
-  double frames = 0;                             // frames with a compared joint
+  Eigen::VectorXd angle_counted;                            // frames per angle
+  double frames = 0;                                        // frames with a compared joint
 };
 
 MaskedErrors CompareMasked(const EvalCase& c, const motion::Recording& estimate,
@@ -344,8 +344,8 @@ absl::StatusOr<EvalCase> PreparePairedCase(const std::string& input, const std::
     lengths.clear();
     for (const motion::Frame& frame : c.clean.frames) {
       if (Present(frame, bone.parent) && Present(frame, bone.child)) {
-        lengths.push_back((frame.positions_m.col(bone.child) - frame.positions_m.col(bone.parent))
-                              .norm());
+        lengths.push_back(
+            (frame.positions_m.col(bone.child) - frame.positions_m.col(bone.parent)).norm());
       }
     }
     c.true_bone_lengths_m[m] = Median(lengths);
@@ -377,8 +377,8 @@ absl::StatusOr<std::vector<EvalCase>> PrepareCases(const EvalSetup& setup) {
       absl::StatusOr<EvalCase> c =
           PreparePairedCase(setup.inputs[i], setup.truths[i], setup.alignment);
       if (!c.ok()) return c.status();
-      c->sensor = setup.sensor.empty() ? pipeline::DefaultSensorFor(c->noisy.skeleton)
-                                       : setup.sensor;
+      c->sensor =
+          setup.sensor.empty() ? pipeline::DefaultSensorFor(c->noisy.skeleton) : setup.sensor;
       cases.push_back(*std::move(c));
     }
     return cases;
@@ -514,8 +514,7 @@ absl::StatusOr<MethodResult> EvaluateMethod(const std::vector<EvalCase>& cases,
       result.bone_median_change_percent = Eigen::VectorXd::Zero(c.noisy.skeleton.bone_count());
     }
     for (int m = 0; m < masked.bone_median_m.size(); ++m) {
-      const double change =
-          (masked.bone_median_m[m] / raw_masked.bone_median_m[m] - 1.0) * 100.0;
+      const double change = (masked.bone_median_m[m] / raw_masked.bone_median_m[m] - 1.0) * 100.0;
       if (!std::isfinite(change) || m >= result.bone_median_change_percent.size()) continue;
       median_change = std::max(median_change, std::abs(change));
       if (std::abs(change) > std::abs(result.bone_median_change_percent[m])) {

@@ -16,8 +16,8 @@
 #include "absl/status/statusor.h"
 #include "client/cli/flags.h"
 #include "client/cli/params.h"
-#include "core/metrics/alignment.h"
 #include "core/io/recording_spec.h"
+#include "core/metrics/alignment.h"
 #include "core/motion/motion.h"
 #include "core/noise/noise_model.h"
 #include "core/pipeline/refiner.h"
@@ -35,10 +35,10 @@ struct EvalSetup {
   // The sensor profile the methods start from (sensor_profile.h); empty =
   // each recording's skeleton's own (DefaultSensorFor).
   std::string sensor;
-  double rate_hz = 0.0;             // 0: native; else decimate to this rate (integer factor)
-  noise::NoiseOptions noise;        // model and its options
-  uint64_t seed = 1;                // case i uses seed + i for its noise
-  io::LoadOptions load;             // how the recordings are read (--skeleton, --units, ...)
+  double rate_hz = 0.0;       // 0: native; else decimate to this rate (integer factor)
+  noise::NoiseOptions noise;  // model and its options
+  uint64_t seed = 1;          // case i uses seed + i for its noise
+  io::LoadOptions load;       // how the recordings are read (--skeleton, --units, ...)
 };
 
 // The flags that turn clean recordings into an EvalSetup's inputs: --rate,
@@ -61,8 +61,9 @@ struct EvalCase {
   std::string spec;
   motion::Recording clean;  // the truth at the input's frames (paired: confidence 0 = not compared)
   motion::Recording noisy;  // what the methods refine
-  Eigen::VectorXd true_bone_lengths_m;  // the clean recording's frame 0 (paired: median, NaN unknown)
-  Eigen::MatrixXd true_angles_deg;      // K×A, angles of the clean recording
+  Eigen::VectorXd
+      true_bone_lengths_m;          // the clean recording's frame 0 (paired: median, NaN unknown)
+  Eigen::MatrixXd true_angles_deg;  // K×A, angles of the clean recording
   // Paired with a reference recording (EvalSetup::truths): its spec and how
   // it was aligned. Only joint-frames present in both count.
   bool paired = false;
@@ -92,7 +93,7 @@ struct MethodResult {
   // left when two systems define joint centres differently.
   double joint_rmse_debiased_m = 0.0;
   double raw_joint_rmse_debiased_m = 0.0;
-  Eigen::VectorXd angle_rmse_debiased_deg;  // per angle
+  Eigen::VectorXd angle_rmse_debiased_deg;    // per angle
   double angle_mean_rmse_debiased_deg = 0.0;  // over the same angles as angle_mean_rmse_deg
   // Mean over hip, knee and elbow flexion of both sides, where present (the
   // angles a Kinect-against-optical comparison reports), as is and debiased.

@@ -21,8 +21,8 @@ size_t EditDistance(const std::string& a, const std::string& b) {
   for (size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
   for (size_t i = 1; i <= a.size(); ++i) {
     for (size_t j = 1; j <= b.size(); ++j) {
-      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1,
-                          d[i - 1][j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      d[i][j] = std::min(
+          {d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
       if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) {
         d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
       }
@@ -81,8 +81,8 @@ absl::Status FlagSet::Parse(int argc, char** argv) {
     }
     if (!value) {
       if (i + 1 >= argc) {
-        return absl::InvalidArgumentError(absl::StrCat("--", name, " needs a value (",
-                                                       definition->second.value_name, ")"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("--", name, " needs a value (", definition->second.value_name, ")"));
       }
       value = argv[++i];
     }
@@ -104,7 +104,8 @@ std::string Nearest(const std::string& name, const std::vector<std::string>& can
       best_distance = distance;
       best = candidate;
     }
-    if (!name.empty() && candidate.compare(0, name.size(), name) == 0) prefixed.push_back(candidate);
+    if (!name.empty() && candidate.compare(0, name.size(), name) == 0)
+      prefixed.push_back(candidate);
   }
   if (!best.empty()) return best;
   return prefixed.size() == 1 ? prefixed.front() : "";

@@ -184,11 +184,11 @@ int RunStream(int argc, char** argv) {
   // The whole-recording methods need every frame before the first result:
   // they are not a stream's.
   if (pipeline::IsOfflineMethodName(*flags.Get("method"))) {
-    return Fail(absl::InvalidArgumentError(absl::StrCat(
-        "--method ", *flags.Get("method"),
-        " is a whole-recording method, not a streaming one: it is available through "
-        "`mocap-refine refine --method ",
-        *flags.Get("method"), "`")));
+    return Fail(absl::InvalidArgumentError(
+        absl::StrCat("--method ", *flags.Get("method"),
+                     " is a whole-recording method, not a streaming one: it is available through "
+                     "`mocap-refine refine --method ",
+                     *flags.Get("method"), "`")));
   }
 
   EvalSetup setup;
@@ -214,10 +214,11 @@ int RunStream(int argc, char** argv) {
   if (!load.ok()) return Fail(load.status());
   setup.load = *std::move(load);
   if (pipeline::IsOfflineMethodName(*flags.Get("method"))) {
-    return Fail(absl::InvalidArgumentError(absl::StrCat(
-        "--method ", *flags.Get("method"), " needs the whole recording at once; a stream has "
-        "one frame at a time. Use `mocap-refine refine --method ", *flags.Get("method"),
-        "` (in process, no server)")));
+    return Fail(absl::InvalidArgumentError(
+        absl::StrCat("--method ", *flags.Get("method"),
+                     " needs the whole recording at once; a stream has "
+                     "one frame at a time. Use `mocap-refine refine --method ",
+                     *flags.Get("method"), "` (in process, no server)")));
   }
   const bool truth_known = *model != noise::NoiseModel::kNone;
   absl::StatusOr<pipeline::MethodChoice> method = pipeline::ParseMethodName(*flags.Get("method"));

@@ -91,8 +91,8 @@ int RunTune(int argc, char** argv) {
   if (absl::Status read = ReadTruthFlags(flags, setup); !read.ok()) return Fail(read);
   const std::string objective = flags.Get("objective").value_or("joint_rmse");
   if (objective != "joint_rmse" && objective != "angle_debiased") {
-    return Fail(absl::InvalidArgumentError(absl::StrCat(
-        "--objective must be joint_rmse or angle_debiased, got '", objective, "'")));
+    return Fail(absl::InvalidArgumentError(
+        absl::StrCat("--objective must be joint_rmse or angle_debiased, got '", objective, "'")));
   }
   if (objective == "angle_debiased" && setup.truths.empty()) {
     return Fail(absl::InvalidArgumentError("--objective angle_debiased needs --truth"));

@@ -69,15 +69,14 @@ absl::StatusOr<std::unique_ptr<ResumingSession>> ResumingSession::Open(
     const ConnectionOptions& connection, const FailoverOptions& failover,
     const SessionOptions& session, ResponseCallback callback) {
   if (absl::Status valid = failover.Validate(); !valid.ok()) return valid;
-  std::unique_ptr<ResumingSession> resuming(
-      new ResumingSession(connection, failover,
-                          wire::SessionOpenToProto(session.skeleton, session.refiner,
-                                                   session.checkpoint_interval_frames,
-                                                   session.sensor),
-                          std::move(callback)));
+  std::unique_ptr<ResumingSession> resuming(new ResumingSession(
+      connection, failover,
+      wire::SessionOpenToProto(session.skeleton, session.refiner,
+                               session.checkpoint_interval_frames, session.sensor),
+      std::move(callback)));
   if (resuming->servers_.empty()) return absl::InvalidArgumentError("no server given");
-  if (absl::Status opened = resuming->Reconnect(absl::OkStatus(), /*advance_first=*/false,
-                                                failover.open_timeout_s);
+  if (absl::Status opened =
+          resuming->Reconnect(absl::OkStatus(), /*advance_first=*/false, failover.open_timeout_s);
       !opened.ok()) {
     return opened;
   }
@@ -148,9 +147,7 @@ absl::Status ResumingSession::Reconnect(const absl::Status& why, bool advance_fi
   const Clock::time_point deadline =
       Clock::now() + std::chrono::duration_cast<Clock::duration>(
                          std::chrono::duration<double>(timeout_s > 0.0 ? timeout_s : 0.0));
-  auto remaining_s = [&] {
-    return std::chrono::duration<double>(deadline - Clock::now()).count();
-  };
+  auto remaining_s = [&] { return std::chrono::duration<double>(deadline - Clock::now()).count(); };
   bool timed_out = false;
   for (int attempt = 0; attempt < failover_.max_attempts; ++attempt) {
     if (attempt > 0) {
@@ -184,11 +181,11 @@ absl::Status ResumingSession::Reconnect(const absl::Status& why, bool advance_fi
   if (!ever_connected && timed_out) {
     // Not one connection: say what was tried and what to check, once.
     const bool tls = !connection_.tls_ca_file.empty();
-    return absl::UnavailableError(absl::StrCat(
-        "cannot connect to mocap-refine-server at ", absl::StrJoin(servers_, ", "), " within ",
-        timeout_s, " s (", tls ? "TLS" : "plaintext",
-        "): check that the server is running there and listening on that port",
-        tls ? ", and the CA and tls_server_name" : ", and whether it expects TLS"));
+    return absl::UnavailableError(
+        absl::StrCat("cannot connect to mocap-refine-server at ", absl::StrJoin(servers_, ", "),
+                     " within ", timeout_s, " s (", tls ? "TLS" : "plaintext",
+                     "): check that the server is running there and listening on that port",
+                     tls ? ", and the CA and tls_server_name" : ", and whether it expects TLS"));
   }
   return absl::Status(last.code(),
                       absl::StrCat("gave up after ", failover_.max_attempts,

@@ -50,7 +50,7 @@ struct FailoverOptions {
   // attempt and server, seconds; 0 = only max_attempts bounds it. A resume
   // after a break is bounded by max_attempts alone.
   double open_timeout_s = 0.0;
-  uint64_t jitter_seed = 1;         // seeds the jitter draws
+  uint64_t jitter_seed = 1;  // seeds the jitter draws
 
   // INVALID_ARGUMENT naming the field.
   absl::Status Validate() const;

@@ -127,9 +127,8 @@ void FilterBank::PushVelocity(JointState& joint, Eigen::Vector3d* window) const 
 }
 
 double MissingVelocityDecay(const FilterBank::Options& options, double dt_s) {
-  return options.missing_velocity_decay_s > 0.0
-             ? std::exp(-dt_s / options.missing_velocity_decay_s)
-             : 1.0;
+  return options.missing_velocity_decay_s > 0.0 ? std::exp(-dt_s / options.missing_velocity_decay_s)
+                                                : 1.0;
 }
 
 absl::Status FilterBank::Step(const motion::Frame& frame, BankState& state) const {

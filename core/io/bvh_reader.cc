@@ -262,8 +262,8 @@ class BvhParser {
       const bool read = NextTokens(&tokens);
       // The file cut off after k complete frames (inside frame k's line, or
       // before it): keep those, with a warning.
-      const bool cut_short = read && static_cast<int>(tokens.size()) < bvh_.channel_count &&
-                             file_.RestIsBlank();
+      const bool cut_short =
+          read && static_cast<int>(tokens.size()) < bvh_.channel_count && file_.RestIsBlank();
       bool unreadable = false;
       for (size_t c = 0; read && c < tokens.size() && file_.RestIsBlank(); ++c) {
         double ignored = 0.0;

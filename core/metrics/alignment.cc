@@ -55,8 +55,8 @@ struct PairSums {
     // Σ‖R r + t − x‖² = Σ‖R r + t‖² − 2 Σ (R r + t)·x + Σ‖x‖²
     const Eigen::Matrix3d& R = t.rotation;
     const double cross = (R * sum_rx).trace() + t.translation_m.dot(sum_x);
-    const double moved = sum_rr + 2.0 * t.translation_m.dot(R * sum_r) +
-                         n * t.translation_m.squaredNorm();
+    const double moved =
+        sum_rr + 2.0 * t.translation_m.dot(R * sum_r) + n * t.translation_m.squaredNorm();
     return std::max(0.0, (moved - 2.0 * cross + sum_xx) / n);
   }
 };
@@ -239,10 +239,10 @@ absl::StatusOr<Alignment> AlignToReference(const motion::Recording& input,
     search(options.min_rate_hz, options.max_rate_hz, options.rate_step_hz, -options.max_lag_s,
            options.max_lag_s, options.lag_step_s);
     if (!std::isfinite(best)) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          names, " do not overlap in time: no rate in [", options.min_rate_hz, ", ",
-          options.max_rate_hz, "] Hz and lag within ±", options.max_lag_s, " s pairs ", needed,
-          " input frames with the reference"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(names, " do not overlap in time: no rate in [", options.min_rate_hz, ", ",
+                       options.max_rate_hz, "] Hz and lag within ±", options.max_lag_s, " s pairs ",
+                       needed, " input frames with the reference"));
     }
     const double rate0 = alignment.rate_hz, lag0 = alignment.lag_s;
     search(rate0 - options.rate_step_hz, rate0 + options.rate_step_hz, options.rate_step_hz / 5,

@@ -77,11 +77,11 @@ struct AlignmentOptions {
 struct Alignment {
   // Joint pairs matched by name: (input joint, reference joint).
   std::vector<std::pair<int, int>> joints;
-  double rate_hz = 0.0;      // kSearch: f; else the input's nominal rate
-  double lag_s = 0.0;        // kSearch: λ; else 0
-  double residual_m = 0.0;   // RMS distance input ↔ transformed reference over the overlap
+  double rate_hz = 0.0;     // kSearch: f; else the input's nominal rate
+  double lag_s = 0.0;       // kSearch: λ; else 0
+  double residual_m = 0.0;  // RMS distance input ↔ transformed reference over the overlap
   double mean_distance_m = 0.0;
-  int overlap_frames = 0;    // input frames with at least one usable reference joint
+  int overlap_frames = 0;  // input frames with at least one usable reference joint
   RigidTransform reference_to_input;
   // The reference at the input's frames, in the input's skeleton and axes:
   // confidence 1 where the reference has the joint at τ_k, 0 elsewhere (and

@@ -213,17 +213,17 @@ class BoneLengthEstimator final {
 
   Options options_;
   int joint_count_ = 0;
-  std::vector<int> parent_;         // per bone: joint a
-  std::vector<int> child_;          // per bone: joint b
-  Eigen::MatrixXd window_m_;        // N × M, the calibration lengths
-  std::vector<int> count_;          // per bone: lengths in the window
-  Eigen::VectorXd lengths_m_;       // L̄_m, NaN until calibrated
-  Eigen::VectorXd sum_squared_m2_;  // (E3) Σ s over the samples taken
-  std::vector<int64_t> sum_count_;  // (E3) n_m
-  Eigen::MatrixXd raw_moments_;     // (E5) 3 × M: Σ u, Σ u², count
+  std::vector<int> parent_;                // per bone: joint a
+  std::vector<int> child_;                 // per bone: joint b
+  Eigen::MatrixXd window_m_;               // N × M, the calibration lengths
+  std::vector<int> count_;                 // per bone: lengths in the window
+  Eigen::VectorXd lengths_m_;              // L̄_m, NaN until calibrated
+  Eigen::VectorXd sum_squared_m2_;         // (E3) Σ s over the samples taken
+  std::vector<int64_t> sum_count_;         // (E3) n_m
+  Eigen::MatrixXd raw_moments_;            // (E5) 3 × M: Σ u, Σ u², count
   mutable Eigen::VectorXd guard_scratch_;  // M, the pooled median's working copy
-  Eigen::VectorXd scratch_;         // N, the median's working copy
-  std::vector<char> present_;       // per joint, for the frame being added
+  Eigen::VectorXd scratch_;                // N, the median's working copy
+  std::vector<char> present_;              // per joint, for the frame being added
   int calibrated_bones_ = 0;
   bool uses_prior_ = false;
   Eigen::VectorXd ratio_;  // (E4) r_m, NaN for bones without one

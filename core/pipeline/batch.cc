@@ -79,7 +79,8 @@ absl::StatusOr<std::vector<RefinedFrame>> FromPositions(const motion::Recording&
     std::vector<Eigen::Matrix3d> frame_covariances = covariances;
     for (int j = 0; j < J; ++j) {
       if (!pose.col(j).allFinite()) {
-        frame_covariances[j] = Eigen::Matrix3d::Identity() * kPlacedJointSigmaM * kPlacedJointSigmaM;
+        frame_covariances[j] =
+            Eigen::Matrix3d::Identity() * kPlacedJointSigmaM * kPlacedJointSigmaM;
       }
     }
     placement.Place(unknown, pose);
@@ -170,8 +171,7 @@ absl::StatusOr<std::vector<RefinedFrame>> Offline(const motion::Recording& recor
       axis[k].restart = history.restart[k * 3 * J + a];
       if (!observed[k][j]) {
         // A predict-only step decayed the velocity: F' = D F, Q' = D Q D (filter_bank.h).
-        const double d =
-            filters::MissingVelocityDecay(options.filter, history.transition[k](0, 1));
+        const double d = filters::MissingVelocityDecay(options.filter, history.transition[k](0, 1));
         const Eigen::Matrix2d D = Eigen::Vector2d(1.0, d).asDiagonal();
         axis[k].transition = D * axis[k].transition;
         axis[k].process_noise = D * axis[k].process_noise * D;

@@ -8,8 +8,7 @@ namespace {
 // n(v), or zero when v has no direction.
 Eigen::Vector3d Direction(const Eigen::Vector3d& v) {
   const double norm = v.norm();
-  return norm > 1e-9 && std::isfinite(norm) ? Eigen::Vector3d(v / norm)
-                                            : Eigen::Vector3d::Zero();
+  return norm > 1e-9 && std::isfinite(norm) ? Eigen::Vector3d(v / norm) : Eigen::Vector3d::Zero();
 }
 
 }  // namespace
@@ -68,10 +67,10 @@ int JointPlacement::Place(const Eigen::VectorXd& bone_lengths_m, motion::Positio
       if (n > 0) placed /= n;
     } else {
       const Eigen::Vector3d parent = pose_m.col(p);
-      const double length = bone_lengths_m.size() > bone_of_[j] && std::isfinite(
-                                bone_lengths_m[bone_of_[j]])
-                                ? bone_lengths_m[bone_of_[j]]
-                                : 0.0;
+      const double length =
+          bone_lengths_m.size() > bone_of_[j] && std::isfinite(bone_lengths_m[bone_of_[j]])
+              ? bone_lengths_m[bone_of_[j]]
+              : 0.0;
       Eigen::Vector3d direction = Eigen::Vector3d::Zero();
       for (int c = 0; c < child_count_[j] && direction.isZero(); ++c) {
         const int child = children_[first_child_[j] + c];

@@ -42,13 +42,13 @@ class JointPlacement final {
   int Place(const Eigen::VectorXd& bone_lengths_m, motion::Positions& pose_m);
 
  private:
-  std::vector<int> order_;         // parents first
-  std::vector<int> parent_;        // per joint
-  std::vector<int> bone_of_;       // per joint: the bone ending at it, −1 for the root
-  std::vector<int> first_child_;   // per joint: children in [first_child_, first_child_ + n)
+  std::vector<int> order_;        // parents first
+  std::vector<int> parent_;       // per joint
+  std::vector<int> bone_of_;      // per joint: the bone ending at it, −1 for the root
+  std::vector<int> first_child_;  // per joint: children in [first_child_, first_child_ + n)
   std::vector<int> child_count_;
-  std::vector<int> children_;      // all children, grouped by parent
-  std::vector<char> known_;        // per joint, for the pose being placed
+  std::vector<int> children_;  // all children, grouped by parent
+  std::vector<char> known_;    // per joint, for the pose being placed
 };
 
 }  // namespace mocap::pipeline

@@ -60,8 +60,8 @@ struct Refiner::State {
   // Joints not known to the filter (never observed yet) placed from the
   // skeleton, and this frame's measured joints.
   JointPlacement placement;
-  motion::Positions output_m;        // the pose a result is made of (placed copy)
-  std::vector<bool> observed;        // J, this frame
+  motion::Positions output_m;  // the pose a result is made of (placed copy)
+  std::vector<bool> observed;  // J, this frame
   int64_t frames_pushed = 0;
 
   int joint_count() const { return skeleton.joint_count(); }
@@ -76,9 +76,10 @@ struct Refiner::State {
   // the skeleton and gets σ = kPlacedJointSigmaM per axis.
   void CollectCovariances() {
     for (int j = 0; j < joint_count(); ++j) {
-      covariances_m2[j] = bank_state.joints[j].initialized
-                              ? bank_state.joints[j].position_covariance_m2()
-                              : Eigen::Matrix3d::Identity() * (kPlacedJointSigmaM * kPlacedJointSigmaM);
+      covariances_m2[j] =
+          bank_state.joints[j].initialized
+              ? bank_state.joints[j].position_covariance_m2()
+              : Eigen::Matrix3d::Identity() * (kPlacedJointSigmaM * kPlacedJointSigmaM);
     }
   }
 

@@ -32,9 +32,8 @@ absl::StatusOr<SensorProfile> FindSensorProfile(absl::string_view name) {
   for (const SensorProfile& profile : SensorProfiles()) {
     if (profile.name == name) return profile;
   }
-  return absl::InvalidArgumentError(absl::StrCat("unknown sensor profile '", name,
-                                                 "'; known: ",
-                                                 absl::StrJoin(SensorProfileNames(), ", ")));
+  return absl::InvalidArgumentError(absl::StrCat(
+      "unknown sensor profile '", name, "'; known: ", absl::StrJoin(SensorProfileNames(), ", ")));
 }
 
 std::string DefaultSensorFor(const skeleton::Skeleton& skeleton) {
@@ -47,7 +46,8 @@ absl::Status ApplySensorProfile(absl::string_view name, Options& options) {
   absl::StatusOr<SensorProfile> profile = FindSensorProfile(name);
   if (!profile.ok()) return profile.status();
   if (!profile->changes_defaults) return absl::OkStatus();
-  options.filter.measurement_noise = filters::MeasurementNoise::FromSigma(profile->measurement_sigma_m);
+  options.filter.measurement_noise =
+      filters::MeasurementNoise::FromSigma(profile->measurement_sigma_m);
   options.bone_estimator.prior_sample_sigma_m = profile->measurement_sigma_m;
   const bool projects =
       options.method == Method::kDefault || options.method == Method::kKalmanProjection;

@@ -38,7 +38,7 @@ struct SensorProfile {
   std::string name;
   bool changes_defaults = true;  // false: the tuned defaults as they are (awgn)
   double measurement_sigma_m = 0.07;
-  double process_noise = 71.0;             // kf, ekf, ukf, tkf and the DE rows' TKF
+  double process_noise = 71.0;              // kf, ekf, ukf, tkf and the DE rows' TKF
   double projection_process_noise = 119.0;  // default, kf+projection, offline
   double bone_debias_fraction = 0.7;
   // The whole-skeleton prior's weight λ (bone_length_estimator.h, E4) for

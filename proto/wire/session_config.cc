@@ -143,10 +143,10 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
   config.sensor =
       open.sensor().empty() ? pipeline::DefaultSensorFor(config.skeleton) : open.sensor();
   if (!pipeline::FindSensorProfile(config.sensor).ok()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "SessionOpen.sensor: unknown sensor profile '",
-        TruncateForEcho(config.sensor, kMaxEchoedNameBytes), "'; known: ",
-        absl::StrJoin(pipeline::SensorProfileNames(), ", ")));
+    return absl::InvalidArgumentError(
+        absl::StrCat("SessionOpen.sensor: unknown sensor profile '",
+                     TruncateForEcho(config.sensor, kMaxEchoedNameBytes),
+                     "'; known: ", absl::StrJoin(pipeline::SensorProfileNames(), ", ")));
   }
   if (absl::Status applied = pipeline::ApplySensorProfile(config.sensor, options); !applied.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("SessionOpen.sensor: ", applied.message()));
@@ -206,8 +206,7 @@ absl::StatusOr<SessionConfig> SessionConfigFromProto(const v1::SessionOpen& open
 
 v1::SessionOpen SessionOpenToProto(const std::string& skeleton_name,
                                    const pipeline::Options& options,
-                                   uint32_t checkpoint_interval_frames,
-                                   const std::string& sensor) {
+                                   uint32_t checkpoint_interval_frames, const std::string& sensor) {
   v1::SessionOpen open;
   open.set_skeleton(skeleton_name);
   open.set_sensor(sensor);

@@ -2,6 +2,8 @@
 // out-of-range ports are refused, an unreachable server is one clear line
 // within --connect_timeout_s, usage errors name the command once and suggest
 // the nearest flag; stream --skeleton and the whole-recording methods.
+#include "tests/testing/command_line.h"
+
 #include <string>
 
 #include "absl/strings/str_cat.h"
@@ -9,7 +11,6 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/server/test_server.h"
-#include "tests/testing/command_line.h"
 
 #ifndef MOCAP_CLI_BINARY
 #error "MOCAP_CLI_BINARY must name the mocap-refine executable"
@@ -96,7 +97,8 @@ TEST(CliCommandLine, UnknownFlagNamesTheCommandOnceAndSuggestsTheNearest) {
   const std::string out = ::testing::TempDir() + "/cli_typo.out";
   EXPECT_EQ(RunCli("convert --inptu x", out), 2);
   const std::string error = ReadWholeFile(out + ".err");
-  EXPECT_EQ(error, "mocap-refine convert: unknown flag --inptu (did you mean --input? see --help)\n");
+  EXPECT_EQ(error,
+            "mocap-refine convert: unknown flag --inptu (did you mean --input? see --help)\n");
   EXPECT_EQ(Count(error, "convert"), 1);
   // One letter short, and a unique prefix.
   EXPECT_EQ(RunCli("stream --metod tkf", out), 2);
@@ -105,7 +107,8 @@ TEST(CliCommandLine, UnknownFlagNamesTheCommandOnceAndSuggestsTheNearest) {
   EXPECT_THAT(ReadWholeFile(out + ".err"), HasSubstr("did you mean --checkpoint_interval_frames?"));
   // Nothing close: no suggestion.
   EXPECT_EQ(RunCli("eval --zzzzzzzz", out), 2);
-  EXPECT_EQ(ReadWholeFile(out + ".err"), "mocap-refine eval: unknown flag --zzzzzzzz (see --help)\n");
+  EXPECT_EQ(ReadWholeFile(out + ".err"),
+            "mocap-refine eval: unknown flag --zzzzzzzz (see --help)\n");
   EXPECT_EQ(RunCli("strem --input x", out), 2);
   EXPECT_THAT(ReadWholeFile(out + ".err"),
               HasSubstr("mocap-refine: unknown subcommand 'strem' (did you mean stream?)"));
@@ -130,9 +133,9 @@ TEST(CliCommandLine, UnreachableServerIsOneLineNamingWhatWasTriedAndWhatToCheck)
   const std::string out = ::testing::TempDir() + "/cli_down.out";
   // Nobody listens on port 1. The default --max_reconnects (20) would take
   // 20 attempts of 1 s each; --connect_timeout_s bounds the whole open.
-  EXPECT_EQ(RunCli("stream --server 127.0.0.1:1 --connect_timeout_s 1 --input synthetic:1 --quiet",
-                   out),
-            1);
+  EXPECT_EQ(
+      RunCli("stream --server 127.0.0.1:1 --connect_timeout_s 1 --input synthetic:1 --quiet", out),
+      1);
   const std::string error = ReadWholeFile(out + ".err");
   EXPECT_EQ(Count(error, "\n"), 1) << error;
   EXPECT_THAT(error, HasSubstr("mocap-refine stream: cannot connect to mocap-refine-server at "

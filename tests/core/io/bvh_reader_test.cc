@@ -226,9 +226,9 @@ TEST(BvhReader, RejectsBadInputNamingFileAndLine) {
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("empty.bvh: empty file")));
   // Truncated in the motion table before any complete frame.
   const std::string text = kThreeJointChain;
-  EXPECT_THAT(ReadBvhFile(WriteTempFile("short.bvh", text.substr(0, text.rfind("1 2 3 90 90")))),
-              StatusIs(absl::StatusCode::kInvalidArgument,
-                       HasSubstr("file ends after 0 of 2 frames")));
+  EXPECT_THAT(
+      ReadBvhFile(WriteTempFile("short.bvh", text.substr(0, text.rfind("1 2 3 90 90")))),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("file ends after 0 of 2 frames")));
   // Truncated in the hierarchy.
   EXPECT_THAT(ReadBvhFile(WriteTempFile("cut.bvh", text.substr(0, text.find("End Site")))),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("cut.bvh:")));

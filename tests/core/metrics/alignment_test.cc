@@ -43,7 +43,8 @@ motion::Recording Resample(const motion::Recording& reference, double rate_hz, d
     const int a = static_cast<int>(std::floor(position));
     const double w = position - a;
     motion::Frame frame = reference.frames[a];
-    frame.positions_m = (1 - w) * reference.frames[a].positions_m + w * reference.frames[a + 1].positions_m;
+    frame.positions_m =
+        (1 - w) * reference.frames[a].positions_m + w * reference.frames[a + 1].positions_m;
     for (int j = 0; j < frame.joint_count(); ++j) {
       frame.positions_m.col(j) = transform.Apply(frame.positions_m.col(j));
     }
@@ -89,8 +90,9 @@ TEST(FitRigidTransform, NeverReflects) {
 }
 
 TEST(FitRigidTransform, RefusesTooFewPairs) {
-  EXPECT_THAT(FitRigidTransform(Eigen::Matrix3Xd::Zero(3, 2), Eigen::Matrix3Xd::Zero(3, 2)).status(),
-              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("3 point pairs")));
+  EXPECT_THAT(
+      FitRigidTransform(Eigen::Matrix3Xd::Zero(3, 2), Eigen::Matrix3Xd::Zero(3, 2)).status(),
+      StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("3 point pairs")));
 }
 
 TEST(AlignToReference, FindsTheRateLagAndTransformOfAResampledCopy) {

@@ -492,8 +492,9 @@ TEST(BoneLengthEstimator, EverySensorSkeletonHasAPublishedProportionPrior) {
       }
     }
     EXPECT_NEAR(sum, 1.0, 1e-12) << name;
-    EXPECT_THAT(longest_bone, ::testing::AnyOf(::testing::HasSubstr("Knee"),
-                                               ::testing::HasSubstr("KNEE"))) << name;
+    EXPECT_THAT(longest_bone,
+                ::testing::AnyOf(::testing::HasSubstr("Knee"), ::testing::HasSubstr("KNEE")))
+        << name;
   }
 }
 

@@ -16,7 +16,8 @@ TEST(SensorProfile, AwgnKeepsTheTunedDefaults) {
   Options options = defaults;
   ASSERT_TRUE(ApplySensorProfile("awgn", options).ok());
   EXPECT_EQ(options.filter.model.process_noise, defaults.filter.model.process_noise);
-  EXPECT_EQ(options.filter.measurement_noise.variances_m2, defaults.filter.measurement_noise.variances_m2);
+  EXPECT_EQ(options.filter.measurement_noise.variances_m2,
+            defaults.filter.measurement_noise.variances_m2);
   EXPECT_EQ(options.bone_debias_fraction, defaults.bone_debias_fraction);
 }
 
@@ -28,9 +29,8 @@ TEST(SensorProfile, SetsTheSensorsNoiseIntoTheFilterAndTheBonePrior) {
     const double variance = kinect.measurement_sigma_m * kinect.measurement_sigma_m;
     EXPECT_DOUBLE_EQ(options.filter.measurement_noise.variances_m2[0], variance);
     EXPECT_EQ(options.bone_estimator.prior_sample_sigma_m, kinect.measurement_sigma_m);
-    EXPECT_EQ(options.filter.model.process_noise, method == Method::kDefault
-                                                      ? kinect.projection_process_noise
-                                                      : kinect.process_noise);
+    EXPECT_EQ(options.filter.model.process_noise,
+              method == Method::kDefault ? kinect.projection_process_noise : kinect.process_noise);
     EXPECT_TRUE(options.Validate(*skeleton::BuiltIn("kinect_v2")).ok());
   }
 }
