@@ -45,7 +45,8 @@ const std::vector<std::string>& Params::Keys() {
                                                                 "bone_gate_m",
                                                                 "missing_velocity_decay_s",
                                                                 "bone_range_guard",
-                                                                "bone_range_guard_floor"};
+                                                                "bone_range_guard_floor",
+                                                                "smoothing_process_noise"};
   return *kKeys;
 }
 
@@ -53,6 +54,8 @@ absl::Status ApplyParam(const std::string& key, double value, pipeline::Options&
                         filters::ButterworthFilter::Options* butterworth) {
   if (key == "process_noise") {
     options.filter.model.process_noise = value;
+  } else if (key == "smoothing_process_noise") {
+    options.smoothing_process_noise = value;
   } else if (key == "measurement_sigma_m") {
     options.filter.measurement_noise = filters::MeasurementNoise::FromSigma(value);
   } else if (key == "velocity_window_frames") {
@@ -205,9 +208,8 @@ absl::StatusOr<pipeline::OfflineOptions> Params::OfflineOptions(const std::strin
   absl::StatusOr<pipeline::OfflineMethod> offline = pipeline::ParseOfflineMethodName(method);
   if (!offline.ok()) return offline.status();
   pipeline::OfflineOptions options = pipeline::DefaultOfflineOptions(*offline);
-  if (!sensor.empty() && *offline == pipeline::OfflineMethod::kOffline) {
-    if (absl::Status applied = pipeline::ApplySensorProfile(sensor, options.streaming);
-        !applied.ok()) {
+  if (!sensor.empty()) {
+    if (absl::Status applied = pipeline::ApplySensorProfile(sensor, options); !applied.ok()) {
       return applied;
     }
   }

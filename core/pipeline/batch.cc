@@ -124,6 +124,9 @@ absl::StatusOr<std::vector<RefinedFrame>> Offline(const motion::Recording& recor
   Options options = streaming;
   options.method = Method::kDefault;
   options.lag_ms = 0;
+  if (options.smoothing_process_noise > 0.0) {
+    options.filter.model.process_noise = options.smoothing_process_noise;
+  }
   absl::StatusOr<Refiner> refiner = Refiner::Create(skeleton, options);
   if (!refiner.ok()) return refiner.status();
   absl::StatusOr<optimise::BoneProjection> projection =

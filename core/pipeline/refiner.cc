@@ -109,6 +109,10 @@ absl::Status Options::Validate(const skeleton::Skeleton& skeleton) const {
         absl::StrCat("lag_ms ", lag_ms, " at nominal_rate_hz ", nominal_rate_hz, " is ",
                      LagFrames(*this), " frames; the window holds at most ", kMaxLagFrames));
   }
+  if (!(smoothing_process_noise >= 0.0) || !std::isfinite(smoothing_process_noise)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "smoothing_process_noise must be finite and >= 0, got ", smoothing_process_noise));
+  }
   if (lag_ms > 0 && !SupportsLag(method)) {
     return absl::InvalidArgumentError(absl::StrCat("method ", MethodName({method, bone_lengths}),
                                                    " does not support lag_ms > 0"));
@@ -169,6 +173,9 @@ absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options opt
   state->lag_frames = LagFrames(options);
   options.filter.method = FilterMethodOf(options);
   options.filter.model.nominal_rate_hz = options.nominal_rate_hz;
+  if (state->lag_frames > 0 && options.smoothing_process_noise > 0.0) {
+    options.filter.model.process_noise = options.smoothing_process_noise;
+  }
   options.one_euro.nominal_rate_hz = options.nominal_rate_hz;
 
   absl::StatusOr<filters::FilterBank> bank = filters::FilterBank::Create(J, options.filter);

@@ -133,6 +133,12 @@ struct Options {
   // mostly slow bias (the dmocap model), and the projection fed back makes the
   // estimates better than P says; `default` uses 0.7 (docs/methods.md).
   double bone_debias_fraction = 1.0;
+  // The process noise q (m²/s⁴) of the filter when its output is smoothed:
+  // with lag_ms > 0 the fixed-lag smoother's model, and `offline`'s. A
+  // smoother sees the frames after the one it refines, so it can afford the
+  // smoother model a causal filter cannot (it would lag); 0 = the filter's
+  // own q (filter.model.process_noise). Sensor profiles set it.
+  double smoothing_process_noise = 0.0;
   // The filter `default` (and `offline`) runs; the paper's rows fix theirs.
   filters::FilterMethod default_filter = filters::FilterMethod::kTobit;
 

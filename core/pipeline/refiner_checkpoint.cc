@@ -246,6 +246,7 @@ void BindOptions(const Options& o, Writer& w) {
   w.Bool(o.projection_feedback);
   w.Bool(o.debias_bone_lengths);
   w.F64(o.bone_debias_fraction);
+  w.F64(o.smoothing_process_noise);
   w.I32(static_cast<int32_t>(o.default_filter));
 }
 

@@ -8,15 +8,15 @@ namespace mocap::pipeline {
 
 const std::vector<SensorProfile>& SensorProfiles() {
   static const auto* const kProfiles = new std::vector<SensorProfile>{
-      {"awgn", false, 0.07, 71.0, 119.0, 0.7, 1000.0,
+      {"awgn", false, 0.07, 71.0, 119.0, 0.7, 1000.0, 0.0,
        "the paper's evaluation noise: white, 7 cm per axis (the tuned defaults)"},
-      {"kinect_v2", true, 0.02, 100.0, 100.0, 0.3, 0.0,
+      {"kinect_v2", true, 0.02, 100.0, 100.0, 0.3, 0.0, 5.0,
        "learned on UI-PRMD subject 1 episode 2 (Kinect v2 against Vicon), docs/methods.md"},
-      {"azure_kinect", true, 0.015, 100.0, 100.0, 0.3, 0.0,
+      {"azure_kinect", true, 0.015, 100.0, 100.0, 0.3, 0.0, 5.0,
        "stated: about half the Kinect v2's joint jitter (Azure Kinect Body Tracking); not learned"},
-      {"orbbec", true, 0.02, 100.0, 100.0, 0.3, 0.0,
+      {"orbbec", true, 0.02, 100.0, 100.0, 0.3, 0.0, 5.0,
        "stated: as kinect_v2 (structured-light and ToF skeletons of the same class); not learned"},
-      {"optical", true, 0.003, 3000.0, 3000.0, 1.0, 0.0,
+      {"optical", true, 0.003, 3000.0, 3000.0, 1.0, 0.0, 0.0,
        "stated: marker-based joint centres, millimetre jitter; not learned"},
   };
   return *kProfiles;
@@ -54,9 +54,23 @@ absl::Status ApplySensorProfile(absl::string_view name, Options& options) {
   options.filter.model.process_noise =
       projects ? profile->projection_process_noise : profile->process_noise;
   options.bone_debias_fraction = profile->bone_debias_fraction;
+  options.smoothing_process_noise = profile->smoothing_process_noise;
   if (options.method == Method::kDefault) {
     options.bone_estimator.prior_weight = profile->bone_prior_weight;
   }
+  return absl::OkStatus();
+}
+
+absl::Status ApplySensorProfile(absl::string_view name, OfflineOptions& options) {
+  absl::StatusOr<SensorProfile> profile = FindSensorProfile(name);
+  if (!profile.ok()) return profile.status();
+  if (options.method != OfflineMethod::kOffline || !profile->changes_defaults) {
+    return absl::OkStatus();
+  }
+  if (absl::Status applied = ApplySensorProfile(name, options.streaming); !applied.ok()) {
+    return applied;
+  }
+  options.streaming.bone_lengths = BoneLengthSource::kFromRaw;
   return absl::OkStatus();
 }
 

@@ -12,6 +12,13 @@
 //                            with the fed-back projection)
 //   bone debias fraction     of the filter covariance's trace (refiner.h)
 //   bone prior weight        of the whole-skeleton prior (default only)
+//   smoothing q              the process noise when the output is smoothed
+//                            (lag_ms > 0, offline): lower than the causal q,
+//                            since a smoother does not lag
+//
+// and, for `offline` (the OfflineOptions overload), bone lengths from the
+// raw input's medians: a depth sensor's short bones (feet, shoulders) vary
+// with the pose, and the smoothed poses' medians move them by 10–13 %.
 //
 // "awgn" changes nothing. The kinect_v2 values were learned from paired data
 // with `mocap-refine tune --truth` on the UI-PRMD episode-2 trials
@@ -29,6 +36,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "core/pipeline/batch.h"
 #include "core/pipeline/refiner.h"
 #include "core/skeleton/skeleton.h"
 
@@ -45,7 +53,8 @@ struct SensorProfile {
   // `default`: at a depth sensor's centimetre of jitter a bone's own samples
   // say more than a population table.
   double bone_prior_weight = 1000.0;
-  std::string source;  // where the values come from (one line)
+  double smoothing_process_noise = 0.0;  // Options::smoothing_process_noise; 0 = the causal q
+  std::string source;                    // where the values come from (one line)
 };
 
 // The built-in profiles, and one by name (INVALID_ARGUMENT listing them).
@@ -60,6 +69,11 @@ std::string DefaultSensorFor(const skeleton::Skeleton& skeleton);
 // Sets the profile's values into options (whose method must already be set;
 // DefaultOptions does that). INVALID_ARGUMENT for an unknown name.
 absl::Status ApplySensorProfile(absl::string_view name, Options& options);
+// The same for a whole-recording method: `offline` takes the streaming
+// values above (options.streaming) and, for a profile that changes the
+// defaults, bone lengths from the raw input (BoneLengthSource::kFromRaw);
+// rts and butterworth keep their own tuned values.
+absl::Status ApplySensorProfile(absl::string_view name, OfflineOptions& options);
 
 }  // namespace mocap::pipeline
 
