@@ -114,8 +114,11 @@ struct ForwardHistory {
 // Ours: the Refiner's own forward pass (the `default` filter, its bone-length
 // rule and projection, no feedback unless asked), recorded frame by frame;
 // the exact RTS smoother per joint axis over it, which bridges the frames a
-// joint was missing; every smoothed pose projected onto bone lengths from
-// the whole smoothed recording (median), weighted by the smoothed covariances.
+// joint was missing; every smoothed pose projected onto the bone lengths
+// the forward pass's estimator holds after the last frame (it has seen the
+// whole recording; the medians of the smoothed poses were 2× further from
+// the truth on the tuning clips, docs/methods.md), or the raw medians
+// (kFromRaw), weighted by the smoothed covariances.
 absl::StatusOr<std::vector<RefinedFrame>> Offline(const motion::Recording& recording,
                                                   const Options& streaming) {
   const skeleton::Skeleton& skeleton = recording.skeleton;
@@ -197,7 +200,7 @@ absl::StatusOr<std::vector<RefinedFrame>> Offline(const motion::Recording& recor
                                               skeleton.bone_count())
                 .eval()
       : options.bone_lengths == BoneLengthSource::kFromRaw ? MedianBoneLengths(skeleton, raw_poses)
-                                                           : MedianBoneLengths(skeleton, poses);
+                                                           : refiner->reference_lengths_m();
   JointPlacement placement(skeleton);
   std::vector<RefinedFrame> out(K);
   for (size_t k = 0; k < K; ++k) {
@@ -218,7 +221,7 @@ absl::StatusOr<std::vector<RefinedFrame>> Offline(const motion::Recording& recor
 Options DefaultOfflineStreamingOptions() {
   Options options = DefaultOptions({Method::kDefault, BoneLengthSource::kFromFilter});
   options.projection_feedback = false;
-  options.filter.model.process_noise = 100.0;  // tuned as DefaultOptions says
+  options.filter.model.process_noise = 200.0;  // tuned as DefaultOptions says
   return options;
 }
 

@@ -5,8 +5,10 @@
 //   offline   the `default` forward pass (TKF, covariance-weighted bone
 //             projection fed back into the filter), then the exact RTS
 //             smoother over the whole recording, then every smoothed pose
-//             projected onto bone lengths estimated from the whole smoothed
-//             recording (median), weighted by the smoothed covariances.
+//             projected onto the bone lengths the forward pass's estimator
+//             learned from the whole recording (its debiased running mean
+//             with the prior; a depth-sensor profile: the raw medians),
+//             weighted by the smoothed covariances.
 //   rts       peer: the Kalman filter and the RTS smoother, no bones
 //             (confidence-0 frames are skipped by the filter).
 //   butterworth  peer: zero-phase 2nd-order Butterworth per coordinate.

@@ -166,6 +166,10 @@ const filters::BankState* Refiner::filter_state() const {
   return UsesBank(state_->options.method) ? &state_->bank_state : nullptr;
 }
 
+const Eigen::VectorXd& Refiner::reference_lengths_m() const {
+  return state_->ReferenceLengths();
+}
+
 absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options options) {
   if (absl::Status valid = options.Validate(skeleton); !valid.ok()) return valid;
   auto state = std::make_unique<State>();

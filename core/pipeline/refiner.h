@@ -208,6 +208,10 @@ class Refiner final {
   // without a filter: raw, one_euro): what a whole-recording smoother
   // records of the forward pass (batch.h, `offline`).
   const filters::BankState* filter_state() const;
+  // The reference bone lengths L̄ the bone stage holds the pose to now, per
+  // skeleton bone, metres (NaN: not known yet): what the bone-length
+  // estimator has learned from every frame so far, or the given lengths.
+  const Eigen::VectorXd& reference_lengths_m() const;
 
   // The whole session state as compact bytes (versioned, checksummed, bound
   // to the skeleton and options): what a checkpoint carries.
