@@ -13,6 +13,7 @@
 #include "core/optimise/bone_length_estimator.h"
 #include "core/optimise/bone_projection.h"
 #include "core/pipeline/joint_placement.h"
+#include "core/pipeline/offline_smoother.h"
 #include "core/pipeline/refined_frame.h"
 
 namespace mocap::pipeline {
@@ -31,21 +32,27 @@ double Median(std::vector<double> values) {
   return median;
 }
 
-// Per-bone median length over every frame where both joints are finite.
-Eigen::VectorXd MedianBoneLengths(const skeleton::Skeleton& skeleton,
-                                  const std::vector<motion::Positions>& poses) {
+// Per-bone median over frames 0..count−1 of length(k, bone), leaving out
+// the frames where it is not finite (a joint unknown or unobserved).
+template <typename LengthOf>
+Eigen::VectorXd MedianBoneLengths(const skeleton::Skeleton& skeleton, size_t count,
+                                  const LengthOf& length_of) {
   Eigen::VectorXd lengths(skeleton.bone_count());
   std::vector<double> samples;
   for (int m = 0; m < skeleton.bone_count(); ++m) {
     samples.clear();
     const skeleton::Bone& bone = skeleton.bones()[m];
-    for (const motion::Positions& pose : poses) {
-      const double length = (pose.col(bone.child) - pose.col(bone.parent)).norm();
+    for (size_t k = 0; k < count; ++k) {
+      const double length = length_of(k, bone);
       if (std::isfinite(length)) samples.push_back(length);
     }
     lengths[m] = Median(samples);
   }
   return lengths;
+}
+
+double BoneLength(const motion::Positions& pose, const skeleton::Bone& bone) {
+  return (pose.col(bone.child) - pose.col(bone.parent)).norm();
 }
 
 // Which joints each input frame measured (the rule of the filter bank).
@@ -90,45 +97,29 @@ absl::StatusOr<std::vector<RefinedFrame>> FromPositions(const motion::Recording&
   return out;
 }
 
-// One frame of the forward pass as the backward pass needs it: per frame the
-// shared F and Q, per joint axis x_{k|k}, P_{k|k} and whether it restarted.
-struct ForwardHistory {
-  int axes = 0;
-  std::vector<Eigen::Matrix2d> transition, process_noise;  // per frame
-  std::vector<filters::AxisState> filtered;                // frame-major, K × axes
-  std::vector<char> restart, initialized;                  // K × axes, K × J
-
-  void Record(const filters::BankState& state) {
-    transition.push_back(state.last_transition);
-    process_noise.push_back(state.last_process_noise);
-    for (const filters::JointState& joint : state.joints) {
-      initialized.push_back(joint.initialized);
-      for (int i = 0; i < 3; ++i) {
-        filtered.push_back(joint.axes[i]);
-        restart.push_back(joint.restarted || !joint.initialized);
-      }
-    }
-  }
-};
-
 // Ours: the Refiner's own forward pass (the `default` filter, its bone-length
-// rule and projection, no feedback unless asked), recorded frame by frame;
-// the exact RTS smoother per joint axis over it, which bridges the frames a
-// joint was missing; every smoothed pose projected onto bone lengths from
-// the whole smoothed recording (median), weighted by the smoothed covariances.
+// rule and projection, no feedback unless asked); the exact RTS smoother per
+// joint axis over it, which bridges the frames a joint was missing; every
+// smoothed pose projected onto bone lengths from the whole smoothed
+// recording (median), weighted by the smoothed covariances.
+//
+// The forward pass is not kept (OfflineSmoother re-runs it block by block),
+// nor are the smoothed covariances: with lengths from the smoothed recording
+// a first smoothing pass leaves only the positions (in the results' own
+// positions_m) for the medians, and a second one projects each block as it
+// comes.
 absl::StatusOr<std::vector<RefinedFrame>> Offline(const motion::Recording& recording,
                                                   const Options& streaming) {
   const skeleton::Skeleton& skeleton = recording.skeleton;
   const int J = skeleton.joint_count();
   const size_t K = recording.frames.size();
-  Options options = streaming;
-  options.method = Method::kDefault;
-  options.lag_ms = 0;
-  if (options.smoothing_process_noise > 0.0) {
-    options.filter.model.process_noise = options.smoothing_process_noise;
+  Options forward = streaming;
+  if (forward.smoothing_process_noise > 0.0) {
+    forward.filter.model.process_noise = forward.smoothing_process_noise;
   }
-  absl::StatusOr<Refiner> refiner = Refiner::Create(skeleton, options);
-  if (!refiner.ok()) return refiner.status();
+  absl::StatusOr<OfflineSmoother> smoother = OfflineSmoother::Create(recording, forward);
+  if (!smoother.ok()) return smoother.status();
+  const Options& options = smoother->options();
   absl::StatusOr<optimise::BoneProjection> projection =
       optimise::BoneProjection::Create(skeleton, options.projection);
   if (!projection.ok()) return projection.status();
@@ -136,80 +127,66 @@ absl::StatusOr<std::vector<RefinedFrame>> Offline(const motion::Recording& recor
       angles::JointAngles::Create(skeleton, options.angles);
   if (!joint_angles.ok()) return joint_angles.status();
 
-  // Forward pass.
-  ForwardHistory history;
-  history.axes = 3 * J;
-  history.filtered.reserve(K * 3 * J);
-  history.restart.reserve(K * 3 * J);
-  history.initialized.reserve(K * J);
-  std::vector<std::vector<bool>> observed(K);
-  std::vector<motion::Positions> raw_poses;
-  RefinedFrame forward;
-  for (size_t k = 0; k < K; ++k) {
-    absl::StatusOr<bool> pushed = refiner->Push(k, recording.frames[k], forward);
-    if (!pushed.ok()) return pushed.status();
-    history.Record(*refiner->filter_state());
-    observed[k] = forward.joint_observed;
-    if (options.bone_lengths == BoneLengthSource::kFromRaw) {
-      motion::Positions masked = recording.frames[k].positions_m;
-      for (int j = 0; j < J; ++j) {
-        if (!observed[k][j]) masked.col(j).setConstant(kNaN);
-      }
-      raw_poses.push_back(std::move(masked));
-    }
-  }
-
-  // Backward pass: the exact RTS smoother per joint axis.
-  std::vector<motion::Positions> poses(K, motion::Positions::Constant(3, J, kNaN));
-  std::vector<std::vector<Eigen::Matrix3d>> pose_covariances(
-      K, std::vector<Eigen::Matrix3d>(
-             J, Eigen::Matrix3d::Identity() * kPlacedJointSigmaM * kPlacedJointSigmaM));
-  std::vector<filters::AxisFilterStep> axis(K);
-  for (int a = 0; a < 3 * J; ++a) {
-    const int j = a / 3, i = a % 3;
-    for (size_t k = 0; k < K; ++k) {
-      axis[k].filtered = history.filtered[k * 3 * J + a];
-      axis[k].transition = history.transition[k];
-      axis[k].process_noise = history.process_noise[k];
-      axis[k].restart = history.restart[k * 3 * J + a];
-      if (!observed[k][j]) {
-        // A predict-only step decayed the velocity: F' = D F, Q' = D Q D (filter_bank.h).
-        const double d = filters::MissingVelocityDecay(options.filter, history.transition[k](0, 1));
-        const Eigen::Matrix2d D = Eigen::Vector2d(1.0, d).asDiagonal();
-        axis[k].transition = D * axis[k].transition;
-        axis[k].process_noise = D * axis[k].process_noise * D;
-      }
-    }
-    const std::vector<filters::AxisState> smoothed = filters::RtsSmoothAxis(axis);
-    for (size_t k = 0; k < K; ++k) {
-      if (!history.initialized[k * J + j]) continue;
-      if (i == 0) pose_covariances[k][j].setZero();
-      poses[k](i, j) = smoothed[k].x[0];
-      pose_covariances[k][j](i, i) = smoothed[k].P(0, 0);
-    }
-  }
-
-  // Bone lengths from the whole recording, then every pose projected and
-  // the joints never seen placed.
-  const Eigen::VectorXd reference =
-      options.bone_lengths == BoneLengthSource::kGiven
-          ? Eigen::Map<const Eigen::VectorXd>(options.reference_bone_lengths_m.data(),
-                                              skeleton.bone_count())
-                .eval()
-      : options.bone_lengths == BoneLengthSource::kFromRaw ? MedianBoneLengths(skeleton, raw_poses)
-                                                           : MedianBoneLengths(skeleton, poses);
-  JointPlacement placement(skeleton);
+  // Bone lengths from the whole recording.
   std::vector<RefinedFrame> out(K);
-  for (size_t k = 0; k < K; ++k) {
-    if (reference.array().isFinite().any()) {
-      projection->Project(poses[k], pose_covariances[k], reference, &poses[k]);
-    }
-    placement.Place(reference, poses[k]);
-    out[k].sequence = k;
-    out[k].capture_time_us = recording.frames[k].capture_time_us;
-    FillRefinedFrame(skeleton, *joint_angles, poses[k], pose_covariances[k], reference, out[k]);
-    out[k].joint_observed = std::move(observed[k]);
+  Eigen::VectorXd reference;
+  if (options.bone_lengths == BoneLengthSource::kGiven) {
+    reference = Eigen::Map<const Eigen::VectorXd>(options.reference_bone_lengths_m.data(),
+                                                  skeleton.bone_count());
+  } else if (options.bone_lengths == BoneLengthSource::kFromRaw) {
+    // The measured joints only.
+    const filters::FilterBank& bank = smoother->bank();
+    reference = MedianBoneLengths(skeleton, K, [&](size_t k, const skeleton::Bone& bone) {
+      const motion::Frame& frame = recording.frames[k];
+      return bank.IsMissing(frame, bone.parent) || bank.IsMissing(frame, bone.child)
+                 ? kNaN
+                 : BoneLength(frame.positions_m, bone);
+    });
+  } else {
+    const absl::Status smoothed = smoother->Smooth(recording, [&](const SmoothedBlock& block) {
+      for (size_t k = block.begin; k < block.end; ++k) {
+        out[k].positions_m.resize(3, J);
+        for (int j = 0; j < J; ++j) {
+          for (int i = 0; i < 3; ++i) out[k].positions_m(i, j) = block.position_m(k, j, i);
+        }
+      }
+    });
+    if (!smoothed.ok()) return smoothed;
+    reference = MedianBoneLengths(skeleton, K, [&](size_t k, const skeleton::Bone& bone) {
+      return BoneLength(out[k].positions_m, bone);
+    });
   }
+
+  // Every smoothed pose projected and the joints never seen placed.
+  JointPlacement placement(skeleton);
+  const bool project = reference.array().isFinite().any();
+  motion::Positions pose(3, J);
+  std::vector<Eigen::Matrix3d> covariances(J);
+  const absl::Status smoothed = smoother->Smooth(recording, [&](const SmoothedBlock& block) {
+    for (size_t k = block.begin; k < block.end; ++k) {
+      RefinedFrame& result = out[k];
+      result.joint_observed.resize(J);
+      for (int j = 0; j < J; ++j) {
+        result.joint_observed[j] = block.is_observed(k, j);
+        if (!block.is_initialized(k, j)) {
+          pose.col(j).setConstant(kNaN);
+          covariances[j] = Eigen::Matrix3d::Identity() * kPlacedJointSigmaM * kPlacedJointSigmaM;
+          continue;
+        }
+        covariances[j].setZero();
+        for (int i = 0; i < 3; ++i) {
+          pose(i, j) = block.position_m(k, j, i);
+          covariances[j](i, i) = block.variance_m2(k, j, i);
+        }
+      }
+      if (project) projection->Project(pose, covariances, reference, &pose);
+      placement.Place(reference, pose);
+      result.sequence = k;
+      result.capture_time_us = recording.frames[k].capture_time_us;
+      FillRefinedFrame(skeleton, *joint_angles, pose, covariances, reference, result);
+    }
+  });
+  if (!smoothed.ok()) return smoothed;
   return out;
 }
 
