@@ -22,6 +22,11 @@ absl::StatusOr<TextFile> TextFile::Read(const std::string& path) {
     return absl::ErrnoToStatus(error, absl::StrCat("cannot open '", path, "'"));
   }
   std::string text;
+  // The size up front: growing by doubling would hold up to twice the file.
+  struct stat info;
+  if (::fstat(::fileno(stream), &info) == 0 && S_ISREG(info.st_mode) && info.st_size > 0) {
+    text.reserve(static_cast<size_t>(info.st_size));
+  }
   char buffer[1 << 16];
   size_t count = 0;
   while ((count = std::fread(buffer, 1, sizeof(buffer), stream)) > 0) text.append(buffer, count);
