@@ -7,6 +7,9 @@
 //             smoother over the whole recording, then every smoothed pose
 //             projected onto bone lengths estimated from the whole smoothed
 //             recording (median), weighted by the smoothed covariances.
+//             The forward pass is not kept but re-run block by block
+//             (offline_smoother.h): beyond its results it holds a few MB
+//             (8 MB for an hour of 25 joints at 30 Hz).
 //   rts       peer: the Kalman filter and the RTS smoother, no bones
 //             (confidence-0 frames are skipped by the filter).
 //   butterworth  peer: zero-phase 2nd-order Butterworth per coordinate.

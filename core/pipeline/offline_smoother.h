@@ -2,8 +2,8 @@
 // Refiner's forward pass, without keeping that pass in memory.
 //
 // The RTS pass (rts_smoother.h) runs backwards over x_{k|k}, P_{k|k} of every
-// joint axis and frame. Kept whole, that history is ~0.5 KB per joint-frame
-// (1.3 GB for an hour of a 25-joint skeleton at 30 Hz). Instead Create runs the
+// joint axis and frame. Kept whole, that history is 144 bytes per joint and
+// frame (389 MB for an hour of a 25-joint skeleton at 30 Hz). Instead Create runs the
 // forward pass once and keeps only a copy of it (a checkpoint: the filter
 // bank's state, or the whole Refiner when the projection feeds back into the
 // filter) at the start of every block of `block_frames` frames. Smooth then
@@ -12,7 +12,7 @@
 // give the same bits), records that block's history, smooths it backwards
 // from the smoothed state carried over from the block after it, and hands
 // the smoothed block to the caller. Memory: one checkpoint per block plus
-// one block's history, O(K/B + B·J) instead of O(K·J); time: the forward
+// one block's history, O((K/B + B)·J) instead of O(K·J); time: the forward
 // pass once more per Smooth. The results are the same bits as RtsSmoothAxis
 // over the whole history (tests/core/pipeline/offline_smoother_test.cc).
 //
