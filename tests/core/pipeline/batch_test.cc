@@ -1,5 +1,6 @@
 #include "core/pipeline/batch.h"
 
+#include <cmath>
 #include <vector>
 
 #include "core/metrics/position_errors.h"
@@ -42,6 +43,38 @@ TEST(RefineOffline, OfflineBeatsTheCausalDefaultAndKeepsBonesConstant) {
   for (const RefinedFrame& frame : *smoothed) {
     ASSERT_TRUE(MatricesNear(frame.bone_lengths_m, smoothed->front().bone_lengths_m, 2e-5));
   }
+}
+
+// The lengths offline holds are the forward pass's estimator's after the
+// whole recording (debiased, with the prior): closer to the clean skeleton's
+// than the median of the raw lengths, which the noise inflates (for a bone
+// of length L under σ per axis, E‖·‖² = L² + 6σ²).
+TEST(RefineOffline, BoneLengthsComeFromTheWholeRecordingsEstimator) {
+  synth::WalkOptions walk;
+  walk.duration_s = 6.0;
+  walk.rate_hz = 30.0;
+  const motion::Recording clean = *synth::Walk(walk);
+  noise::NoiseOptions noise;
+  noise.model = noise::NoiseModel::kAwgn;
+  const motion::Recording noisy = *noise::Corrupt(clean, noise, 3);
+  OfflineOptions offline;
+  offline.streaming.nominal_rate_hz = 30.0;
+  absl::StatusOr<std::vector<RefinedFrame>> smoothed = RefineOffline(noisy, offline);
+  ASSERT_THAT(smoothed, IsOk());
+  OfflineOptions from_raw = offline;
+  from_raw.streaming.bone_lengths = BoneLengthSource::kFromRaw;
+  absl::StatusOr<std::vector<RefinedFrame>> raw_medians = RefineOffline(noisy, from_raw);
+  ASSERT_THAT(raw_medians, IsOk());
+  double estimator_error = 0.0, median_error = 0.0;
+  for (int m = 0; m < clean.skeleton.bone_count(); ++m) {
+    const skeleton::Bone& bone = clean.skeleton.bones()[m];
+    const double truth =
+        (clean.frames[0].positions_m.col(bone.child) - clean.frames[0].positions_m.col(bone.parent))
+            .norm();
+    estimator_error += std::abs(smoothed->back().bone_lengths_m[m] - truth);
+    median_error += std::abs(raw_medians->back().bone_lengths_m[m] - truth);
+  }
+  EXPECT_LT(estimator_error, 0.5 * median_error);
 }
 
 TEST(RefineOffline, PeersReturnOneFramePerInputFrame) {
