@@ -41,6 +41,7 @@
 #include "core/io/text_file.h"
 #include "core/io/trc_writer.h"
 #include "core/pipeline/batch.h"
+#include "core/pipeline/sensor_profile.h"
 
 namespace mocap::cli {
 namespace {
@@ -112,6 +113,37 @@ std::string StemOf(const std::string& spec) {
     stem = spec.substr(plus + 5);
   stem = io::FileStem(stem);
   return absl::StrReplaceAll(stem, {{":", "_"}, {"/", "_"}});
+}
+
+// --neutral_s: each angle's mean over the frames in the first window_s
+// seconds (capture times from the first frame's; NaN values left out), NaN
+// for an angle never defined there.
+Eigen::VectorXd NeutralAngles(const std::vector<pipeline::RefinedFrame>& frames, double window_s) {
+  if (frames.empty()) return Eigen::VectorXd();
+  const Eigen::Index angles = frames.front().angles_deg.size();
+  Eigen::VectorXd sum = Eigen::VectorXd::Zero(angles);
+  Eigen::VectorXd count = Eigen::VectorXd::Zero(angles);
+  const int64_t end_us = frames.front().capture_time_us + static_cast<int64_t>(window_s * 1e6);
+  for (const pipeline::RefinedFrame& frame : frames) {
+    if (frame.capture_time_us > end_us) break;
+    for (Eigen::Index a = 0; a < angles && a < frame.angles_deg.size(); ++a) {
+      if (std::isfinite(frame.angles_deg[a])) {
+        sum[a] += frame.angles_deg[a];
+        count[a] += 1.0;
+      }
+    }
+  }
+  return (count.array() > 0.0).select(sum.array() / count.array(), std::nan("")).matrix();
+}
+
+// Every frame's angles minus the neutral ones (an angle without a neutral value is kept).
+void SubtractNeutral(const Eigen::VectorXd& neutral_deg,
+                     std::vector<pipeline::RefinedFrame>& frames) {
+  for (pipeline::RefinedFrame& frame : frames) {
+    for (Eigen::Index a = 0; a < neutral_deg.size() && a < frame.angles_deg.size(); ++a) {
+      if (std::isfinite(neutral_deg[a])) frame.angles_deg[a] -= neutral_deg[a];
+    }
+  }
 }
 
 absl::Status WriteAngles(const std::string& path, const skeleton::Skeleton& skeleton,
@@ -198,7 +230,11 @@ struct MethodSetup {
   pipeline::OfflineOptions offline;
 };
 
-absl::StatusOr<MethodSetup> SetUpMethod(const std::string& name, int lag_ms, const Params& params) {
+// The method's options for one recording: the tuned defaults, the sensor
+// profile (named, or the recording's skeleton's own, as a server session
+// gets it), then the --params file.
+absl::StatusOr<MethodSetup> SetUpMethod(const std::string& name, int lag_ms, const Params& params,
+                                        const std::string& sensor) {
   MethodSetup setup;
   setup.name = name;
   setup.whole_recording = pipeline::IsOfflineMethodName(name);
@@ -207,7 +243,7 @@ absl::StatusOr<MethodSetup> SetUpMethod(const std::string& name, int lag_ms, con
       return absl::InvalidArgumentError(
           absl::StrCat("--method ", name, " smooths the whole recording; --lag_ms does not apply"));
     }
-    absl::StatusOr<pipeline::OfflineOptions> options = params.OfflineOptions(name);
+    absl::StatusOr<pipeline::OfflineOptions> options = params.OfflineOptions(name, sensor);
     if (!options.ok()) return options.status();
     setup.offline = *std::move(options);
     return setup;
@@ -227,7 +263,7 @@ absl::StatusOr<MethodSetup> SetUpMethod(const std::string& name, int lag_ms, con
     return absl::InvalidArgumentError(
         absl::StrCat("--method ", name, " does not support --lag_ms"));
   }
-  absl::StatusOr<pipeline::Options> options = params.StreamingOptions(name);
+  absl::StatusOr<pipeline::Options> options = params.StreamingOptions(name, sensor);
   if (!options.ok()) return options.status();
   options->lag_ms = lag_ms;
   setup.streaming = *std::move(options);
@@ -280,9 +316,18 @@ int RunRefine(int argc, char** argv) {
             absl::StrCat("refinement method: ", absl::StrJoin(EvalMethodNames(), ", ")), "default");
   flags.Add("lag_ms", "N", "fixed-lag smoothing for the streaming methods that support it", "0");
   flags.Add("params", "FILE", "method parameters written by `mocap-refine tune`");
+  flags.Add("sensor", "NAME",
+            absl::StrCat("sensor profile the method starts from: ",
+                         absl::StrJoin(pipeline::SensorProfileNames(), ", "),
+                         " (default: the skeleton's own: kinect_v2 and azure_kinect theirs, "
+                         "awgn for the others)"));
   AddRecordingFlags(flags);
   flags.Add("output", "FILE", "refined positions, .csv or .trc (OpenSim)");
   flags.Add("angles_output", "FILE", "refined joint angles, .csv or .mot (OpenSim)");
+  flags.Add("neutral_s", "S",
+            "angles relative to a neutral pose: each angle's mean over the first S seconds "
+            "(the subject standing still) is subtracted from it in every output (0: none)",
+            "0");
   flags.Add("report", "FILE.html", "a self-contained HTML report with plots");
   flags.Add("output_dir", "DIR",
             "one set of outputs per input: DIR/STEM.refined.csv, STEM.angles.csv, "
@@ -301,8 +346,8 @@ int RunRefine(int argc, char** argv) {
   if (!load.ok()) return Usage(load.status());
   absl::StatusOr<std::optional<int64_t>> lag = flags.GetInt("lag_ms");
   if (!lag.ok()) return Usage(lag.status());
-  if (lag->value_or(0) < 0 || lag->value_or(0) > 10000) {
-    return Usage("--lag_ms must be between 0 and 10000");
+  if (lag->value_or(0) < 0 || lag->value_or(0) > pipeline::kMaxLagMs) {
+    return Usage(absl::StrCat("--lag_ms must be between 0 and ", pipeline::kMaxLagMs));
   }
   Params params;
   if (std::optional<std::string> file = flags.Get("params")) {
@@ -310,8 +355,22 @@ int RunRefine(int argc, char** argv) {
     if (!read.ok()) return Usage(read.status());
     params = *std::move(read);
   }
+  absl::StatusOr<std::optional<double>> neutral_s = flags.GetDouble("neutral_s");
+  if (!neutral_s.ok()) return Usage(neutral_s.status());
+  const double neutral_window_s = neutral_s->value_or(0.0);
+  if (!(neutral_window_s >= 0.0) || neutral_window_s > 3600.0) {
+    return Usage("--neutral_s must be between 0 and 3600 seconds");
+  }
+  const std::string sensor = flags.Get("sensor").value_or("");
+  if (!sensor.empty()) {
+    if (absl::Status known = pipeline::FindSensorProfile(sensor).status(); !known.ok()) {
+      return Usage(absl::StrCat("--sensor: ", known.message()));
+    }
+  }
+  // Checked once here (with the profile the first input will get); each
+  // input's own setup follows its skeleton.
   absl::StatusOr<MethodSetup> method =
-      SetUpMethod(*flags.Get("method"), static_cast<int>(lag->value_or(0)), params);
+      SetUpMethod(*flags.Get("method"), static_cast<int>(lag->value_or(0)), params, sensor);
   if (!method.ok()) return Usage(method.status());
 
   const std::string output = flags.Get("output").value_or("");
@@ -383,8 +442,13 @@ int RunRefine(int argc, char** argv) {
     const std::string& spec = (*inputs)[i];
     const std::string label = absl::StrCat(i + 1, "/", recordings.size(), " ", spec);
     const auto start = std::chrono::steady_clock::now();
+    const std::string input_sensor =
+        sensor.empty() ? pipeline::DefaultSensorFor(recording.skeleton) : sensor;
+    absl::StatusOr<MethodSetup> setup =
+        SetUpMethod(method->name, static_cast<int>(lag->value_or(0)), params, input_sensor);
+    if (!setup.ok()) return Usage(absl::StrCat(spec, ": ", setup.status().message()));
     absl::StatusOr<std::vector<pipeline::RefinedFrame>> refined =
-        Refine(*method, recording, progress, done, label);
+        Refine(*setup, recording, progress, done, label);
     if (!refined.ok()) {
       progress.Clear();
       return Usage(absl::StrCat(spec, ": ", refined.status().message()));
@@ -393,13 +457,27 @@ int RunRefine(int argc, char** argv) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     done += recording.frame_count();
     const Quality quality = MeasureQuality(recording, *refined);
+    Eigen::VectorXd neutral_deg;
+    if (neutral_window_s > 0.0) {
+      neutral_deg = NeutralAngles(*refined, neutral_window_s);
+      SubtractNeutral(neutral_deg, *refined);
+    }
 
     const OutputPaths& out = paths[i];
     if (!out.positions.empty()) {
-      const motion::Recording estimate = pipeline::ToRecording(*refined, recording);
-      const absl::Status written = HasExtension(out.positions, {".trc"})
-                                       ? io::WriteTrc(out.positions, estimate)
-                                       : io::WriteCsv(out.positions, estimate);
+      // Frame by frame into the file: an hour of capture is never copied
+      // into a second recording.
+      motion::Frame frame;
+      const motion::FrameSource frame_at = [&](int k) -> const motion::Frame& {
+        pipeline::ToFrame((*refined)[k], frame);
+        return frame;
+      };
+      const int frames = static_cast<int>(refined->size());
+      const absl::Status written =
+          HasExtension(out.positions, {".trc"})
+              ? io::WriteTrc(out.positions, recording.skeleton, recording.nominal_rate_hz, frames,
+                             frame_at)
+              : io::WriteCsv(out.positions, recording.skeleton, frames, frame_at);
       if (!written.ok()) return IoFailure(written);
     }
     if (!out.angles.empty()) {
@@ -424,6 +502,16 @@ int RunRefine(int argc, char** argv) {
     json.BeginObject();
     json.Key("input").String(spec);
     json.Key("skeleton").String(recording.skeleton.name());
+    json.Key("sensor").String(input_sensor);
+    if (neutral_deg.size() > 0) {
+      // The offsets subtracted (NaN: the angle was never defined in the window: kept as is).
+      json.Key("neutral_deg");
+      json.BeginObject();
+      for (Eigen::Index a = 0; a < neutral_deg.size(); ++a) {
+        json.Key(recording.skeleton.angles()[a].name).Number(neutral_deg[a]);
+      }
+      json.EndObject();
+    }
     json.Key("rate_hz").Number(recording.nominal_rate_hz);
     QualityJson(json, quality, recording.skeleton);
     json.Key("seconds").Number(seconds);

@@ -162,6 +162,10 @@ int RunStream(int argc, char** argv) {
   flags.Add("seed", "N", "noise seed, and the session's seed", "1");
   flags.Add("method", "NAME", "refinement method (the eval names)", "default");
   flags.Add("lag_ms", "N", "fixed-lag smoothing for the methods that support it", "0");
+  flags.Add(
+      "sensor", "NAME",
+      "SessionOpen.sensor: the sensor profile the session starts from (kinect_v2, "
+      "azure_kinect, orbbec, optical, awgn; default: the skeleton's own, the server's choice)");
   flags.Add("output", "FILE", "refined positions, .csv or .trc (OpenSim)");
   flags.Add("angles_output", "FILE", "refined joint angles, .csv or .mot (OpenSim)");
   flags.Add("json", "FILE", "summary as JSON (no clock readings)");
@@ -240,6 +244,7 @@ int RunStream(int argc, char** argv) {
   const client::ConnectionOptions& connection = *connection_or;
   client::SessionOptions session_options =
       SessionOptionsFor(input, *method, setup.seed, static_cast<int>(lag->value_or(0)));
+  session_options.sensor = flags.Get("sensor").value_or("");  // the server validates it
   if (checkpoint_interval->value_or(0) < 0 || checkpoint_interval->value_or(0) > 1000000) {
     return Fail(absl::InvalidArgumentError("--checkpoint_interval_frames: must be in [0, 1e6]"));
   }
@@ -403,6 +408,7 @@ int RunStream(int argc, char** argv) {
     json.Key("seed").Number(static_cast<double>(setup.seed));
     json.Key("method").String(opened.method_name());
     json.Key("lag_ms").Number(static_cast<double>(opened.lag_ms()));
+    json.Key("sensor").String(opened.sensor());
     json.Key("frames").Number(frame_count);
     json.Key("results").Number(collected.results);
     json.Key("checkpoints").Number(collected.checkpoints);

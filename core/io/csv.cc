@@ -302,8 +302,9 @@ absl::StatusOr<motion::Recording> ReadCsv(const std::string& path,
   return ReadRows(*file, *header, skeleton, 1.0);
 }
 
-std::string FormatCsv(const motion::Recording& recording, const CsvWriteOptions& options) {
-  const std::vector<std::string>& joints = recording.skeleton.joint_names();
+namespace {
+
+std::string CsvHeader(const std::vector<std::string>& joints, const CsvWriteOptions& options) {
   std::string text = "time_s";
   for (const std::string& joint : joints)
     absl::StrAppend(&text, ",", joint, "_x,", joint, "_y,", joint, "_z");
@@ -311,31 +312,66 @@ std::string FormatCsv(const motion::Recording& recording, const CsvWriteOptions&
     for (const std::string& joint : joints) absl::StrAppend(&text, ",", joint, "_confidence");
   }
   text += '\n';
-  const int joint_count = static_cast<int>(joints.size());
+  return text;
+}
+
+void AppendCsvRow(const motion::Frame& frame, int joint_count, const CsvWriteOptions& options,
+                  std::string& text) {
   constexpr double kMissing = std::numeric_limits<double>::quiet_NaN();
-  for (const motion::Frame& frame : recording.frames) {
-    text += FormatSecondsFromUs(frame.capture_time_us);
+  text += FormatSecondsFromUs(frame.capture_time_us);
+  for (int j = 0; j < joint_count; ++j) {
+    for (int component = 0; component < 3; ++component) {
+      const double value =
+          j < frame.positions_m.cols() ? frame.positions_m(component, j) : kMissing;
+      absl::StrAppend(&text, ",", FormatFixed(value, kDecimals));
+    }
+  }
+  if (options.write_confidence) {
     for (int j = 0; j < joint_count; ++j) {
-      for (int component = 0; component < 3; ++component) {
-        const double value =
-            j < frame.positions_m.cols() ? frame.positions_m(component, j) : kMissing;
-        absl::StrAppend(&text, ",", FormatFixed(value, kDecimals));
-      }
+      const double value = j < frame.confidence.size() ? frame.confidence[j] : kMissing;
+      absl::StrAppend(&text, ",", FormatFixed(value, kDecimals));
     }
-    if (options.write_confidence) {
-      for (int j = 0; j < joint_count; ++j) {
-        const double value = j < frame.confidence.size() ? frame.confidence[j] : kMissing;
-        absl::StrAppend(&text, ",", FormatFixed(value, kDecimals));
-      }
-    }
-    text += '\n';
+  }
+  text += '\n';
+}
+
+// Rows are formatted into a buffer that goes to the file each time it
+// passes this size.
+constexpr size_t kWriteChunkBytes = 1 << 20;
+
+}  // namespace
+
+std::string FormatCsv(const motion::Recording& recording, const CsvWriteOptions& options) {
+  const std::vector<std::string>& joints = recording.skeleton.joint_names();
+  std::string text = CsvHeader(joints, options);
+  for (const motion::Frame& frame : recording.frames) {
+    AppendCsvRow(frame, static_cast<int>(joints.size()), options, text);
   }
   return text;
 }
 
+absl::Status WriteCsv(const std::string& path, const skeleton::Skeleton& skeleton, int frame_count,
+                      const motion::FrameSource& frame_at, const CsvWriteOptions& options) {
+  absl::StatusOr<TextFileWriter> writer = TextFileWriter::Open(path);
+  if (!writer.ok()) return writer.status();
+  const std::vector<std::string>& joints = skeleton.joint_names();
+  std::string chunk = CsvHeader(joints, options);
+  for (int k = 0; k < frame_count; ++k) {
+    AppendCsvRow(frame_at(k), static_cast<int>(joints.size()), options, chunk);
+    if (chunk.size() >= kWriteChunkBytes) {
+      if (absl::Status appended = writer->Append(chunk); !appended.ok()) return appended;
+      chunk.clear();
+    }
+  }
+  if (absl::Status appended = writer->Append(chunk); !appended.ok()) return appended;
+  return writer->Commit();
+}
+
 absl::Status WriteCsv(const std::string& path, const motion::Recording& recording,
                       const CsvWriteOptions& options) {
-  return WriteTextFile(path, FormatCsv(recording, options));
+  return WriteCsv(
+      path, recording.skeleton, recording.frame_count(),
+      [&recording](int k) -> const motion::Frame& { return recording.frames[k]; }, options);
 }
 
 absl::Status WriteTable(const std::string& path, const std::vector<std::string>& column_names,

@@ -66,9 +66,14 @@ absl::StatusOr<motion::Recording> ReadCsv(const std::string& path,
 
 // The CSV text of a recording, as WriteCsv writes it.
 std::string FormatCsv(const motion::Recording& recording, const CsvWriteOptions& options = {});
-// Writes FormatCsv(recording) to path; the operating system's error otherwise.
+// Writes FormatCsv(recording) to path, a megabyte at a time (the whole text
+// is never held), replacing it as WriteTextFile does; the operating system's
+// error otherwise.
 absl::Status WriteCsv(const std::string& path, const motion::Recording& recording,
                       const CsvWriteOptions& options = {});
+// The same for frame_count frames of a skeleton handed over one at a time.
+absl::Status WriteCsv(const std::string& path, const skeleton::Skeleton& skeleton, int frame_count,
+                      const motion::FrameSource& frame_at, const CsvWriteOptions& options = {});
 
 // Writes a table of per-frame values (e.g. joint angles in degrees):
 // "time_s,<column 0>,<column 1>,..." then one row per time, "%.6f", nan as

@@ -107,35 +107,90 @@ bool ParseFiniteDouble(absl::string_view token, double* value) {
 
 bool ParseInt(absl::string_view token, int* value) { return absl::SimpleAtoi(token, value); }
 
-absl::Status WriteTextFile(const std::string& path, absl::string_view text) {
+absl::StatusOr<TextFileWriter> TextFileWriter::Open(const std::string& path) {
   // A regular file (or none yet) is written beside itself and renamed over,
   // so a reader never sees half a file and a failed write leaves nothing
   // under the name; a device or pipe (/dev/stdout) is written in place.
   struct stat existing;
   const bool in_place = ::stat(path.c_str(), &existing) == 0 && !S_ISREG(existing.st_mode);
-  const std::string temporary =
+  std::string temporary =
       in_place ? path : absl::StrCat(path, ".tmp-", static_cast<long>(::getpid()));
   std::FILE* stream = std::fopen(temporary.c_str(), "wb");
   if (stream == nullptr) {
     const int error = errno;
     return absl::ErrnoToStatus(error, absl::StrCat("cannot open '", path, "' for writing"));
   }
-  const size_t written = std::fwrite(text.data(), 1, text.size(), stream);
-  int error = errno;
-  bool failed = written != text.size();
+  return TextFileWriter(path, std::move(temporary), in_place, stream);
+}
+
+TextFileWriter::TextFileWriter(std::string path, std::string temporary, bool in_place,
+                               std::FILE* stream)
+    : path_(std::move(path)),
+      temporary_(std::move(temporary)),
+      in_place_(in_place),
+      stream_(stream) {}
+
+TextFileWriter::TextFileWriter(TextFileWriter&& other) noexcept
+    : path_(std::move(other.path_)),
+      temporary_(std::move(other.temporary_)),
+      in_place_(other.in_place_),
+      stream_(std::exchange(other.stream_, nullptr)),
+      error_(other.error_) {}
+
+TextFileWriter& TextFileWriter::operator=(TextFileWriter&& other) noexcept {
+  if (this != &other) {
+    Abandon();
+    path_ = std::move(other.path_);
+    temporary_ = std::move(other.temporary_);
+    in_place_ = other.in_place_;
+    stream_ = std::exchange(other.stream_, nullptr);
+    error_ = other.error_;
+  }
+  return *this;
+}
+
+TextFileWriter::~TextFileWriter() { Abandon(); }
+
+void TextFileWriter::Abandon() {
+  if (stream_ == nullptr) return;
+  std::fclose(stream_);
+  stream_ = nullptr;
+  if (!in_place_) std::remove(temporary_.c_str());
+}
+
+absl::Status TextFileWriter::Fail(int error) {
+  if (error_ == 0) error_ = error != 0 ? error : EIO;
+  Abandon();
+  return absl::ErrnoToStatus(error_, absl::StrCat("cannot write '", path_, "'"));
+}
+
+absl::Status TextFileWriter::Append(absl::string_view text) {
+  if (stream_ == nullptr) return Fail(error_);
+  if (std::fwrite(text.data(), 1, text.size(), stream_) != text.size()) return Fail(errno);
+  return absl::OkStatus();
+}
+
+absl::Status TextFileWriter::Commit() {
+  if (stream_ == nullptr) return Fail(error_);
+  std::FILE* stream = std::exchange(stream_, nullptr);
   if (std::fclose(stream) != 0) {
-    if (!failed) error = errno;
-    failed = true;
+    const int error = errno;
+    if (!in_place_) std::remove(temporary_.c_str());
+    return Fail(error);
   }
-  if (!failed && !in_place && std::rename(temporary.c_str(), path.c_str()) != 0) {
-    error = errno;
-    failed = true;
-  }
-  if (failed) {
-    if (!in_place) std::remove(temporary.c_str());
-    return absl::ErrnoToStatus(error, absl::StrCat("cannot write '", path, "'"));
+  if (!in_place_ && std::rename(temporary_.c_str(), path_.c_str()) != 0) {
+    const int error = errno;
+    std::remove(temporary_.c_str());
+    return Fail(error);
   }
   return absl::OkStatus();
+}
+
+absl::Status WriteTextFile(const std::string& path, absl::string_view text) {
+  absl::StatusOr<TextFileWriter> writer = TextFileWriter::Open(path);
+  if (!writer.ok()) return writer.status();
+  if (absl::Status appended = writer->Append(text); !appended.ok()) return appended;
+  return writer->Commit();
 }
 
 std::string FileStem(absl::string_view path) {

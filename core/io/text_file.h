@@ -14,6 +14,7 @@
 #define MOCAP_CORE_IO_TEXT_FILE_H_
 
 #include <cstddef>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -78,10 +79,44 @@ bool ParseFiniteDouble(absl::string_view token, double* value);
 // Parses a decimal integer; false for anything else.
 bool ParseInt(absl::string_view token, int* value);
 
-// Writes text to a file, replacing it: through a temporary file beside it
-// and a rename, so nothing partial ever stands under the name (a device such
-// as /dev/stdout is written in place). The operating system's error as
-// absl::ErrnoToStatus maps it (NOT_FOUND for a missing folder, ...), naming the path.
+// A file written piece by piece and replaced whole: Open writes into a
+// temporary file beside the path, Commit renames it over the path, so nothing
+// partial ever stands under the name (a device such as /dev/stdout is
+// written in place); a writer destroyed without Commit removes its temporary
+// file. For outputs too large to format into one string first. Errors are
+// the operating system's as absl::ErrnoToStatus maps them (NOT_FOUND for a
+// missing folder, ...), naming the path.
+//
+//   absl::StatusOr<TextFileWriter> out = TextFileWriter::Open("walk.csv");
+//   for (...) if (absl::Status s = out->Append(row); !s.ok()) return s;
+//   return out->Commit();
+class TextFileWriter final {
+ public:
+  static absl::StatusOr<TextFileWriter> Open(const std::string& path);
+  TextFileWriter(TextFileWriter&& other) noexcept;
+  TextFileWriter& operator=(TextFileWriter&& other) noexcept;
+  TextFileWriter(const TextFileWriter&) = delete;
+  TextFileWriter& operator=(const TextFileWriter&) = delete;
+  ~TextFileWriter();
+
+  // Appends text (buffered); after a failed Append every later call fails too.
+  absl::Status Append(absl::string_view text);
+  // Closes the file and puts it under its name; once.
+  absl::Status Commit();
+
+ private:
+  TextFileWriter(std::string path, std::string temporary, bool in_place, std::FILE* stream);
+  absl::Status Fail(int error);
+  void Abandon();
+
+  std::string path_;
+  std::string temporary_;
+  bool in_place_ = false;
+  std::FILE* stream_ = nullptr;
+  int error_ = 0;  // the first failure's errno (0: none)
+};
+
+// Writes text to a file, replacing it, as TextFileWriter does.
 absl::Status WriteTextFile(const std::string& path, absl::string_view text);
 
 // The file name without directories and without its last extension:

@@ -28,8 +28,13 @@ namespace mocap::io {
 // The TRC text; file_name goes into the PathFileType line.
 std::string FormatTrc(const motion::Recording& recording, absl::string_view file_name);
 
-// Writes FormatTrc(recording, file name of path); the operating system's error otherwise.
+// Writes FormatTrc(recording, file name of path), a megabyte at a time,
+// replacing the file as WriteTextFile does; the operating system's error otherwise.
 absl::Status WriteTrc(const std::string& path, const motion::Recording& recording);
+// The same for frame_count frames of a skeleton at a nominal rate, handed
+// over one at a time.
+absl::Status WriteTrc(const std::string& path, const skeleton::Skeleton& skeleton,
+                      double nominal_rate_hz, int frame_count, const motion::FrameSource& frame_at);
 
 }  // namespace mocap::io
 

@@ -14,6 +14,7 @@
 #define MOCAP_CORE_MOTION_MOTION_H_
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,11 @@ struct Recording {
   // Duration from the first to the last capture time, in seconds.
   double duration_s() const;
 };
+
+// Frame k (0 ≤ k < count, asked in order) of a sequence that need not be
+// held as a Recording: what the streaming writers (WriteCsv, WriteTrc) take.
+// The reference stays valid until the next call.
+using FrameSource = std::function<const Frame&(int k)>;
 
 // Capture time of frame k at a uniform rate, rounded to the microsecond.
 int64_t UniformTimeUs(int64_t frame_index, double rate_hz);

@@ -256,25 +256,25 @@ absl::StatusOr<std::vector<RefinedFrame>> RefineOffline(const motion::Recording&
   return absl::InvalidArgumentError("unknown offline method");
 }
 
+void ToFrame(const RefinedFrame& refined, motion::Frame& frame) {
+  frame.capture_time_us = refined.capture_time_us;
+  frame.positions_m = refined.positions_m;
+  // Confidence 1 where the joint was measured in that frame, 0 where it was
+  // predicted or placed (RefinedFrame::joint_observed; all 1 without it).
+  frame.confidence.setOnes(refined.positions_m.cols());
+  for (size_t j = 0; j < refined.joint_observed.size(); ++j) {
+    if (!refined.joint_observed[j]) frame.confidence[static_cast<Eigen::Index>(j)] = 0.0;
+  }
+}
+
 motion::Recording ToRecording(const std::vector<RefinedFrame>& frames,
                               const motion::Recording& like) {
   motion::Recording out;
   out.skeleton = like.skeleton;
   out.nominal_rate_hz = like.nominal_rate_hz;
   out.source = like.source;
-  out.frames.reserve(frames.size());
-  for (const RefinedFrame& refined : frames) {
-    motion::Frame frame;
-    frame.capture_time_us = refined.capture_time_us;
-    frame.positions_m = refined.positions_m;
-    // Confidence 1 where the joint was measured in that frame, 0 where it was
-    // predicted or placed (RefinedFrame::joint_observed; all 1 without it).
-    frame.confidence = Eigen::VectorXd::Ones(refined.positions_m.cols());
-    for (size_t j = 0; j < refined.joint_observed.size(); ++j) {
-      if (!refined.joint_observed[j]) frame.confidence[static_cast<Eigen::Index>(j)] = 0.0;
-    }
-    out.frames.push_back(std::move(frame));
-  }
+  out.frames.resize(frames.size());
+  for (size_t k = 0; k < frames.size(); ++k) ToFrame(frames[k], out.frames[k]);
   return out;
 }
 

@@ -66,6 +66,10 @@ bool IsOfflineMethodName(const std::string& name);
 absl::StatusOr<std::vector<RefinedFrame>> RefineOffline(const motion::Recording& recording,
                                                         const OfflineOptions& options);
 
+// One refined frame as an input frame: its positions and capture time,
+// confidence 1 for the joints observed in it and 0 for the others (into
+// `frame`, whose storage is reused).
+void ToFrame(const RefinedFrame& refined, motion::Frame& frame);
 // The refined positions as a recording (skeleton, rate, times of `like`).
 motion::Recording ToRecording(const std::vector<RefinedFrame>& frames,
                               const motion::Recording& like);

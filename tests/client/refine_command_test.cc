@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "core/io/csv.h"
@@ -307,6 +309,85 @@ TEST(RefineCommand, RefinesTheKrajjatKinectRecording) {
   EXPECT_EQ(NumberAt(json, "joints"), 25);
   // The file lacks 4 of the 25 Kinect v2 joints (HandTip and Thumb, both sides) in every frame.
   EXPECT_EQ(NumberAt(json, "missing_joint_frames"), 4 * 1100);
+  // A Kinect v2 file gets its sensor's profile, as a server session would.
+  EXPECT_THAT(json, HasSubstr("\"sensor\": \"kinect_v2\""));
+}
+
+// The rows of a CSV table as numbers (header dropped).
+std::vector<std::vector<double>> CsvRows(const std::string& text) {
+  std::vector<std::vector<double>> rows;
+  for (absl::string_view line : absl::StrSplit(text, '\n', absl::SkipEmpty())) {
+    if (absl::StartsWith(line, "time_s")) continue;
+    std::vector<double> row;
+    for (absl::string_view field : absl::StrSplit(line, ',')) {
+      double value = std::nan("");
+      if (!absl::SimpleAtod(field, &value)) value = std::nan("");
+      row.push_back(value);
+    }
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+TEST(RefineCommand, NeutralSubtractsEachAnglesMeanOverTheFirstSeconds) {
+  const std::string dir = ::testing::TempDir() + "refine_neutral";
+  ::mkdir(dir.c_str(), 0777);
+  const std::string input = NoisyWalk(dir);
+  ASSERT_EQ(RunCli(absl::StrCat("refine --input ", input, " --angles_output ", dir, "/plain.csv"),
+                   dir + "/plain.out"),
+            0);
+  ASSERT_EQ(RunCli(absl::StrCat("refine --input ", input, " --neutral_s 1 --angles_output ", dir,
+                                "/neutral.csv --json ", dir, "/neutral.json"),
+                   dir + "/neutral.out"),
+            0)
+      << ReadWholeFile(dir + "/neutral.out.err");
+  const std::vector<std::vector<double>> plain = CsvRows(ReadWholeFile(dir + "/plain.csv"));
+  const std::vector<std::vector<double>> neutral = CsvRows(ReadWholeFile(dir + "/neutral.csv"));
+  ASSERT_EQ(plain.size(), neutral.size());
+  ASSERT_GT(plain.size(), 31u);
+  // Independently: the mean of each column of the plain angles over t ≤ 1 s.
+  for (size_t a = 1; a < plain.front().size(); ++a) {
+    double sum = 0.0;
+    int count = 0;
+    for (const std::vector<double>& row : plain) {
+      if (row[0] <= 1.0 + 1e-9 && std::isfinite(row[a])) {
+        sum += row[a];
+        ++count;
+      }
+    }
+    ASSERT_GT(count, 0);
+    const double mean = sum / count;
+    for (size_t k = 0; k < plain.size(); ++k) {
+      // The CSV's printed precision (6 decimals) on both sides.
+      ASSERT_NEAR(neutral[k][a], plain[k][a] - mean, 2e-6) << "column " << a << " row " << k;
+    }
+  }
+  EXPECT_THAT(ReadWholeFile(dir + "/neutral.json"), HasSubstr("\"neutral_deg\""));
+  EXPECT_EQ(RunCli(absl::StrCat("refine --input ", input, " --neutral_s -1"), dir + "/bad.out"), 2);
+  EXPECT_THAT(ReadWholeFile(dir + "/bad.out.err"), HasSubstr("--neutral_s"));
+}
+
+TEST(RefineCommand, TheSensorProfileIsTheSkeletonsOwnUnlessNamed) {
+  const std::string dir = ::testing::TempDir() + "refine_sensor";
+  ::mkdir(dir.c_str(), 0777);
+  const std::string input = NoisyWalk(dir);
+  ASSERT_EQ(RunCli(absl::StrCat("refine --input ", input, " --output ", dir, "/own.csv --json ",
+                                dir, "/own.json"),
+                   dir + "/own.out"),
+            0)
+      << ReadWholeFile(dir + "/own.out.err");
+  EXPECT_THAT(ReadWholeFile(dir + "/own.json"), HasSubstr("\"sensor\": \"awgn\""));  // cmu21
+  ASSERT_EQ(RunCli(absl::StrCat("refine --input ", input, " --sensor kinect_v2 --output ", dir,
+                                "/kinect.csv --json ", dir, "/kinect.json"),
+                   dir + "/kinect.out"),
+            0)
+      << ReadWholeFile(dir + "/kinect.out.err");
+  EXPECT_THAT(ReadWholeFile(dir + "/kinect.json"), HasSubstr("\"sensor\": \"kinect_v2\""));
+  // The profile's σ = 2 cm instead of 7 cm: a different refinement.
+  EXPECT_NE(ReadWholeFile(dir + "/kinect.csv"), ReadWholeFile(dir + "/own.csv"));
+  EXPECT_EQ(RunCli(absl::StrCat("refine --input ", input, " --sensor kinect_v9"), dir + "/bad.out"),
+            2);
+  EXPECT_THAT(ReadWholeFile(dir + "/bad.out.err"), HasSubstr("unknown sensor profile 'kinect_v9'"));
 }
 
 TEST(RefineCommand, DrawsAProgressBarOnlyOnATerminal) {

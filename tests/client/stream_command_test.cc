@@ -50,6 +50,7 @@ TEST(StreamCommand, EqualRunsWriteByteIdenticalFilesAndReportTheErrors) {
   const std::string json = ReadWholeFile(dir + "/stream_a.json");
   EXPECT_THAT(json, HasSubstr("\"results\": 60"));
   EXPECT_THAT(json, HasSubstr("\"refined\""));
+  EXPECT_THAT(json, HasSubstr("\"sensor\": \"awgn\""));  // a cmu21 session's own profile
 }
 
 TEST(StreamCommand, ServerErrorsGetClearMessages) {
@@ -68,6 +69,21 @@ TEST(StreamCommand, ServerErrorsGetClearMessages) {
                    dir + "/stream_refused.out"),
             2);
   EXPECT_THAT(ReadWholeFile(dir + "/stream_refused.out.err"), HasSubstr("INVALID_ARGUMENT"));
+  // --sensor goes into SessionOpen.sensor: an unknown one is the server's INVALID_ARGUMENT,
+  // a known one comes back in SessionOpened.sensor.
+  EXPECT_EQ(RunCli(absl::StrCat("stream --server ", (*server)->address(),
+                                " --input synthetic:1 --sensor kinect_v9 --quiet"),
+                   dir + "/stream_sensor.out"),
+            2);
+  EXPECT_THAT(ReadWholeFile(dir + "/stream_sensor.out.err"), HasSubstr("kinect_v9"));
+  ASSERT_EQ(RunCli(absl::StrCat("stream --server ", (*server)->address(),
+                                " --input synthetic:1 --sensor kinect_v2 --as_fast_as_possible "
+                                "--quiet --json ",
+                                dir, "/stream_sensor.json"),
+                   dir + "/stream_sensor.out"),
+            0)
+      << ReadWholeFile(dir + "/stream_sensor.out.err");
+  EXPECT_THAT(ReadWholeFile(dir + "/stream_sensor.json"), HasSubstr("\"sensor\": \"kinect_v2\""));
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <thread>
 #include <vector>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/barrier.h"
 #include "absl/synchronization/mutex.h"
@@ -608,8 +609,16 @@ TEST(RefinerServer, HealthReflectionAndMetricsAnswer) {
   const std::vector<v1::Frame> frames = WalkFrames("lower6", 0.3, 30.0, 11);  // 9 frames
   ASSERT_TRUE(RunStream(*stub, SessionRequests(open, frames)).status.ok());
   ASSERT_GT(server->server().metrics_port(), 0);
-  absl::StatusOr<std::string> page = HttpGet(server->server().metrics_port(), "/metrics");
-  ASSERT_TRUE(page.ok()) << page.status();
+  // The client has the stream's status before the server's reactor has
+  // finished the session (its OnDone counts it): scrape until the closed
+  // session is counted, for at most 5 s.
+  absl::StatusOr<std::string> page;
+  for (int attempt = 0; attempt < 250; ++attempt) {
+    page = HttpGet(server->server().metrics_port(), "/metrics");
+    ASSERT_TRUE(page.ok()) << page.status();
+    if (absl::StrContains(*page, "mocap_active_sessions 0")) break;
+    absl::SleepFor(absl::Milliseconds(20));
+  }
   EXPECT_THAT(*page, HasSubstr("200 OK"));
   EXPECT_THAT(*page, HasSubstr("mocap_frames_total{result=\"refined\"} 9"));
   EXPECT_THAT(*page, HasSubstr("mocap_sessions_total{outcome=\"ok\"} 1"));

@@ -97,6 +97,27 @@ TEST(Csv, RoundTripsCmuMotionAndInfersCmu21) {
   EXPECT_EQ(ReadWholeFile(TempPath("walk_again.csv")), ReadWholeFile(path));
 }
 
+// Longer than the writer's 1 MiB pieces: the file is FormatCsv's text
+// exactly, whichever way the frames are handed over.
+TEST(Csv, WritesLargeRecordingsInPiecesAsFormatCsvWould) {
+  const motion::Recording take = TwoJointTake();
+  motion::Recording large = take;
+  large.frames.clear();
+  for (int k = 0; k < 30000; ++k) {
+    motion::Frame frame = take.frames[k % take.frames.size()];
+    frame.capture_time_us = k * 33333;
+    large.frames.push_back(frame);
+  }
+  const std::string expected = FormatCsv(large);
+  ASSERT_GT(expected.size(), size_t{2} << 20);
+  ASSERT_THAT(WriteCsv(TempPath("large.csv"), large), IsOk());
+  EXPECT_EQ(ReadWholeFile(TempPath("large.csv")), expected);
+  ASSERT_THAT(WriteCsv(TempPath("large_source.csv"), large.skeleton, large.frame_count(),
+                       [&large](int k) -> const motion::Frame& { return large.frames[k]; }),
+              IsOk());
+  EXPECT_EQ(ReadWholeFile(TempPath("large_source.csv")), expected);
+}
+
 TEST(Csv, ReadsColumnsInAnyOrderWithoutConfidence) {
   const std::string path = WriteTempFile(
       "lower6_shuffled.csv",

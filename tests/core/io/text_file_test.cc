@@ -1,17 +1,20 @@
 #include "core/io/text_file.h"
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/core/io/temp_file.h"
+#include "tests/testing/command_line.h"
 #include "tests/testing/eigen_matchers.h"
 
 namespace mocap::io {
 namespace {
 
 using ::mocap::testing::IsOk;
+using ::mocap::testing::ReadWholeFile;
 using ::mocap::testing::StatusIs;
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
@@ -54,6 +57,38 @@ TEST(TextFile, ReadsFilesAndReportsMissingOnes) {
   EXPECT_FALSE(written->IsBlank());
   EXPECT_THAT(WriteTextFile(TempPath("missing_dir/x.txt"), "x"),
               StatusIs(absl::StatusCode::kNotFound, HasSubstr("missing_dir/x.txt")));
+}
+
+TEST(TextFileWriter, NothingStandsUnderTheNameUntilCommit) {
+  const std::string path = WriteTempFile("replaced.txt", "old");
+  {
+    absl::StatusOr<TextFileWriter> writer = TextFileWriter::Open(path);
+    ASSERT_THAT(writer, IsOk());
+    ASSERT_THAT(writer->Append("new "), IsOk());
+    ASSERT_THAT(writer->Append("text"), IsOk());
+    EXPECT_EQ(ReadWholeFile(path), "old");  // the old file until Commit
+    ASSERT_THAT(writer->Commit(), IsOk());
+  }
+  EXPECT_EQ(ReadWholeFile(path), "new text");
+  {
+    absl::StatusOr<TextFileWriter> abandoned = TextFileWriter::Open(path);
+    ASSERT_THAT(abandoned, IsOk());
+    ASSERT_THAT(abandoned->Append("half"), IsOk());
+  }  // destroyed without Commit: the file as it was, no temporary left
+  EXPECT_EQ(ReadWholeFile(path), "new text");
+  int entries = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(TempFolder())) {
+    entries += entry.path().filename().string().rfind("replaced.txt", 0) == 0;
+  }
+  EXPECT_EQ(entries, 1);
+  EXPECT_THAT(TextFileWriter::Open(TempPath("missing_dir/x.txt")).status(),
+              StatusIs(absl::StatusCode::kNotFound, HasSubstr("missing_dir/x.txt")));
+  // A second Commit fails instead of renaming twice.
+  absl::StatusOr<TextFileWriter> once = TextFileWriter::Open(TempPath("once.txt"));
+  ASSERT_THAT(once, IsOk());
+  ASSERT_THAT(once->Commit(), IsOk());
+  EXPECT_FALSE(once->Commit().ok());
+  EXPECT_FALSE(once->Append("late").ok());
 }
 
 TEST(ParseFiniteDouble, AcceptsNumbersOnly) {

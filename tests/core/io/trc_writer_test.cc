@@ -54,5 +54,26 @@ TEST(TrcWriter, WritesTheOpenSimHeaderAndRows) {
               StatusIs(absl::StatusCode::kNotFound, HasSubstr("absent_dir/pair.trc")));
 }
 
+TEST(TrcWriter, WritesLargeRecordingsInPiecesAsFormatTrcWould) {
+  const motion::Recording pair = TwoMarkers();
+  motion::Recording large = pair;
+  large.frames.clear();
+  for (int k = 0; k < 40000; ++k) {
+    motion::Frame frame = pair.frames[k % pair.frames.size()];
+    frame.capture_time_us = k * 33333;
+    large.frames.push_back(frame);
+  }
+  const std::string path = TempPath("large.trc");
+  const std::string expected = FormatTrc(large, "large.trc");
+  ASSERT_GT(expected.size(), size_t{2} << 20);  // more than one of the writer's 1 MiB pieces
+  ASSERT_THAT(WriteTrc(path, large.skeleton, large.nominal_rate_hz, large.frame_count(),
+                       [&large](int k) -> const motion::Frame& { return large.frames[k]; }),
+              IsOk());
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(text.str(), expected);
+}
+
 }  // namespace
 }  // namespace mocap::io
