@@ -1,12 +1,9 @@
 #include "client/cli/streaming_flags.h"
 
-#include <algorithm>
-#include <cmath>
 #include <fstream>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_format.h"
 #include "client/lib/resuming_session.h"
 
 namespace mocap::cli {
@@ -78,30 +75,6 @@ client::SessionOptions SessionOptionsFor(const EvalCase& input,
         input.true_bone_lengths_m.data() + input.true_bone_lengths_m.size());
   }
   return options;
-}
-
-double Percentile(const std::vector<double>& sorted, double p) {
-  if (sorted.empty()) return std::nan("");
-  const double rank = std::ceil(p / 100.0 * static_cast<double>(sorted.size())) - 1.0;
-  const double clamped = std::clamp(rank, 0.0, static_cast<double>(sorted.size() - 1));
-  return sorted[static_cast<size_t>(clamped)];
-}
-
-std::string LatencyLine(const std::vector<double>& sorted_ms) {
-  return absl::StrFormat("p50 %.2f  p90 %.2f  p99 %.2f  p99.9 %.2f  max %.2f",
-                         Percentile(sorted_ms, 50), Percentile(sorted_ms, 90),
-                         Percentile(sorted_ms, 99), Percentile(sorted_ms, 99.9),
-                         Percentile(sorted_ms, 100));
-}
-
-void LatencyJson(JsonWriter& json, const std::vector<double>& sorted_ms) {
-  json.BeginObject();
-  json.Key("p50").Number(Percentile(sorted_ms, 50));
-  json.Key("p90").Number(Percentile(sorted_ms, 90));
-  json.Key("p99").Number(Percentile(sorted_ms, 99));
-  json.Key("p999").Number(Percentile(sorted_ms, 99.9));
-  json.Key("max").Number(Percentile(sorted_ms, 100));
-  json.EndObject();
 }
 
 }  // namespace mocap::cli

@@ -1,13 +1,12 @@
 // What the subcommands that talk to mocap-refine-server (stream, loadtest)
 // share: the connection flags (server, token, TLS, timeout) and how they
 // become client::ConnectionOptions, the SessionOptions for a recording and a
-// method, the nearest-rank percentile of a sorted sample and the latency
-// summary they print.
+// method (the latency statistics they print: latency_stats.h).
 //
 //   FlagSet flags("stream", "...");
 //   AddConnectionFlags(flags);
 //   absl::StatusOr<client::ConnectionOptions> connection = ConnectionFromFlags(flags);
-//   double p99 = Percentile(sorted_latency_ms, 99.0);
+//   client::SessionOptions session = SessionOptionsFor(input, method, /*seed=*/1, /*lag_ms=*/0);
 #ifndef MOCAP_CLIENT_CLI_STREAMING_FLAGS_H_
 #define MOCAP_CLIENT_CLI_STREAMING_FLAGS_H_
 
@@ -18,7 +17,7 @@
 #include "absl/status/statusor.h"
 #include "client/cli/evaluation.h"
 #include "client/cli/flags.h"
-#include "client/cli/json_writer.h"
+#include "client/cli/latency_stats.h"
 #include "client/lib/refiner_client.h"
 #include "core/pipeline/refiner.h"
 
@@ -39,15 +38,6 @@ absl::StatusOr<std::string> ReadToken(const std::string& path);
 client::SessionOptions SessionOptionsFor(const EvalCase& input,
                                          const pipeline::MethodChoice& method, uint64_t seed,
                                          int lag_ms);
-
-// Nearest-rank percentile (p in [0, 100]) of an ascending sample; NaN if empty.
-double Percentile(const std::vector<double>& sorted, double p);
-
-// The latency summary both subcommands print, of an ascending sample in ms:
-// "p50 1.23  p90 ...  p99 ...  p99.9 ...  max ...".
-std::string LatencyLine(const std::vector<double>& sorted_ms);
-// The same as a JSON object {"p50", "p90", "p99", "p999", "max"} (NaN -> null).
-void LatencyJson(JsonWriter& json, const std::vector<double>& sorted_ms);
 
 }  // namespace mocap::cli
 

@@ -18,8 +18,8 @@
 //
 // Checkpoint messages reach the callback like results; ResumingSession
 // (resuming_session.h) reconnects and resumes after a broken stream, and
-// CallbackSession (callback_session.h) runs many sessions without a thread
-// each.
+// AsyncSession (async_session.h) runs many sessions on a completion queue
+// without a thread each.
 #ifndef MOCAP_CLIENT_LIB_REFINER_CLIENT_H_
 #define MOCAP_CLIENT_LIB_REFINER_CLIENT_H_
 
@@ -84,7 +84,6 @@ struct SessionOptions {
 using ResponseCallback = std::function<void(const v1::RefineResponse& response)>;
 
 class ClientSession;
-class CallbackSession;
 class AsyncSession;
 
 // The error for a stream that failed: names the server, what failed and the
@@ -117,8 +116,7 @@ class RefinerClient final {
   const std::string& server() const { return options_.server; }
 
  private:
-  friend class CallbackSession;  // opens its stream on stub_
-  friend class AsyncSession;     // likewise
+  friend class AsyncSession;  // opens its stream on stub_
   RefinerClient(ConnectionOptions options, std::shared_ptr<grpc::Channel> channel);
   void PrepareContext(grpc::ClientContext& context) const;
 

@@ -16,12 +16,7 @@
 namespace mocap::client {
 
 absl::Status FailoverOptions::Validate() const {
-  if (max_attempts < 1) return absl::InvalidArgumentError("max_attempts must be >= 1");
-  if (!(initial_backoff_s > 0.0) || !(max_backoff_s >= initial_backoff_s)) {
-    return absl::InvalidArgumentError("backoff: need 0 < initial_backoff_s <= max_backoff_s");
-  }
-  if (!(jitter >= 0.0 && jitter <= 1.0))
-    return absl::InvalidArgumentError("jitter must be in [0, 1]");
+  if (absl::Status policy = ResumePolicy::Validate(); !policy.ok()) return policy;
   if (!(connect_timeout_s > 0.0))
     return absl::InvalidArgumentError("connect_timeout_s must be > 0");
   if (!(open_timeout_s >= 0.0) || !std::isfinite(open_timeout_s))
@@ -35,19 +30,6 @@ std::vector<std::string> SplitServers(const std::string& servers) {
     out.emplace_back(absl::StripAsciiWhitespace(part));
   }
   return out;
-}
-
-bool IsRetryable(absl::StatusCode code) {
-  switch (code) {
-    case absl::StatusCode::kUnavailable:
-    case absl::StatusCode::kAborted:
-    case absl::StatusCode::kUnknown:
-    case absl::StatusCode::kInternal:
-    case absl::StatusCode::kCancelled:
-      return true;
-    default:
-      return false;
-  }
 }
 
 ResumingSession::ResumingSession(ConnectionOptions connection, FailoverOptions failover,
@@ -142,8 +124,6 @@ absl::Status ResumingSession::Reconnect(const absl::Status& why, bool advance_fi
   client_.reset();
   absl::Status last = why;
   bool ever_connected = false;
-  double backoff_s = failover_.initial_backoff_s;
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
   const Clock::time_point deadline =
       Clock::now() + std::chrono::duration_cast<Clock::duration>(
                          std::chrono::duration<double>(timeout_s > 0.0 ? timeout_s : 0.0));
@@ -151,10 +131,9 @@ absl::Status ResumingSession::Reconnect(const absl::Status& why, bool advance_fi
   bool timed_out = false;
   for (int attempt = 0; attempt < failover_.max_attempts; ++attempt) {
     if (attempt > 0) {
-      double wait_s = backoff_s * (1.0 - failover_.jitter * unit(jitter_rng_));
+      double wait_s = failover_.WaitS(attempt, jitter_rng_);
       if (timeout_s > 0.0) wait_s = std::min(wait_s, std::max(0.0, remaining_s()));
       std::this_thread::sleep_for(std::chrono::duration<double>(wait_s));
-      backoff_s = std::min(failover_.max_backoff_s, 2.0 * backoff_s);
     }
     double connect_timeout_s = failover_.connect_timeout_s;
     if (timeout_s > 0.0) {

@@ -3,11 +3,8 @@
 // It keeps every frame sent after the last Checkpoint the server sent. When
 // the stream breaks (the server was killed or drained, the connection was
 // cut: UNAVAILABLE, ABORTED, UNKNOWN, INTERNAL, CANCELLED by the other side),
-// it reconnects, to the same or the next server of the list, with bounded
-// exponential backoff and jitter,
-//
-//   wait_n = min(max_backoff_s, initial_backoff_s · 2ⁿ) · (1 − jitter · U),  U ~ U[0, 1)
-//
+// it reconnects, to the same or the next server of the list, with the bounded
+// exponential backoff and jitter of ResumePolicy (resume_policy.h),
 // opens with that checkpoint (SessionOpen.resume_checkpoint; a fresh session
 // when none came yet) and resends the kept frames; the server ignores the
 // ones the checkpoint already holds. Results reach the callback once per
@@ -34,33 +31,29 @@
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "client/lib/refiner_client.h"
+#include "client/lib/resume_policy.h"
 
 namespace mocap::client {
 
-struct FailoverOptions {
+// The resume policy (max_attempts, the backoff and its jitter: ResumePolicy)
+// and where and how long to try.
+struct FailoverOptions : ResumePolicy {
   // HOST:PORT of every replica, tried in turn from the one that failed.
   // Empty = ConnectionOptions.server only.
   std::vector<std::string> servers;
-  int max_attempts = 20;            // reconnect attempts per break before giving up, ≥ 1
-  double initial_backoff_s = 0.05;  // wait before the second attempt, seconds, > 0
-  double max_backoff_s = 2.0;       // cap of the doubling wait, seconds, ≥ initial_backoff_s
-  double jitter = 0.5;              // fraction of each wait drawn away at random, in [0, 1]
-  double connect_timeout_s = 2.0;   // per attempt, seconds, > 0
+  double connect_timeout_s = 2.0;  // per attempt, seconds, > 0
   // Open gives up once this long has passed without a session, over every
   // attempt and server, seconds; 0 = only max_attempts bounds it. A resume
   // after a break is bounded by max_attempts alone.
   double open_timeout_s = 0.0;
   uint64_t jitter_seed = 1;  // seeds the jitter draws
 
-  // INVALID_ARGUMENT naming the field.
+  // INVALID_ARGUMENT naming the field (ResumePolicy's and these).
   absl::Status Validate() const;
 };
 
 // Splits "a:1, b:2" into its servers (spaces trimmed, empty parts dropped).
 std::vector<std::string> SplitServers(const std::string& servers);
-
-// Whether a stream that ended with this code is worth resuming elsewhere.
-bool IsRetryable(absl::StatusCode code);
 
 class ResumingSession final {
  public:

@@ -1,5 +1,5 @@
 mocap_test(client_test
-  SOURCES refiner_client_test.cc callback_session_test.cc
+  SOURCES refiner_client_test.cc
   DEPS mocap::client mocap_server_test_support
   LABELS service)
 
@@ -60,3 +60,11 @@ mocap_test(report_browser_test
 target_compile_definitions(report_browser_test PRIVATE
   MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
 add_dependencies(report_browser_test mocap-refine)
+
+# The resume policy of ResumingSession and the load generator (no sockets).
+mocap_test(resume_policy_test
+  SOURCES resume_policy_test.cc
+  DEPS mocap::client)
+
+# The load generator in process (client/loadtest/).
+add_subdirectory(loadtest)
