@@ -1,7 +1,8 @@
 # mocap_core: the refinement library, free of gRPC and Protobuf.
 # One folder, one library, one namespace; a folder may use only the folders
-# listed before it.
+# listed before it. A missing folder fails the configure.
 set(MOCAP_CORE_FOLDERS
+  base
   skeleton
   motion
   synth
@@ -12,10 +13,10 @@ set(MOCAP_CORE_FOLDERS
   optimise
   angles
   pipeline)
+# tests/ mirrors these folders (tests/core/<folder>).
+set(MOCAP_CORE_FOLDERS ${MOCAP_CORE_FOLDERS} PARENT_SCOPE)
 foreach(folder ${MOCAP_CORE_FOLDERS})
-  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${folder}/CMakeLists.txt")
-    add_subdirectory(${folder})
-  endif()
+  add_subdirectory(${folder})
 endforeach()
 
 # The umbrella target that users link: mocap::core.

@@ -3,5 +3,5 @@ mocap_core_library(pipeline
           sensor_profile.cc
   HEADERS refiner.h batch.h refined_frame.h refiner_state.h joint_placement.h
           sensor_profile.h
-  DEPS mocap::filters mocap::optimise mocap::angles mocap::motion mocap::skeleton
+  DEPS mocap::base mocap::filters mocap::optimise mocap::angles mocap::motion mocap::skeleton
        Eigen3::Eigen absl::status absl::statusor absl::strings)

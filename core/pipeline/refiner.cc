@@ -10,6 +10,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "core/base/check.h"
 #include "core/filters/fixed_lag_smoother.h"
 #include "core/optimise/bone_objective.h"
 #include "core/pipeline/refined_frame.h"
@@ -283,7 +284,7 @@ void Refiner::State::RunEvolution(const motion::Frame& frame, FrameReport& repor
         }
       }
       evolution->InitialiseUniform(lower_, upper_, rng);
-      (void)evolution->SetBounds(lower_, upper_);
+      MOCAP_CHECK_OK(evolution->SetBounds(lower_, upper_));
       break;
     default: {
       // TKF+DE: DE on the measurement itself (Das et al. combine a filter and
@@ -467,7 +468,7 @@ absl::StatusOr<bool> Refiner::Push(uint64_t sequence, const motion::Frame& frame
           s.projection->Project(s.estimate_m, s.covariances_m2, reference, &s.estimate_m);
       report.optimiser_generations = projected.iterations;
       if (method == Method::kDefault && s.options.projection_feedback) {
-        (void)s.bank->SetPositions(s.estimate_m, s.bank_state);
+        MOCAP_CHECK_OK(s.bank->SetPositions(s.estimate_m, s.bank_state));
       }
     }
   }
