@@ -12,6 +12,7 @@
 #include "absl/flags/parse.h"
 #include "absl/flags/usage.h"
 #include "absl/synchronization/mutex.h"
+#include "core/motion/coordinate_limits.h"
 #include "server/command_line.h"
 #include "server/json_logger.h"
 #include "server/refiner_server.h"
@@ -54,7 +55,7 @@ ABSL_FLAG(int, http2_stream_window_bytes, 64 << 10,
 ABSL_FLAG(std::string, default_method, "default", "method for METHOD_UNSPECIFIED (a CLI name)");
 ABSL_FLAG(uint32_t, checkpoint_interval_frames, 300,
           "frames between checkpoints when the client does not choose; 0 = only on drain");
-ABSL_FLAG(double, max_abs_coordinate_m, 100.0,
+ABSL_FLAG(double, max_abs_coordinate_m, mocap::motion::kMaxAbsCoordinateM,
           "a coordinate beyond this (metres) makes the joint missing for that frame");
 ABSL_FLAG(std::string, tls_cert, "", "PEM server certificate chain (enables TLS with --tls_key)");
 ABSL_FLAG(std::string, tls_key, "", "PEM server private key");

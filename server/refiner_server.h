@@ -28,6 +28,7 @@
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
+#include "core/motion/coordinate_limits.h"
 #include "grpcpp/server.h"
 #include "prometheus/exposer.h"
 #include "server/json_logger.h"
@@ -73,7 +74,7 @@ struct ServerOptions {
   int http2_stream_window_bytes = 64 << 10;
   std::string default_method = "default";     // METHOD_UNSPECIFIED means this (a CLI name)
   uint32_t checkpoint_interval_frames = 300;  // periodic Checkpoint; 0 = only on drain
-  double max_abs_coordinate_m = 100.0;        // beyond it a joint is absurd (missing), metres
+  double max_abs_coordinate_m = motion::kMaxAbsCoordinateM;  // beyond: joint missing, metres
   std::string tls_cert_file;       // PEM server certificate chain; with tls_key_file enables TLS
   std::string tls_key_file;        // PEM private key
   std::string tls_client_ca_file;  // PEM CA bundle: require and verify client certificates (mTLS)

@@ -2,9 +2,10 @@
 // motion::Frames — the kinematic half of TKF-DE (paper.md §3.1–3.2).
 //
 // Each joint is three independent per-axis [p, v] filters (exact decoupling,
-// algorithms.md §1.1; KalmanFilter6 is the 6-state form). Per frame k, with
-// Δt_k from the capture timestamps (the nominal rate only for the first frame
-// or a Δt ≤ 0), every initialised joint is predicted (eq. 14–15) and, if its
+// algorithms.md §1.1; the 6-state form is the test reference
+// tests/core/filters/kalman_filter6.h). Per frame k, with Δt_k from the
+// capture timestamps (the nominal rate only for the first frame or a
+// Δt ≤ 0), every initialised joint is predicted (eq. 14–15) and, if its
 // measurement is valid, updated by the chosen method:
 //
 //   kKalman     the linear KF (no band, no censoring)
@@ -52,6 +53,7 @@
 #include "core/filters/kalman_filter.h"
 #include "core/filters/tobit_kalman_filter.h"
 #include "core/filters/unscented_kalman_filter.h"
+#include "core/motion/coordinate_limits.h"
 #include "core/motion/motion.h"
 
 namespace mocap::filters {
@@ -121,7 +123,7 @@ class FilterBank final {
     // A joint whose confidence is ≤ this is missing for that frame, in [0, 1).
     double missing_confidence_threshold = 0.0;
     // A coordinate beyond ±this (m) marks the joint missing (absurd value).
-    double max_abs_coordinate_m = 100.0;
+    double max_abs_coordinate_m = motion::kMaxAbsCoordinateM;
     // τ ≥ 0, seconds: while a joint is missing its velocity decays, each
     // predict-only step multiplying v̂ by d = exp(−Δt/τ) (F' = diag(1, d) F,
     // Q' = diag(1, d) Q diag(1, d)), so a joint lost for a second stops

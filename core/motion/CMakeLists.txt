@@ -1,4 +1,4 @@
 mocap_core_library(motion
   SOURCES motion.cc
-  HEADERS motion.h
+  HEADERS motion.h coordinate_limits.h
   DEPS mocap::skeleton Eigen3::Eigen)

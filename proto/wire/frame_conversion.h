@@ -21,6 +21,7 @@
 #include <cstdint>
 
 #include "absl/status/statusor.h"
+#include "core/motion/coordinate_limits.h"
 #include "core/motion/motion.h"
 #include "core/pipeline/refiner.h"
 #include "mocap/refine/v1/refiner.pb.h"
@@ -32,7 +33,7 @@ namespace v1 = ::mocap::refine::v1;
 struct FrameLimits {
   // A coordinate farther than this from the origin is not a body joint of a
   // depth sensor's scene; metres.
-  double max_abs_coordinate_m = 100.0;
+  double max_abs_coordinate_m = motion::kMaxAbsCoordinateM;
 };
 
 struct DecodedFrame {
