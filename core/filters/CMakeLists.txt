@@ -3,7 +3,6 @@
 set(MOCAP_FILTERS_SOURCES
   constant_velocity_model.cc
   kalman_filter.cc
-  kalman_filter6.cc
   extended_kalman_filter.cc
   unscented_kalman_filter.cc
   tobit_kalman_filter.cc
@@ -18,7 +17,6 @@ mocap_core_library(filters
   HEADERS
     constant_velocity_model.h
     kalman_filter.h
-    kalman_filter6.h
     extended_kalman_filter.h
     unscented_kalman_filter.h
     tobit_kalman_filter.h

@@ -4,6 +4,13 @@ target_link_libraries(mocap_filters_test_util PUBLIC mocap::motion mocap::skelet
 target_include_directories(mocap_filters_test_util PUBLIC "${PROJECT_SOURCE_DIR}")
 mocap_set_warnings(mocap_filters_test_util)
 
+# KalmanFilter6: the 6-state reference form of the per-axis filters, test
+# support only (not in mocap_core).
+add_library(mocap_filters_reference STATIC kalman_filter6.cc kalman_filter6.h)
+target_link_libraries(mocap_filters_reference PUBLIC mocap::filters Eigen3::Eigen)
+target_include_directories(mocap_filters_reference PUBLIC "${PROJECT_SOURCE_DIR}")
+mocap_set_warnings(mocap_filters_reference)
+
 mocap_test(filters_test
   SOURCES
     constant_velocity_model_test.cc
@@ -17,7 +24,7 @@ mocap_test(filters_test
     fixed_lag_smoother_test.cc
     one_euro_filter_test.cc
     butterworth_filter_test.cc
-  DEPS mocap::filters mocap_filters_test_util)
+  DEPS mocap::filters mocap_filters_test_util mocap_filters_reference)
 
 # No heap allocation per frame: the filters' sources are compiled again here
 # with Eigen's runtime malloc check on (EIGEN_RUNTIME_NO_MALLOC, and no NDEBUG

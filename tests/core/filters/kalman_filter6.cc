@@ -1,4 +1,4 @@
-#include "core/filters/kalman_filter6.h"
+#include "tests/core/filters/kalman_filter6.h"
 
 #include "Eigen/Cholesky"
 

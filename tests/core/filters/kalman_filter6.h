@@ -1,10 +1,11 @@
 // KalmanFilter6: the joint filter of paper.md eq. 1–6 in its full 6-state form
 // X = [p; v] ∈ R⁶ with a 3-vector measurement, written with 6×6 matrices.
 //
-// The bank never uses it: the per-axis filters of kalman_filter.h are exactly
-// equivalent (algorithms.md §1.1) and need no matrix inverse. It exists so
-// that tests can show the equivalence, and as the reference for a model that
-// is not axis-separable (a full 3×3 R).
+// Test support, not part of mocap_core: the bank never uses it, the per-axis
+// filters of core/filters/kalman_filter.h are exactly equivalent
+// (algorithms.md §1.1) and need no matrix inverse. It exists so that tests
+// can show the equivalence (kalman_filter6_test.cc) and filter reference
+// tracks (rts_smoother_test.cc).
 //
 //   (14) X⁻ = F X̂,   (15) P⁻ = F P Fᵀ + Q_X
 //        S  = H P⁻ Hᵀ + R,  K = P⁻ Hᵀ S⁻¹ (by LDLT solve, never an inverse)
@@ -13,8 +14,8 @@
 //   KalmanFilter6 filter(ConstantVelocityModel(options), MeasurementNoise::FromSigma(0.07));
 //   KalmanFilter6::State s = filter.Initialize(first_measurement_m);
 //   s = filter.Update(filter.Predict(s, dt_s), measurement_m);
-#ifndef MOCAP_CORE_FILTERS_KALMAN_FILTER6_H_
-#define MOCAP_CORE_FILTERS_KALMAN_FILTER6_H_
+#ifndef MOCAP_TESTS_CORE_FILTERS_KALMAN_FILTER6_H_
+#define MOCAP_TESTS_CORE_FILTERS_KALMAN_FILTER6_H_
 
 #include "Eigen/Core"
 #include "core/filters/constant_velocity_model.h"
@@ -52,4 +53,4 @@ class KalmanFilter6 final {
 
 }  // namespace mocap::filters
 
-#endif  // MOCAP_CORE_FILTERS_KALMAN_FILTER6_H_
+#endif  // MOCAP_TESTS_CORE_FILTERS_KALMAN_FILTER6_H_

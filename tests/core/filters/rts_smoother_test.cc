@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "Eigen/Cholesky"
-#include "core/filters/kalman_filter6.h"
+#include "tests/core/filters/kalman_filter6.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/core/filters/filter_test_util.h"
