@@ -37,11 +37,9 @@ include(MocapHelpers)
 
 add_subdirectory(core)
 if(MOCAP_BUILD_SERVICE)
-  foreach(dir proto server client)
-    if(EXISTS "${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt")
-      add_subdirectory(${dir})
-    endif()
-  endforeach()
+  add_subdirectory(proto)
+  add_subdirectory(server)
+  add_subdirectory(client)
 endif()
 
 # cmake --install: find_package(mocap_refine COMPONENTS core client), the

@@ -1,19 +1,18 @@
 # Test suites mirror the source tree: tests/core/<folder> tests core/<folder>.
+# Every folder is listed: a missing one fails the configure.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_subdirectory(testing)
 
-set(service_test_dirs)
-if(MOCAP_BUILD_SERVICE)
-  set(service_test_dirs proto server client)
-  set(python_test_dirs python)
-endif()
-file(GLOB test_dirs LIST_DIRECTORIES true RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}"
-  core/* install deploy ${service_test_dirs} ${python_test_dirs})
-list(SORT test_dirs)
-foreach(dir ${test_dirs})
-  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
-    add_subdirectory(${dir})
-  endif()
+foreach(folder ${MOCAP_CORE_FOLDERS})
+  add_subdirectory(core/${folder})
 endforeach()
+add_subdirectory(install)
+add_subdirectory(deploy)
+if(MOCAP_BUILD_SERVICE)
+  add_subdirectory(proto)
+  add_subdirectory(server)
+  add_subdirectory(client)
+  add_subdirectory(python)
+endif()
