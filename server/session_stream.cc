@@ -243,9 +243,11 @@ void SessionStream::Run() {
       SetEndLocked(status);
     }
     MaybeWriteLocked();
-    // After the write: gRPC 1.51 sends a read's flow-control update (a
-    // WINDOW_UPDATE for every message) at once when the read is posted, and
-    // a write started just before it leaves in the same sendmsg.
+    // Write, then read. gRPC 1.51 sends a WINDOW_UPDATE whenever a read is
+    // posted with nothing buffered; posted right behind the result's write it
+    // leaves in the same sendmsg, so a frame costs the server one sendmsg and
+    // the client one wake-up instead of two (docs/benchmarks.md, "Fewer
+    // syscalls per frame").
     MaybeReadLocked();
     MaybeFinishLocked();
   }

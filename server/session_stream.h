@@ -20,12 +20,9 @@
 // heavy work never blocks gRPC's threads.
 //
 // Reads and writes in an inline run: the frame's result is written first and
-// the next read posted after it. gRPC 1.51 sends a WINDOW_UPDATE whenever a
-// read is posted with nothing buffered; posted right behind the result's
-// write it leaves in the same sendmsg, so a frame costs the server one
-// sendmsg and the client one wake-up instead of two (docs/benchmarks.md,
-// "Fewer syscalls per frame"). On the pool the next read is posted at once,
-// before the frame is handled.
+// the next read posted after it (why: session_stream.cc, "Write, then
+// read"); on the pool the next read is posted at once, before the frame is
+// handled.
 //
 // Bounds (docs/reliability.md lists them with their defaults): the inbox
 // holds at most inbox_capacity messages and inbox_bytes bytes, the outbox

@@ -20,15 +20,24 @@ constexpr double kInfinity = std::numeric_limits<double>::infinity();
 // objective's SIMD width) whose D = 63 block (16 KB) stays in the L1 cache.
 constexpr int kTrialBlock = 32;
 
-// Draws are written out here rather than taken from <random>'s distributions,
-// whose sequences differ between standard libraries: with these, a seed gives
-// the same run everywhere. Initialisation draws from the caller's
-// std::mt19937_64; Run seeds its own xoshiro256++ from four of its outputs
-// (RunEngine) and takes every draw of the generations from that. Even so an
-// engine output costs more than most of what is done with it, so the loop
-// spends as few outputs as the distributions allow: 32-bit halves where 32
-// bits suffice, several indices from one output, and the crossover of a whole
-// trial from a few outputs.
+// The draw scheme. Draws are written out here rather than taken from
+// <random>'s distributions, whose sequences differ between standard
+// libraries: with these, a seed gives the same run everywhere.
+// Initialisation draws from the caller's std::mt19937_64; Run seeds its own
+// xoshiro256++ from four of its outputs (RunEngine) and takes every draw of
+// the generations from that. Even so an engine output costs more than most of
+// what is done with it, so each draw spends as few outputs as its
+// distribution allows:
+//   - r1, r2, r3 (uniform over the ordered triples of distinct members ≠ i,
+//     no rejection) and j_rand from one output by a batched multiply-shift;
+//   - the crossover of each block of 64 components as K ~ Binomial(64, 1 − CR)
+//     parent components (CDF against one output) at uniformly drawn distinct
+//     positions, i.e. exactly independent Bernoulli(CR) components (to double
+//     precision) from about two outputs;
+//   - a bounds redraw from a 32-bit half.
+// The trial is built without a branch per component (simd_kernels.h: AVX-512
+// where the CPU has it, the same bits as the portable code), and only mutant
+// components outside the box are repaired.
 
 __extension__ using Uint128 = unsigned __int128;  // GCC and Clang; __extension__ for -Wpedantic
 

@@ -14,21 +14,10 @@
 //
 // Generations are "deferred" as in Storn's reference code: every trial of a
 // generation is built from the previous generation and each replaces its
-// target, if no worse, only once the whole generation is judged.
-// Draws are made from engines' raw output (no <random> distributions), so a
-// seed gives the same run with any standard library: the initialisations draw
-// from the caller's std::mt19937_64, and Run seeds its own xoshiro256++ from
-// four outputs of it. Each draw spends as few outputs as its distribution
-// allows (one output costs more than the work done with it): r1, r2, r3
-// (uniform over the ordered triples of distinct members ≠ i, no rejection)
-// and j_rand from one output by a batched multiply-shift; the crossover of
-// each block of 64 components as K ~ Binomial(64, 1 − CR) parent components
-// (CDF against one output) at uniformly drawn distinct positions, i.e.
-// exactly independent Bernoulli(CR) components (to double precision) from
-// about two outputs; a bounds redraw from a 32-bit half. The trial is built
-// without a branch per component (simd_kernels.h: AVX-512 where the CPU has
-// it, the same bits as the portable code), and only mutant components
-// outside the box are repaired.
+// target, if no worse, only once the whole generation is judged. Every draw
+// comes from the caller's seeded std::mt19937_64 (no <random> distributions),
+// so a seed gives the same run with any standard library; how the draws are
+// made is written in differential_evolution.cc ("The draw scheme").
 // The population size, F and CR are fixed (no dithering, no adaptation).
 // The minimised objective f is any callable; the paper maximises the fitness
 // FV = 1/(S + 1) (eq. 24), which is strictly decreasing in S ≥ 0, so
