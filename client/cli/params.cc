@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -14,6 +15,40 @@
 #include "core/pipeline/sensor_profile.h"
 
 namespace mocap::cli {
+namespace {
+
+// filter_method: the filter of `default` and `offline`, named as the method
+// that runs that filter alone (method_names.cc); its index is the code of
+// older files (0 KF, 1 EKF, 2 UKF, 3 TKF), the filters::FilterMethod value.
+struct NamedFilter {
+  const char* name;
+  filters::FilterMethod filter;
+};
+constexpr NamedFilter kFilterMethods[] = {{"kf", filters::FilterMethod::kKalman},
+                                          {"ekf", filters::FilterMethod::kExtended},
+                                          {"ukf", filters::FilterMethod::kUnscented},
+                                          {"tkf", filters::FilterMethod::kTobit}};
+
+// The filter_method value of a line: a name's code, or the code itself as
+// older files write it (ApplyParam checks its range, as it always did).
+std::optional<double> FilterMethodValue(absl::string_view text) {
+  for (const NamedFilter& named : kFilterMethods) {
+    if (text == named.name) return static_cast<double>(named.filter);
+  }
+  double code = 0.0;
+  if (absl::SimpleAtod(text, &code) && std::isfinite(code)) return code;
+  return std::nullopt;
+}
+
+// The name of a filter_method value that is exactly a code; nullptr otherwise.
+const char* FilterMethodName(double value) {
+  for (const NamedFilter& named : kFilterMethods) {
+    if (value == static_cast<double>(named.filter)) return named.name;
+  }
+  return nullptr;
+}
+
+}  // namespace
 
 const std::vector<std::string>& Params::Keys() {
   static const auto* const kKeys = new std::vector<std::string>{"process_noise",
@@ -108,10 +143,12 @@ absl::Status ApplyParam(const std::string& key, double value, pipeline::Options&
   } else if (key == "projection_accept_violation_m") {
     options.projection.accept_violation_m = value;
   } else if (key == "filter_method") {
-    // 0 KF, 1 EKF, 2 UKF, 3 TKF: the filter of `default` and `offline`.
+    // The code of kFilterMethods (Parse turns a name into it).
     const int method = static_cast<int>(std::lround(value));
-    if (method < 0 || method > 3) return absl::InvalidArgumentError("filter_method is 0..3");
-    options.default_filter = static_cast<filters::FilterMethod>(method);
+    if (method < 0 || method > 3) {
+      return absl::InvalidArgumentError("filter_method must be kf, ekf, ukf or tkf (or 0..3)");
+    }
+    options.default_filter = kFilterMethods[method].filter;
   } else if (key == "cutoff_hz") {
     if (butterworth != nullptr) butterworth->cutoff_hz = value;
   } else {
@@ -146,8 +183,18 @@ absl::StatusOr<Params> Params::Parse(const std::string& text, const std::string&
     for (const std::string& k : Keys()) known = known || k == key;
     if (!known)
       return absl::InvalidArgumentError(absl::StrCat(where(), "unknown parameter '", key, "'"));
+    const absl::string_view text = absl::StripAsciiWhitespace(sides[1]);
+    if (key == "filter_method") {
+      const std::optional<double> code = FilterMethodValue(text);
+      if (!code) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            where(), "filter_method must be kf, ekf, ukf or tkf (or 0..3), got '", text, "'"));
+      }
+      params.Set(method, key, *code);
+      continue;
+    }
     double value = 0.0;
-    if (!absl::SimpleAtod(absl::StripAsciiWhitespace(sides[1]), &value) || !std::isfinite(value)) {
+    if (!absl::SimpleAtod(text, &value) || !std::isfinite(value)) {
       return absl::InvalidArgumentError(
           absl::StrCat(where(), "value of ", name, " is not a number: '", sides[1], "'"));
     }
@@ -177,7 +224,12 @@ std::string Params::Format() const {
   std::string text;
   for (const auto& [method, entries] : values_) {
     for (const auto& [key, value] : entries) {
-      absl::StrAppendFormat(&text, "%s.%s = %.6g\n", method, key, value);
+      const char* name = key == "filter_method" ? FilterMethodName(value) : nullptr;
+      if (name != nullptr) {
+        absl::StrAppendFormat(&text, "%s.%s = %s\n", method, key, name);
+      } else {
+        absl::StrAppendFormat(&text, "%s.%s = %.6g\n", method, key, value);
+      }
     }
   }
   return text;

@@ -16,7 +16,10 @@
 //   min_cutoff_hz, beta, derivative_cutoff_hz                        One Euro
 //   cutoff_hz                                                        Butterworth
 //   projection_feedback, debias_bone_lengths (0 or 1), projection_tolerance_m,
-//   filter_method (0 KF, 1 EKF, 2 UKF, 3 TKF)                        default, offline
+//   filter_method: kf, ekf, ukf or tkf (older files: 0, 1, 2, 3)     default, offline
+//
+// Every value is a number except filter_method's, a method name (Format
+// writes the name; Parse also reads the codes 0-3 of older files).
 #ifndef MOCAP_CLIENT_CLI_PARAMS_H_
 #define MOCAP_CLIENT_CLI_PARAMS_H_
 

@@ -61,6 +61,11 @@ target_compile_definitions(report_browser_test PRIVATE
   MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
 add_dependencies(report_browser_test mocap-refine)
 
+# --params files (client/cli/params.h), no binary.
+mocap_test(params_test
+  SOURCES params_test.cc
+  DEPS mocap::cli_offline)
+
 # The resume policy of ResumingSession and the load generator (no sockets).
 mocap_test(resume_policy_test
   SOURCES resume_policy_test.cc
