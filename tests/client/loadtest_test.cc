@@ -14,8 +14,6 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
-#include "absl/time/clock.h"
-#include "absl/time/time.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/server/test_server.h"
@@ -112,15 +110,7 @@ TEST(LoadtestCommand, SessionsResumeOnTheNextServerWhenTheFirstDrainsAndLoseNoth
                             json_path),
                dir + "/loadtest_failover.out");
   });
-  // Once the three sessions are open on the first server (state, up to 20 s),
-  // it drains: final checkpoints, UNAVAILABLE, stop.
-  const absl::Time deadline = absl::Now() + absl::Seconds(20);
-  while ((*first)->server().active_sessions() < 3 && absl::Now() < deadline) {
-    absl::SleepFor(absl::Milliseconds(5));
-  }
-  EXPECT_EQ((*first)->server().active_sessions(), 3);
-  absl::SleepFor(absl::Milliseconds(300));  // some frames flow first
-  (*first)->server().Drain();
+  DrainOnceOpen(**first, 3);  // once the three sessions are open there
   run.join();
   ASSERT_EQ(exit_code, 0) << ReadWholeFile(dir + "/loadtest_failover.out.err");
   const std::string json = ReadWholeFile(json_path);

@@ -5,6 +5,8 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
 #include "core/pipeline/refiner.h"
 #include "core/synth/walk.h"
 #include "grpcpp/create_channel.h"
@@ -42,6 +44,16 @@ std::shared_ptr<grpc::Channel> TestServer::Channel() const {
 std::vector<std::string> TestServer::log_lines() {
   absl::MutexLock lock(&mutex_);
   return lines_;
+}
+
+void DrainOnceOpen(TestServer& server, int sessions) {
+  const absl::Time deadline = absl::Now() + absl::Seconds(20);
+  while (server.server().active_sessions() < sessions && absl::Now() < deadline) {
+    absl::SleepFor(absl::Milliseconds(5));
+  }
+  EXPECT_EQ(server.server().active_sessions(), sessions);
+  absl::SleepFor(absl::Milliseconds(300));  // some frames flow first
+  server.server().Drain();
 }
 
 std::vector<v1::Frame> WalkFrames(const std::string& skeleton, double duration_s, double rate_hz,

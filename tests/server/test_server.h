@@ -49,6 +49,11 @@ class TestServer final {
   std::unique_ptr<server::RefinerServer> server_;
 };
 
+// A failover in the middle of a run: once `sessions` sessions are open on the
+// server (waiting up to 20 s; a test failure if they are not), lets frames
+// flow for 300 ms, then drains it (final checkpoints, UNAVAILABLE, stop).
+void DrainOnceOpen(TestServer& server, int sessions);
+
 // Frames of a seeded synthetic walk as a station sends them, sequences 1..K,
 // with mild seeded noise so the filters have work to do.
 std::vector<v1::Frame> WalkFrames(const std::string& skeleton, double duration_s, double rate_hz,

@@ -7,6 +7,7 @@
 
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "client/loadtest/replay.h"
@@ -144,6 +145,30 @@ TEST(LoadtestGenerator, CountsTheSessionsTheServerRefuses) {
   EXPECT_EQ(result->lost, 0);
   EXPECT_FALSE(result->server_cpu_percent.has_value());  // no server_pid
   EXPECT_FALSE(Sustainable(*result, 1e9));               // refusals
+}
+
+TEST(LoadtestGenerator, SessionsResumeOnTheNextServerWhenTheFirstDrainsAndLoseNothing) {
+  absl::StatusOr<std::unique_ptr<testing::TestServer>> first = testing::TestServer::Start({});
+  ASSERT_TRUE(first.ok()) << first.status();
+  absl::StatusOr<std::unique_ptr<testing::TestServer>> second = testing::TestServer::Start({});
+  ASSERT_TRUE(second.ok()) << second.status();
+  Servers servers(To(**first), {(*first)->address(), (*second)->address()}, kDefaultConnections);
+  client::SessionOptions options = KalmanSessions();
+  options.checkpoint_interval_frames = 10;
+  LoadConfig config = ShortRun(3);
+  config.duration_s = 2.0;
+  absl::StatusOr<LoadResult> result;
+  std::thread run([&] { result = RunLoad(servers, options, Walk(), config); });
+  testing::DrainOnceOpen(**first, 3);  // once the three sessions are open there
+  run.join();
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_EQ(result->admitted, 3);
+  EXPECT_THAT(result->status_codes, ElementsAre(Pair("OK", 3)));
+  EXPECT_GE(result->reconnects, 3);  // each session resumed at least once
+  EXPECT_EQ(result->received, result->sent);
+  EXPECT_EQ(result->lost, 0);
+  EXPECT_EQ(result->unexpected, 0);
+  EXPECT_EQ((*second)->server().active_sessions(), 0);  // closed there
 }
 
 TEST(LoadtestGenerator, FindMaxStepsUpToTheCapWhenEveryStepIsSustained) {
