@@ -72,3 +72,19 @@ mocap_test(hostile_process_test
 target_compile_definitions(hostile_process_test PRIVATE
   MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>")
 add_dependencies(hostile_process_test mocap-refine-server)
+
+# Scale-out through a real L7 proxy: three replicas behind HAProxy (deploy/haproxy/haproxy.cfg,
+# used as it is), `mocap-refine loadtest` through it, one replica SIGKILLed mid-run; every
+# session resumes, no frame is lost. `ctest -L proxy` runs it alone; without haproxy it is
+# skipped (exit 77, "SKIPPED: haproxy is not installed").
+find_program(MOCAP_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+find_program(MOCAP_PYTHON3 python3)
+if(MOCAP_PYTHON3)
+  add_test(NAME proxy_failover_test
+    COMMAND "${MOCAP_PYTHON3}" "${CMAKE_CURRENT_SOURCE_DIR}/proxy_failover_test.py"
+            --server_binary "$<TARGET_FILE:mocap-refine-server>"
+            --cli_binary "$<TARGET_FILE:mocap-refine>"
+            --config "${PROJECT_SOURCE_DIR}/deploy/haproxy/haproxy.cfg")
+  set_tests_properties(proxy_failover_test PROPERTIES
+    LABELS "proxy;service" TIMEOUT 180 SKIP_RETURN_CODE 77)
+endif()
