@@ -226,6 +226,9 @@ def run(args, processes, work):
     if sum(resumed_on.values()) < on_victim:
         failures.append(f"the survivors opened {resumed_on} sessions after the kill, fewer than "
                         f"the {on_victim} that were on {victim.name}")
+    # The health check took the killed replica out (its checks fail at connect).
+    if f"Server replicas/{victim.name} is DOWN" not in read(proxy.log_path):
+        failures.append(f"haproxy never marked {victim.name} DOWN")
     for replica in survivors:
         if '"event":"session_failed"' in read(replica.log_path):
             failures.append(f"{replica.name} logged session_failed (a refused checkpoint?)")
