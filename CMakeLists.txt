@@ -19,6 +19,10 @@ endif()
 option(MOCAP_WERROR "Treat compiler warnings as errors" OFF)
 option(MOCAP_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(MOCAP_BUILD_SERVICE "Build the gRPC server and client (needs gRPC, Protobuf)" ON)
+# The TSan stage (scripts/sanitizers tsan): no gRPC, but the protobuf messages
+# and server/'s gRPC-free base (worker pool, session streams) with their tests.
+option(MOCAP_BUILD_SERVER_BASE
+  "Without MOCAP_BUILD_SERVICE: still build mocap_server_base and its tests (no gRPC)" OFF)
 option(MOCAP_BUILD_BENCHMARKS "Build the Google Benchmark programs of bench/" ON)
 
 find_program(MOCAP_CCACHE ccache)
@@ -42,6 +46,9 @@ if(MOCAP_BUILD_SERVICE)
       add_subdirectory(${dir})
     endif()
   endforeach()
+elseif(MOCAP_BUILD_SERVER_BASE)
+  add_subdirectory(proto)   # the messages only
+  add_subdirectory(server)  # mocap_server_base only
 endif()
 
 # cmake --install: find_package(mocap_refine COMPONENTS core client), the

@@ -1,25 +1,34 @@
 # server/: mocap-refine-server. Everything but main.cc is a library so tests
-# run the real service in-process.
-find_package(gRPC CONFIG REQUIRED)
+# run the real service in-process. Without MOCAP_BUILD_SERVICE (the TSan
+# configuration) only mocap_server_base, which needs no gRPC.
 find_package(prometheus-cpp CONFIG REQUIRED)
 find_package(OpenSSL REQUIRED)  # libcrypto: HMAC-SHA256 of checkpoints
 
 # The transport pieces, free of gRPC calls and of the refiner: worker pool,
-# stream flow control, tokens, logs, metrics, checkpoint bytes.
+# stream flow control, the session table, tokens, logs, metrics, checkpoint bytes. Links the
+# protobuf messages only (mocap::proto_messages), not grpc++.
 add_library(mocap_server_base STATIC
   checkpoint_state.cc checkpoint_state.h
   json_logger.cc json_logger.h
   server_metrics.cc server_metrics.h
   session_handler.h
   session_stream.cc session_stream.h
+  session_table.cc session_table.h
   token_authenticator.cc token_authenticator.h
   worker_pool.cc worker_pool.h)
 add_library(mocap::server_base ALIAS mocap_server_base)
 target_include_directories(mocap_server_base PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(mocap_server_base PUBLIC
-  mocap::proto mocap::io prometheus-cpp::core OpenSSL::Crypto
-  absl::status absl::statusor absl::strings absl::str_format absl::synchronization absl::time)
+  mocap::proto_messages mocap::io prometheus-cpp::core OpenSSL::Crypto
+  absl::flat_hash_map absl::status absl::statusor absl::strings absl::str_format
+  absl::synchronization absl::time)
 mocap_set_warnings(mocap_server_base)
+
+if(NOT MOCAP_BUILD_SERVICE)
+  return()
+endif()
+
+find_package(gRPC CONFIG REQUIRED)
 
 add_library(mocap_server STATIC
   refiner_server.cc refiner_server.h

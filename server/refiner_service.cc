@@ -64,7 +64,7 @@ class RefinerService::SessionReactor final
     stream_ = std::make_shared<SessionStream>(std::move(options),
                                               std::make_unique<Session>(std::move(session_options)),
                                               &transport_, service->pool_, std::move(hooks));
-    service->Attach(session_id_, stream_);
+    service->sessions_.Attach(session_id_, stream_);
     stream_->Start();
   }
 
@@ -73,7 +73,7 @@ class RefinerService::SessionReactor final
   void OnCancel() override { stream_->OnCancel(); }
   void OnDone() override {
     ReportEnd();
-    service_->Unregister(session_id_);
+    service_->sessions_.Remove(session_id_);
     delete this;
   }
 
@@ -146,7 +146,7 @@ RefinerService::RefinerService(ServiceOptions options, WorkerPool* pool, ServerM
       pool_(pool),
       metrics_(metrics),
       logger_(logger),
-      id_prefix_(RandomIdPrefix()) {
+      sessions_(options_.max_sessions, RandomIdPrefix()) {
   if (options_.open_timeout != absl::InfiniteDuration() ||
       options_.idle_timeout != absl::InfiniteDuration()) {
     reaper_ = std::thread([this] { ReapLoop(); });
@@ -169,14 +169,7 @@ void RefinerService::ReapLoop() {
                           ABSL_EXCLUSIVE_LOCKS_REQUIRED(reaper_mutex_) { return stop_reaper_; };
       if (reaper_mutex_.AwaitWithTimeout(absl::Condition(&stopping), kReapInterval)) return;
     }
-    std::vector<std::shared_ptr<SessionStream>> streams;
-    {
-      absl::MutexLock lock(&mutex_);
-      for (const auto& [id, weak] : sessions_) {
-        if (std::shared_ptr<SessionStream> stream = weak.lock())
-          streams.push_back(std::move(stream));
-      }
-    }
+    const std::vector<std::shared_ptr<SessionStream>> streams = sessions_.Streams();
     const absl::Time now = absl::Now();
     for (const std::shared_ptr<SessionStream>& stream : streams) {
       stream->CheckTimeouts(now);
@@ -211,17 +204,13 @@ grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* RefinerService::
   absl::Status admitted = Authorize(context, &reason);
   std::string session_id;
   if (admitted.ok()) {
-    absl::MutexLock lock(&mutex_);
-    if (draining_) {
-      reason = Rejection::kDraining;
-      admitted = absl::UnavailableError("the server is draining; connect to another replica");
-    } else if (static_cast<int>(sessions_.size()) >= options_.max_sessions) {
-      reason = Rejection::kMaxSessions;
-      admitted = absl::ResourceExhaustedError(
-          absl::StrCat("the server has its maximum of ", options_.max_sessions, " open sessions"));
+    absl::StatusOr<std::string> reserved = sessions_.Reserve();
+    if (reserved.ok()) {
+      session_id = *std::move(reserved);
     } else {
-      session_id = absl::StrCat(id_prefix_, "-", next_session_++);
-      sessions_.emplace(session_id, std::weak_ptr<SessionStream>());  // reserves the slot
+      reason = absl::IsUnavailable(reserved.status()) ? Rejection::kDraining
+                                                      : Rejection::kMaxSessions;
+      admitted = reserved.status();
     }
   }
   if (!admitted.ok()) {
@@ -281,44 +270,15 @@ grpc::ServerUnaryReactor* RefinerService::DescribeSkeletons(
   return reactor;
 }
 
-void RefinerService::Attach(const std::string& session_id, std::shared_ptr<SessionStream> stream) {
-  absl::MutexLock lock(&mutex_);
-  auto found = sessions_.find(session_id);
-  if (found != sessions_.end()) found->second = stream;
-  if (draining_) {
-    // Drain began between admission and now: this stream drains too. The
-    // stream's own mutex is never held while ours is taken, so this is safe.
-    stream->RequestDrain();
-  }
-}
-
-void RefinerService::Unregister(const std::string& session_id) {
-  absl::MutexLock lock(&mutex_);
-  sessions_.erase(session_id);
-}
-
 void RefinerService::StartDrain() {
-  std::vector<std::shared_ptr<SessionStream>> streams;
-  {
-    absl::MutexLock lock(&mutex_);
-    draining_ = true;
-    for (const auto& [id, weak] : sessions_) {
-      if (std::shared_ptr<SessionStream> stream = weak.lock()) streams.push_back(std::move(stream));
-    }
-  }
-  logger_->Info("drain_started", "", {{"open_sessions", static_cast<int64_t>(streams.size())}});
-  for (const std::shared_ptr<SessionStream>& stream : streams) stream->RequestDrain();
+  const int drained = sessions_.StartDrain();
+  logger_->Info("drain_started", "", {{"open_sessions", static_cast<int64_t>(drained)}});
 }
 
 bool RefinerService::WaitForSessions(absl::Time deadline) {
-  absl::MutexLock lock(&mutex_);
-  auto empty = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_) { return sessions_.empty(); };
-  return mutex_.AwaitWithDeadline(absl::Condition(&empty), deadline);
+  return sessions_.WaitUntilEmpty(deadline);
 }
 
-int RefinerService::active_sessions() const {
-  absl::MutexLock lock(&mutex_);
-  return static_cast<int>(sessions_.size());
-}
+int RefinerService::active_sessions() const { return sessions_.size(); }
 
 }  // namespace mocap::server

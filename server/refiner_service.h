@@ -6,7 +6,7 @@
 //   draining                                  -> UNAVAILABLE
 //   --max_sessions sessions already open      -> RESOURCE_EXHAUSTED
 // An admitted stream becomes a SessionStream; the reactor forwards reactions
-// to it. A thread checks every open stream's open and idle timeouts four
+// to it. The open streams, admission and drain are a SessionTable (session_table.h). A thread checks every open stream's open and idle timeouts four
 // times a second. A session is logged and counted once gRPC is done with
 // it (OnDone), with its real outcome: OK only if the client got the status. A cheap session (no DE)
 // is refined in the reaction that read its frame, an expensive one on the worker pool (the rule:
@@ -28,7 +28,6 @@
 #include <thread>
 
 #include "absl/base/thread_annotations.h"
-#include "absl/container/flat_hash_map.h"
 #include "absl/status/status.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
@@ -39,6 +38,7 @@
 #include "server/server_metrics.h"
 #include "server/session.h"
 #include "server/session_stream.h"
+#include "server/session_table.h"
 #include "server/token_authenticator.h"
 #include "server/worker_pool.h"
 
@@ -94,9 +94,6 @@ class RefinerService final : public ::mocap::refine::v1::Refiner::CallbackServic
 
   // OK, or the status to refuse the call with (and the metric reason).
   absl::Status Authorize(grpc::CallbackServerContext* context, Rejection* reason) const;
-  // The reactor's stream for a reserved session id (drains at once if a drain began).
-  void Attach(const std::string& session_id, std::shared_ptr<SessionStream> stream);
-  void Unregister(const std::string& session_id);
   // Checks every open stream's timeouts every kReapInterval until destruction.
   void ReapLoop();
 
@@ -104,12 +101,9 @@ class RefinerService final : public ::mocap::refine::v1::Refiner::CallbackServic
   WorkerPool* const pool_;
   ServerMetrics* const metrics_;
   JsonLogger* const logger_;
-  const std::string id_prefix_;  // random per process, so ids differ across replicas
-
-  mutable absl::Mutex mutex_;
-  bool draining_ ABSL_GUARDED_BY(mutex_) = false;
-  uint64_t next_session_ ABSL_GUARDED_BY(mutex_) = 1;
-  absl::flat_hash_map<std::string, std::weak_ptr<SessionStream>> sessions_ ABSL_GUARDED_BY(mutex_);
+  // Admission, drain and the open streams; ids start with a random prefix
+  // per process, so they differ across replicas.
+  SessionTable sessions_;
 
   absl::Mutex reaper_mutex_;
   bool stop_reaper_ ABSL_GUARDED_BY(reaper_mutex_) = false;

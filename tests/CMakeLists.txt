@@ -8,6 +8,8 @@ set(service_test_dirs)
 if(MOCAP_BUILD_SERVICE)
   set(service_test_dirs proto server client)
   set(python_test_dirs python)
+elseif(MOCAP_BUILD_SERVER_BASE)
+  set(service_test_dirs server)  # server_base_test only
 endif()
 file(GLOB test_dirs LIST_DIRECTORIES true RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}"
   core/* install deploy ${service_test_dirs} ${python_test_dirs})

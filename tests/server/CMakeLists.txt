@@ -1,14 +1,23 @@
-# The transport pieces (no refiner, no sockets).
+# The transport pieces (no refiner, no sockets, no gRPC): also built and run
+# in the TSan stage (MOCAP_BUILD_SERVER_BASE). tsan_absl_sync.cc is empty
+# unless built with -fsanitize=thread; there it makes Debian's uninstrumented
+# absl::Mutex visible to TSan.
 mocap_test(server_base_test
   SOURCES
     checkpoint_state_test.cc
     json_logger_test.cc
     server_metrics_test.cc
     session_stream_test.cc
+    session_table_test.cc
     token_authenticator_test.cc
+    tsan_absl_sync.cc
     worker_pool_test.cc
-  DEPS mocap::server_base
+  DEPS mocap::server_base ${CMAKE_DL_LIBS}
   LABELS service)
+
+if(NOT MOCAP_BUILD_SERVICE)
+  return()
+endif()
 
 # The real service in-process: probes, certificates, reference results.
 add_library(mocap_server_test_support STATIC
