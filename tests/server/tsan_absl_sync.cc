@@ -16,7 +16,15 @@
 //
 // Outside a TSan build the file is empty. Add it to a test's SOURCES:
 //   mocap_test(server_base_test SOURCES ... tsan_absl_sync.cc DEPS mocap::server_base)
-#if defined(__SANITIZE_THREAD__)
+#if defined(__SANITIZE_THREAD__)  // GCC
+#define MOCAP_TSAN_ABSL_SYNC 1
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)  // Clang
+#define MOCAP_TSAN_ABSL_SYNC 1
+#endif
+#endif
+
+#if defined(MOCAP_TSAN_ABSL_SYNC)
 
 #include <dlfcn.h>
 #include <sanitizer/tsan_interface.h>
@@ -50,7 +58,8 @@ F Real(const char* name) {
   return reinterpret_cast<F>(symbol);
 }
 
-#define MOCAP_REAL(type, name)                     \
+// Declares `real`, the library's definition, looked up on the first call.
+#define MOCAP_REAL(type, name)               \
   static const auto real = Real<type>(name); \
   (void)0
 
@@ -214,4 +223,4 @@ bool Notification::WaitForNotificationWithDeadline(Time deadline) const {
 ABSL_NAMESPACE_END
 }  // namespace absl
 
-#endif  // defined(__SANITIZE_THREAD__)
+#endif  // defined(MOCAP_TSAN_ABSL_SYNC)
