@@ -63,6 +63,38 @@ F Real(const char* name) {
   static const auto real = Real<type>(name); \
   (void)0
 
+// A waiting call's condition is evaluated inside abseil, always with the
+// mutex held: by the waiting thread or by the thread unlocking it. Each
+// evaluation acquires the wrapper (published by the waiter: the condition and
+// the state of its lambda) and the mutex (what the condition reads was
+// written under it), and releases the mutex after (the next holder's writes
+// come after the condition's reads).
+struct Acquiring {
+  const absl::Condition* condition;
+  absl::Mutex* mutex;
+};
+bool EvalAcquired(void* arg) {
+  __tsan_acquire(arg);
+  const auto* acquiring = static_cast<const Acquiring*>(arg);
+  __tsan_acquire(acquiring->mutex);
+  const bool met = acquiring->condition->Eval();
+  __tsan_release(acquiring->mutex);  // the evaluation is part of a critical section
+  return met;
+}
+
+// real(mutex, condition, rest...) with the condition wrapped (EvalAcquired);
+// with holding (Await*: the caller holds the mutex), the mutex is released
+// for TSan once the wrapper is published.
+template <typename F, typename... Rest>
+auto CallAcquiring(F real, absl::Mutex* mutex, bool holding, const absl::Condition& condition,
+                   Rest... rest) {
+  Acquiring acquiring{&condition, mutex};
+  const absl::Condition wrapped(&EvalAcquired, &acquiring);
+  __tsan_release(&acquiring);
+  if (holding) __tsan_release(mutex);
+  return real(mutex, wrapped, rest...);
+}
+
 }  // namespace
 
 namespace absl {
@@ -110,21 +142,18 @@ bool Mutex::ReaderTryLock() {
 // Await* hold the mutex on entry and on return and release it while waiting.
 void Mutex::Await(const Condition& cond) {
   MOCAP_REAL(MuCondFn, "_ZN4absl7debian35Mutex5AwaitERKNS0_9ConditionE");
-  __tsan_release(this);
-  real(this, cond);
+  CallAcquiring(real, this, /*holding=*/true, cond);
   __tsan_acquire(this);
 }
 bool Mutex::AwaitWithTimeout(const Condition& cond, Duration timeout) {
   MOCAP_REAL(MuCondTimeoutFn, "_ZN4absl7debian35Mutex16AwaitWithTimeoutERKNS0_9ConditionENS0_8DurationE");
-  __tsan_release(this);
-  const bool met = real(this, cond, timeout);
+  const bool met = CallAcquiring(real, this, /*holding=*/true, cond, timeout);
   __tsan_acquire(this);
   return met;
 }
 bool Mutex::AwaitWithDeadline(const Condition& cond, Time deadline) {
   MOCAP_REAL(MuCondDeadlineFn, "_ZN4absl7debian35Mutex17AwaitWithDeadlineERKNS0_9ConditionENS0_4TimeE");
-  __tsan_release(this);
-  const bool met = real(this, cond, deadline);
+  const bool met = CallAcquiring(real, this, /*holding=*/true, cond, deadline);
   __tsan_acquire(this);
   return met;
 }
@@ -132,39 +161,39 @@ bool Mutex::AwaitWithDeadline(const Condition& cond, Time deadline) {
 // LockWhen* return holding the mutex.
 void Mutex::LockWhen(const Condition& cond) {
   MOCAP_REAL(MuCondFn, "_ZN4absl7debian35Mutex8LockWhenERKNS0_9ConditionE");
-  real(this, cond);
+  CallAcquiring(real, this, /*holding=*/false, cond);
   __tsan_acquire(this);
 }
 void Mutex::ReaderLockWhen(const Condition& cond) {
   MOCAP_REAL(MuCondFn, "_ZN4absl7debian35Mutex14ReaderLockWhenERKNS0_9ConditionE");
-  real(this, cond);
+  CallAcquiring(real, this, /*holding=*/false, cond);
   __tsan_acquire(this);
 }
 bool Mutex::LockWhenWithTimeout(const Condition& cond, Duration timeout) {
   MOCAP_REAL(MuCondTimeoutFn,
              "_ZN4absl7debian35Mutex19LockWhenWithTimeoutERKNS0_9ConditionENS0_8DurationE");
-  const bool met = real(this, cond, timeout);
+  const bool met = CallAcquiring(real, this, /*holding=*/false, cond, timeout);
   __tsan_acquire(this);
   return met;
 }
 bool Mutex::LockWhenWithDeadline(const Condition& cond, Time deadline) {
   MOCAP_REAL(MuCondDeadlineFn,
              "_ZN4absl7debian35Mutex20LockWhenWithDeadlineERKNS0_9ConditionENS0_4TimeE");
-  const bool met = real(this, cond, deadline);
+  const bool met = CallAcquiring(real, this, /*holding=*/false, cond, deadline);
   __tsan_acquire(this);
   return met;
 }
 bool Mutex::ReaderLockWhenWithTimeout(const Condition& cond, Duration timeout) {
   MOCAP_REAL(MuCondTimeoutFn,
              "_ZN4absl7debian35Mutex25ReaderLockWhenWithTimeoutERKNS0_9ConditionENS0_8DurationE");
-  const bool met = real(this, cond, timeout);
+  const bool met = CallAcquiring(real, this, /*holding=*/false, cond, timeout);
   __tsan_acquire(this);
   return met;
 }
 bool Mutex::ReaderLockWhenWithDeadline(const Condition& cond, Time deadline) {
   MOCAP_REAL(MuCondDeadlineFn,
              "_ZN4absl7debian35Mutex26ReaderLockWhenWithDeadlineERKNS0_9ConditionENS0_4TimeE");
-  const bool met = real(this, cond, deadline);
+  const bool met = CallAcquiring(real, this, /*holding=*/false, cond, deadline);
   __tsan_acquire(this);
   return met;
 }
