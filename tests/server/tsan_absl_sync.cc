@@ -95,6 +95,15 @@ auto CallAcquiring(F real, absl::Mutex* mutex, bool holding, const absl::Conditi
   return real(mutex, wrapped, rest...);
 }
 
+// abseil's deadlock detection keeps a lock graph behind an internal spin
+// lock that TSan cannot see either, while it does see the graph's memmove and
+// mmap calls (it intercepts them): off, before main, so it reports nothing
+// false. TSan does no lock-order checks through these annotations anyway.
+const bool kDeadlockDetectionOff = [] {
+  absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
+  return true;
+}();
+
 }  // namespace
 
 namespace absl {
