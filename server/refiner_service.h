@@ -6,8 +6,9 @@
 //   draining                                  -> UNAVAILABLE
 //   --max_sessions sessions already open      -> RESOURCE_EXHAUSTED
 // An admitted stream becomes a SessionStream; the reactor forwards reactions
-// to it. The open streams, admission and drain are a SessionTable (session_table.h). A thread checks every open stream's open and idle timeouts four
-// times a second. A session is logged and counted once gRPC is done with
+// to it. The open streams, the session limit and the drain are a SessionTable
+// (session_table.h). A thread checks every open stream's open and idle
+// timeouts four times a second. A session is logged and counted once gRPC is done with
 // it (OnDone), with its real outcome: OK only if the client got the status. A cheap session (no DE)
 // is refined in the reaction that read its frame, an expensive one on the worker pool (the rule:
 // session_stream.h). DescribeSkeletons answers from the built-in tables (same admission checks
