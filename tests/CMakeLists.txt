@@ -15,4 +15,6 @@ if(MOCAP_BUILD_SERVICE)
   add_subdirectory(server)
   add_subdirectory(client)
   add_subdirectory(python)
+elseif(MOCAP_BUILD_SERVER_BASE)
+  add_subdirectory(server)  # server_base_test only
 endif()
