@@ -208,8 +208,8 @@ grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* RefinerService::
     if (reserved.ok()) {
       session_id = *std::move(reserved);
     } else {
-      reason = absl::IsUnavailable(reserved.status()) ? Rejection::kDraining
-                                                      : Rejection::kMaxSessions;
+      reason =
+          absl::IsUnavailable(reserved.status()) ? Rejection::kDraining : Rejection::kMaxSessions;
       admitted = reserved.status();
     }
   }

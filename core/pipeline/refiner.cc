@@ -167,9 +167,7 @@ const filters::BankState* Refiner::filter_state() const {
   return UsesBank(state_->options.method) ? &state_->bank_state : nullptr;
 }
 
-const Eigen::VectorXd& Refiner::reference_lengths_m() const {
-  return state_->ReferenceLengths();
-}
+const Eigen::VectorXd& Refiner::reference_lengths_m() const { return state_->ReferenceLengths(); }
 
 absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options options) {
   if (absl::Status valid = options.Validate(skeleton); !valid.ok()) return valid;

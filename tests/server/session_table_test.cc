@@ -125,7 +125,8 @@ TEST(SessionTableTest, ConcurrentReservationsStopExactlyAtTheLimit) {
   EXPECT_EQ(table.size(), kMax);
 
   // Removed from two threads at once, while a third waits for the end.
-  std::thread waiter([&table] { EXPECT_TRUE(table.WaitUntilEmpty(absl::Now() + absl::Seconds(10))); });
+  std::thread waiter(
+      [&table] { EXPECT_TRUE(table.WaitUntilEmpty(absl::Now() + absl::Seconds(10))); });
   std::thread first([&] {
     for (size_t i = 0; i < ids.size(); i += 2) table.Remove(ids[i]);
   });
@@ -185,7 +186,7 @@ TEST(SessionTableTest, DrainRefusesNewSessionsAndDrainsAttachedOnesAndLateAttach
     EXPECT_EQ(call->transport.writes(), 0);  // no state yet: no final checkpoint
   }
   EXPECT_EQ(table.size(), 3);  // slots stay until removed
-  pool.Stop();  // before the calls go: queued runs point at their transports
+  pool.Stop();                 // before the calls go: queued runs point at their transports
 }
 
 TEST(SessionTableTest, NoStreamAttachedDuringADrainEscapesIt) {

@@ -155,13 +155,15 @@ void Mutex::Await(const Condition& cond) {
   __tsan_acquire(this);
 }
 bool Mutex::AwaitWithTimeout(const Condition& cond, Duration timeout) {
-  MOCAP_REAL(MuCondTimeoutFn, "_ZN4absl7debian35Mutex16AwaitWithTimeoutERKNS0_9ConditionENS0_8DurationE");
+  MOCAP_REAL(MuCondTimeoutFn,
+             "_ZN4absl7debian35Mutex16AwaitWithTimeoutERKNS0_9ConditionENS0_8DurationE");
   const bool met = CallAcquiring(real, this, /*holding=*/true, cond, timeout);
   __tsan_acquire(this);
   return met;
 }
 bool Mutex::AwaitWithDeadline(const Condition& cond, Time deadline) {
-  MOCAP_REAL(MuCondDeadlineFn, "_ZN4absl7debian35Mutex17AwaitWithDeadlineERKNS0_9ConditionENS0_4TimeE");
+  MOCAP_REAL(MuCondDeadlineFn,
+             "_ZN4absl7debian35Mutex17AwaitWithDeadlineERKNS0_9ConditionENS0_4TimeE");
   const bool met = CallAcquiring(real, this, /*holding=*/true, cond, deadline);
   __tsan_acquire(this);
   return met;

@@ -6,10 +6,10 @@
 #include <vector>
 
 #include "Eigen/Cholesky"
-#include "tests/core/filters/kalman_filter6.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/core/filters/filter_test_util.h"
+#include "tests/core/filters/kalman_filter6.h"
 #include "tests/testing/eigen_matchers.h"
 
 namespace mocap::filters {

@@ -101,13 +101,7 @@ TEST(Csv, RoundTripsCmuMotionAndInfersCmu21) {
 // exactly, whichever way the frames are handed over.
 TEST(Csv, WritesLargeRecordingsInPiecesAsFormatCsvWould) {
   const motion::Recording take = TwoJointTake();
-  motion::Recording large = take;
-  large.frames.clear();
-  for (int k = 0; k < 30000; ++k) {
-    motion::Frame frame = take.frames[k % take.frames.size()];
-    frame.capture_time_us = k * 33333;
-    large.frames.push_back(frame);
-  }
+  const motion::Recording large = Repeated(take, 30000);
   const std::string expected = FormatCsv(large);
   ASSERT_GT(expected.size(), size_t{2} << 20);
   ASSERT_THAT(WriteCsv(TempPath("large.csv"), large), IsOk());

@@ -14,7 +14,9 @@
 #include <fstream>
 #include <string>
 #include <system_error>
+#include <utility>
 
+#include "core/motion/motion.h"
 #include "gtest/gtest.h"
 
 namespace mocap::io {
@@ -50,6 +52,19 @@ inline std::string ReplacedOnce(std::string text, const std::string& from, const
   EXPECT_NE(at, std::string::npos) << from;
   if (at != std::string::npos) text.replace(at, from.size(), to);
   return text;
+}
+
+// The frames of `take` repeated (cyclically) to `frames` frames at 30 Hz:
+// a recording larger than a writer's buffer from a small one.
+inline motion::Recording Repeated(const motion::Recording& take, int frames) {
+  motion::Recording large = take;
+  large.frames.clear();
+  for (int k = 0; k < frames; ++k) {
+    motion::Frame frame = take.frames[k % take.frames.size()];
+    frame.capture_time_us = k * int64_t{33333};
+    large.frames.push_back(std::move(frame));
+  }
+  return large;
 }
 
 }  // namespace mocap::io

@@ -56,13 +56,7 @@ TEST(TrcWriter, WritesTheOpenSimHeaderAndRows) {
 
 TEST(TrcWriter, WritesLargeRecordingsInPiecesAsFormatTrcWould) {
   const motion::Recording pair = TwoMarkers();
-  motion::Recording large = pair;
-  large.frames.clear();
-  for (int k = 0; k < 40000; ++k) {
-    motion::Frame frame = pair.frames[k % pair.frames.size()];
-    frame.capture_time_us = k * 33333;
-    large.frames.push_back(frame);
-  }
+  const motion::Recording large = Repeated(pair, 40000);
   const std::string path = TempPath("large.trc");
   const std::string expected = FormatTrc(large, "large.trc");
   ASSERT_GT(expected.size(), size_t{2} << 20);  // more than one of the writer's 1 MiB pieces
