@@ -117,7 +117,7 @@ std::string StemOf(const std::string& spec) {
 
 // --neutral_s: each angle's mean over the frames in the first window_s
 // seconds (capture times from the first frame's; NaN values left out), NaN
-// for an angle never defined there.
+// for an angle never defined there; window_s ≤ 0: over every frame.
 Eigen::VectorXd NeutralAngles(const std::vector<pipeline::RefinedFrame>& frames, double window_s) {
   if (frames.empty()) return Eigen::VectorXd();
   const Eigen::Index angles = frames.front().angles_deg.size();
@@ -125,7 +125,7 @@ Eigen::VectorXd NeutralAngles(const std::vector<pipeline::RefinedFrame>& frames,
   Eigen::VectorXd count = Eigen::VectorXd::Zero(angles);
   const int64_t end_us = frames.front().capture_time_us + static_cast<int64_t>(window_s * 1e6);
   for (const pipeline::RefinedFrame& frame : frames) {
-    if (frame.capture_time_us > end_us) break;
+    if (window_s > 0.0 && frame.capture_time_us > end_us) break;
     for (Eigen::Index a = 0; a < angles && a < frame.angles_deg.size(); ++a) {
       if (std::isfinite(frame.angles_deg[a])) {
         sum[a] += frame.angles_deg[a];
@@ -328,6 +328,10 @@ int RunRefine(int argc, char** argv) {
             "angles relative to a neutral pose: each angle's mean over the first S seconds "
             "(the subject standing still) is subtracted from it in every output (0: none)",
             "0");
+  flags.Add("neutral_input", "SPEC",
+            "a static trial (the subject standing still, same skeleton as the inputs), refined "
+            "with the same method: each angle's mean over it (over its first --neutral_s "
+            "seconds when given) is subtracted from the inputs' angles");
   flags.Add("report", "FILE.html", "a self-contained HTML report with plots");
   flags.Add("output_dir", "DIR",
             "one set of outputs per input: DIR/STEM.refined.csv, STEM.angles.csv, "
@@ -428,6 +432,39 @@ int RunRefine(int argc, char** argv) {
     recordings.push_back(*std::move(recording));
   }
 
+  // --neutral_input: the static trial's neutral angles, one set for every input.
+  const std::string neutral_input = flags.Get("neutral_input").value_or("");
+  Eigen::VectorXd static_neutral_deg;
+  std::string static_skeleton;
+  if (!neutral_input.empty()) {
+    absl::StatusOr<motion::Recording> trial = io::LoadRecording(neutral_input, *load);
+    if (!trial.ok()) return Usage(absl::StrCat("--neutral_input: ", trial.status().message()));
+    if (trial->frame_count() < 2) {
+      return Usage(absl::StrCat("--neutral_input ", neutral_input, " has fewer than 2 frames"));
+    }
+    PrintWarnings(kCommand, trial->warnings);
+    const std::string trial_sensor =
+        sensor.empty() ? pipeline::DefaultSensorFor(trial->skeleton) : sensor;
+    absl::StatusOr<MethodSetup> setup =
+        SetUpMethod(method->name, static_cast<int>(lag->value_or(0)), params, trial_sensor);
+    if (!setup.ok()) return Usage(absl::StrCat(neutral_input, ": ", setup.status().message()));
+    Progress trial_progress(trial->frame_count());
+    absl::StatusOr<std::vector<pipeline::RefinedFrame>> refined =
+        Refine(*setup, *trial, trial_progress, 0, absl::StrCat("neutral ", neutral_input));
+    trial_progress.Clear();
+    if (!refined.ok()) return Usage(absl::StrCat(neutral_input, ": ", refined.status().message()));
+    static_neutral_deg = NeutralAngles(*refined, neutral_window_s);
+    static_skeleton = trial->skeleton.name();
+    for (size_t i = 0; i < recordings.size(); ++i) {
+      if (recordings[i].skeleton.name() != static_skeleton) {
+        return Usage(absl::StrCat("--neutral_input ", neutral_input, " is a ", static_skeleton,
+                                  " recording but ", (*inputs)[i], " is ",
+                                  recordings[i].skeleton.name(),
+                                  ": the static trial must have the inputs' skeleton"));
+      }
+    }
+  }
+
   Progress progress(total_frames);
   JsonWriter json;
   json.BeginObject();
@@ -458,10 +495,12 @@ int RunRefine(int argc, char** argv) {
     done += recording.frame_count();
     const Quality quality = MeasureQuality(recording, *refined);
     Eigen::VectorXd neutral_deg;
-    if (neutral_window_s > 0.0) {
+    if (static_neutral_deg.size() > 0) {
+      neutral_deg = static_neutral_deg;
+    } else if (neutral_window_s > 0.0) {
       neutral_deg = NeutralAngles(*refined, neutral_window_s);
-      SubtractNeutral(neutral_deg, *refined);
     }
+    SubtractNeutral(neutral_deg, *refined);
 
     const OutputPaths& out = paths[i];
     if (!out.positions.empty()) {
@@ -511,6 +550,7 @@ int RunRefine(int argc, char** argv) {
         json.Key(recording.skeleton.angles()[a].name).Number(neutral_deg[a]);
       }
       json.EndObject();
+      if (!neutral_input.empty()) json.Key("neutral_input").String(neutral_input);
     }
     json.Key("rate_hz").Number(recording.nominal_rate_hz);
     QualityJson(json, quality, recording.skeleton);

@@ -93,8 +93,10 @@ double HipAngle(const AngleDefinition& angle, const motion::Positions& positions
   if (angle.kind == AngleKind::kHipFlexion) {
     // (A5) on (−90°, 270°]: a thigh raised past the horizontal goes on
     // increasing instead of wrapping from +180° to −180°.
-    const double theta = std::atan2(d_x, -d_y);
-    return theta <= -kHalfPi ? theta + 2.0 * kPi : theta;
+    double theta = std::atan2(d_x, -d_y) + angle.flexion_offset_deg / kDegreesPerRadian;
+    if (theta <= -kHalfPi) theta += 2.0 * kPi;
+    if (theta > 3.0 * kHalfPi) theta -= 2.0 * kPi;
+    return theta;
   }
   // (A6) lateral is + away from the midline: +z for the right leg, −z for the left.
   const double lateral = angle.side == Side::kLeft ? -d_z : d_z;
@@ -181,6 +183,11 @@ absl::Status CheckDefinition(const AngleDefinition& angle, int joint_count) {
   if (angle.spine != kNoJoint && (angle.spine < 0 || angle.spine >= joint_count)) {
     return absl::InvalidArgumentError(
         absl::StrCat("angle '", angle.name, "': spine joint ", angle.spine, " is out of range"));
+  }
+  if (!(std::abs(angle.flexion_offset_deg) < 90.0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("angle '", angle.name, "': flexion_offset_deg must be in (-90, 90), got ",
+                     angle.flexion_offset_deg));
   }
   if (angle.kind == AngleKind::kHipAbduction && angle.side == Side::kCentre) {
     return absl::InvalidArgumentError(

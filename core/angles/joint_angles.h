@@ -11,7 +11,9 @@
 //
 // Hip, thigh direction d = n(K − H) of the side (neutral d ≈ (0, −1, 0)):
 //
-//   (A5) flexion (+) / extension (−)    θ = atan2(d·x_p, −d·y_p)   both sides
+//   (A5) flexion (+) / extension (−)    θ = atan2(d·x_p, −d·y_p) + β   both sides,
+//                                       β the definition's flexion_offset_deg
+//                                       (standing reads 0; kinect_v2 15°, else 0)
 //   (A6) abduction (+) / adduction (−)  JCS (default): right asin(d·z_p), left asin(−d·z_p)
 //                                       frontal projection: right atan2(d·z_p, −d·y_p),
 //                                       left atan2(−d·z_p, −d·y_p); the two agree only

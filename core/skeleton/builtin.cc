@@ -120,6 +120,12 @@ void UseSagittalKnees(Skeleton& s) {
   if (!s.SetAngles(std::move(angles)).ok()) std::abort();
 }
 
+// Hip flexion of kinect_v2 as defined by (A5) with β = 0 reads about −15° in
+// upright standing: −14.8° on the Vicon joint centres of UI-PRMD subject 1's
+// standing trials (m07–m10, episode 2, the first 0.2 s, both sides), −14.1°
+// on their Kinect. β = 15° makes standing read ≈ 0 (docs/angles.md).
+constexpr double kKinectV2HipFlexionOffsetDeg = 15.0;
+
 Skeleton KinectV2() {
   // Kinect for Windows SDK 2.0 JointType enumeration, 0..24.
   Skeleton s = Build("kinect_v2", {{"SpineBase", ""},
@@ -153,6 +159,12 @@ Skeleton KinectV2() {
   AddAngles(s, "HipLeft", "HipRight", "SpineMid", "KneeLeft", "KneeRight", "AnkleLeft",
             "AnkleRight", shoulders, elbows, wrists, "SpineBase", "SpineShoulder");
   UseSagittalKnees(s);
+  std::vector<AngleDefinition> angles = s.angles();
+  for (AngleDefinition& angle : angles) {
+    if (angle.kind == AngleKind::kHipFlexion)
+      angle.flexion_offset_deg = kKinectV2HipFlexionOffsetDeg;
+  }
+  if (!s.SetAngles(std::move(angles)).ok()) std::abort();
   return s;
 }
 

@@ -65,6 +65,12 @@ struct AngleDefinition {
   // so that a straight leg with a valgus or varus tilt, common in depth-sensor
   // skeletons, reads 0 rather than ± the tilt. The sensor skeletons use it.
   bool sagittal = false;
+  // Hip flexion only, degrees in (−90, 90): added to (A5) so that upright
+  // standing reads 0. The reduced pelvis frame's cranial reference (hip
+  // centres → spine joint) is not the pelvis' neutral: on joint-centre
+  // skeletons a standing thigh lies some degrees posterior of that line.
+  // kinect_v2 measures it (core/skeleton/builtin.cc); 0 elsewhere.
+  double flexion_offset_deg = 0.0;
 };
 
 class Skeleton final {

@@ -33,6 +33,7 @@ namespace {
 
 using ::mocap::testing::ReadWholeFile;
 using ::mocap::testing::RunCli;
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
@@ -365,6 +366,74 @@ TEST(RefineCommand, NeutralSubtractsEachAnglesMeanOverTheFirstSeconds) {
   EXPECT_THAT(ReadWholeFile(dir + "/neutral.json"), HasSubstr("\"neutral_deg\""));
   EXPECT_EQ(RunCli(absl::StrCat("refine --input ", input, " --neutral_s -1"), dir + "/bad.out"), 2);
   EXPECT_THAT(ReadWholeFile(dir + "/bad.out.err"), HasSubstr("--neutral_s"));
+}
+
+TEST(RefineCommand, NeutralInputSubtractsTheStaticTrialsMeanAngles) {
+  const std::string dir = ::testing::TempDir() + "refine_static";
+  ::mkdir(dir.c_str(), 0777);
+  const std::string input = NoisyWalk(dir);
+  const std::string trial = dir + "/static.csv";  // another recording of the same skeleton
+  ASSERT_EQ(RunCli(absl::StrCat("convert --input synthetic:1 --rate 30 --noise awgn --sigma 0.02 "
+                                "--seed 9 --output ",
+                                trial),
+                   dir + "/static.out"),
+            0);
+  ASSERT_EQ(RunCli(absl::StrCat("refine --input ", input, " --angles_output ", dir, "/plain.csv"),
+                   dir + "/plain.out"),
+            0);
+  ASSERT_EQ(
+      RunCli(absl::StrCat("refine --input ", trial, " --angles_output ", dir, "/trial_angles.csv"),
+             dir + "/trial.out"),
+      0);
+  ASSERT_EQ(
+      RunCli(absl::StrCat("refine --input ", input, " --neutral_input ", trial, " --angles_output ",
+                          dir, "/neutral.csv --json ", dir, "/neutral.json"),
+             dir + "/neutral.out"),
+      0)
+      << ReadWholeFile(dir + "/neutral.out.err");
+  const std::vector<std::vector<double>> plain = CsvRows(ReadWholeFile(dir + "/plain.csv"));
+  const std::vector<std::vector<double>> trial_angles =
+      CsvRows(ReadWholeFile(dir + "/trial_angles.csv"));
+  const std::vector<std::vector<double>> neutral = CsvRows(ReadWholeFile(dir + "/neutral.csv"));
+  ASSERT_EQ(plain.size(), neutral.size());
+  ASSERT_FALSE(trial_angles.empty());
+  // Independently: each column's mean over the whole static trial, refined alone.
+  for (size_t a = 1; a < plain.front().size(); ++a) {
+    double sum = 0.0;
+    int count = 0;
+    for (const std::vector<double>& row : trial_angles) {
+      if (std::isfinite(row[a])) {
+        sum += row[a];
+        ++count;
+      }
+    }
+    ASSERT_GT(count, 0);
+    const double mean = sum / count;
+    for (size_t k = 0; k < plain.size(); ++k) {
+      ASSERT_NEAR(neutral[k][a], plain[k][a] - mean, 2e-6) << "column " << a << " row " << k;
+    }
+  }
+  const std::string json = ReadWholeFile(dir + "/neutral.json");
+  EXPECT_THAT(json, HasSubstr("\"neutral_deg\""));
+  EXPECT_THAT(json, HasSubstr(absl::StrCat("\"neutral_input\": \"", trial, "\"")));
+
+  // A static trial of another skeleton is refused, naming both files.
+  const std::string lower6 = dir + "/static_lower6.csv";
+  ASSERT_EQ(RunCli(absl::StrCat("convert --input synthetic:1 --skeleton lower6 --output ", lower6),
+                   dir + "/lower6.out"),
+            0)
+      << ReadWholeFile(dir + "/lower6.out.err");
+  EXPECT_EQ(RunCli(absl::StrCat("refine --input ", input, " --neutral_input ", lower6,
+                                " --angles_output ", dir, "/never.csv"),
+                   dir + "/mismatch.out"),
+            2);
+  EXPECT_THAT(ReadWholeFile(dir + "/mismatch.out.err"),
+              AllOf(HasSubstr(lower6), HasSubstr(input), HasSubstr("skeleton")));
+  EXPECT_FALSE(Exists(dir + "/never.csv"));
+  EXPECT_EQ(RunCli(absl::StrCat("refine --input ", input, " --neutral_input ", dir, "/absent.csv"),
+                   dir + "/absent.out"),
+            2);
+  EXPECT_THAT(ReadWholeFile(dir + "/absent.out.err"), HasSubstr("--neutral_input"));
 }
 
 TEST(RefineCommand, TheSensorProfileIsTheSkeletonsOwnUnlessNamed) {

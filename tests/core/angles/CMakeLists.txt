@@ -8,3 +8,7 @@ mocap_test(angles_no_malloc_test
   DEPS mocap::skeleton Eigen3::Eigen absl::status absl::statusor absl::strings)
 target_compile_definitions(angles_no_malloc_test PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 target_compile_options(angles_no_malloc_test PRIVATE -UNDEBUG)
+
+# Standing angles on the real recordings of ../shared/data (skips where absent).
+mocap_test(angles_standing_test SOURCES standing_angles_test.cc
+  DEPS mocap::angles mocap::io mocap::skeleton mocap::motion)

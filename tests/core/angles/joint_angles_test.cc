@@ -362,6 +362,53 @@ TEST(JointAngles, RigidMotionOfTheBodyKeepsSpineReferencedAngles) {
   }
 }
 
+TEST_F(Lower6Angles, AFlexionOffsetIsAddedToHipFlexionOnlyAndKeepsTheRange) {
+  std::vector<skeleton::AngleDefinition> definitions = lower6_.angles();
+  for (skeleton::AngleDefinition& angle : definitions) angle.flexion_offset_deg = 15.0;
+  const JointAngles offset = *JointAngles::Create(definitions, lower6_.joint_count(), {});
+  motion::Positions pose = StandingLower6(lower6_);
+  // Left hip flexed 30°, abducted 10°, knee 40° (PlaceLeg, the independent construction);
+  // right thigh raised to 250° of flexion (past the horizontal, behind the head).
+  PlaceLeg(pose, JointIndex(lower6_, "LeftHip"), JointIndex(lower6_, "LeftKnee"),
+           JointIndex(lower6_, "LeftAnkle"), skeleton::Side::kLeft, 30, 10, 40);
+  PlaceLeg(pose, JointIndex(lower6_, "RightHip"), JointIndex(lower6_, "RightKnee"),
+           JointIndex(lower6_, "RightAnkle"), skeleton::Side::kRight, 250, 0, 0);
+  Eigen::VectorXd with(offset.angle_count());
+  offset.Compute(pose, with);
+  const Eigen::VectorXd without = Compute(pose);
+  EXPECT_NEAR(without[AngleIndex(angles_, "left_hip_flexion")], 30.0, 1e-9);
+  EXPECT_NEAR(with[AngleIndex(offset, "left_hip_flexion")], 45.0, 1e-9);
+  // 250° + 15° = 265°, still inside (−90°, 270°]; 265° is not wrapped to −95°.
+  EXPECT_NEAR(without[AngleIndex(angles_, "right_hip_flexion")], 250.0, 1e-9);
+  EXPECT_NEAR(with[AngleIndex(offset, "right_hip_flexion")], 265.0, 1e-9);
+  for (const char* name :
+       {"left_hip_abduction", "right_hip_abduction", "left_knee_flexion", "right_knee_flexion"}) {
+    EXPECT_NEAR(with[AngleIndex(offset, name)], without[AngleIndex(angles_, name)], 1e-12) << name;
+  }
+  // A thigh at 260° with +15° would be 275° > 270°: it wraps to −85°.
+  PlaceLeg(pose, JointIndex(lower6_, "RightHip"), JointIndex(lower6_, "RightKnee"),
+           JointIndex(lower6_, "RightAnkle"), skeleton::Side::kRight, 260, 0, 0);
+  offset.Compute(pose, with);
+  EXPECT_NEAR(with[AngleIndex(offset, "right_hip_flexion")], -85.0, 1e-9);
+  definitions[0].flexion_offset_deg = 90.0;
+  EXPECT_THAT(JointAngles::Create(definitions, lower6_.joint_count(), {}),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("flexion_offset_deg")));
+  definitions[0].flexion_offset_deg = std::nan("");
+  EXPECT_THAT(JointAngles::Create(definitions, lower6_.joint_count(), {}),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("flexion_offset_deg")));
+}
+
+TEST(JointAngles, OnlyKinectV2HipFlexionCarriesTheStandingOffset) {
+  for (const std::string& name : skeleton::BuiltInNames()) {
+    const skeleton::Skeleton built_in = *skeleton::BuiltIn(name);
+    for (const skeleton::AngleDefinition& angle : built_in.angles()) {
+      const bool kinect_hip = name == "kinect_v2" && angle.kind == skeleton::AngleKind::kHipFlexion;
+      // 15°: the standing hip flexion of UI-PRMD's Vicon reference (builtin.cc).
+      EXPECT_EQ(angle.flexion_offset_deg, kinect_hip ? 15.0 : 0.0) << name << " " << angle.name;
+    }
+  }
+}
+
 TEST(JointAngles, CreateRejectsBadOptionsAndIncompleteDefinitions) {
   const skeleton::Skeleton lower6 = *skeleton::BuiltIn("lower6");
   JointAngles::Options options;
