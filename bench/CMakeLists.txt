@@ -1,9 +1,21 @@
 # Google Benchmark programs (docs/benchmarks.md): per-frame cost of each stage
-# and method, bytes per session, and the helper of scripts/de_peer_benchmark.
-# Built only when Debian's libbenchmark-dev is installed.
+# and method, bytes per session, and the helper of scripts/de_peer_benchmark
+# (built only when Debian's libbenchmark-dev is installed); and the echo
+# server that measures gRPC's own cost per frame.
 # Sources by absolute path, so this file works both as a subdirectory and
 # include()d from the top-level CMakeLists.txt.
 set(_bench "${CMAKE_CURRENT_LIST_DIR}")
+
+# gRPC's floor (docs/benchmarks.md, "gRPC's floor"): the Refiner service with
+# no refinement, for `mocap-refine loadtest` to measure against. Needs only
+# the service's libraries, not Google Benchmark.
+if(TARGET mocap::wire)
+  add_executable(mocap-echo-server ${_bench}/echo_server.cc)
+  target_link_libraries(mocap-echo-server PRIVATE mocap::wire absl::flags absl::flags_parse
+    absl::flags_usage absl::synchronization)
+  mocap_set_warnings(mocap-echo-server)
+endif()
+
 find_package(benchmark QUIET)
 if(NOT benchmark_FOUND)
   message(STATUS "bench/: Google Benchmark not found, benchmarks not built")

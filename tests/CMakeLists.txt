@@ -15,6 +15,9 @@ if(MOCAP_BUILD_SERVICE)
   add_subdirectory(server)
   add_subdirectory(client)
   add_subdirectory(python)
+  if(MOCAP_BUILD_BENCHMARKS)
+    add_subdirectory(bench)  # the echo server of bench/
+  endif()
 elseif(MOCAP_BUILD_SERVER_BASE)
   add_subdirectory(server)  # server_base_test only
 endif()

@@ -72,13 +72,24 @@ absl::StatusOr<LoadResult> RunLoad(Servers& servers, const client::SessionOption
   std::optional<ProcessSample> client_before;
   std::optional<ProcessSample> after;
   std::optional<ProcessSample> client_after;
+  // Results that had arrived when the server was sampled: their difference
+  // is the frames answered in the window the server's CPU time covers.
+  auto received_so_far = [&stations] {
+    int64_t received = 0;
+    for (const auto& station : stations) received += station->received.load();
+    return received;
+  };
+  int64_t received_before = 0;
+  int64_t received_after = 0;
   std::thread sampler([&] {
     std::this_thread::sleep_until(measured_from);
     client_before = SampleProcess(getpid());
     if (config.server_pid > 0) before = SampleProcess(config.server_pid);
+    received_before = received_so_far();
     std::this_thread::sleep_until(end);
     client_after = SampleProcess(getpid());
     if (config.server_pid > 0) after = SampleProcess(config.server_pid);
+    received_after = received_so_far();
   });
   std::thread progress;
   std::atomic<bool> finished{false};
@@ -143,6 +154,8 @@ absl::StatusOr<LoadResult> RunLoad(Servers& servers, const client::SessionOption
   result.throughput_fps = span_s > 0 ? static_cast<double>(result.received) / span_s : 0.0;
   result.offered_fps = result.admitted * std::max(1.0, recording.nominal_rate_hz);
   result.server_cpu_percent = CpuPercent(before, after);
+  result.server_cpu_us_per_frame =
+      CpuUsPerFrame(before, after, received_after - received_before);
   if (result.server_cpu_percent) result.server_rss_mb = after->rss_mb;
   result.client_cpu_percent = CpuPercent(client_before, client_after);
   return result;

@@ -9,8 +9,9 @@
 // loops (event_loop.h); a broken session resumes on the same or the next
 // server as config.resume says. It returns when every session has closed,
 // with the counts, the latency and, for config.server_pid, the server's CPU
-// and RSS over the window after the ramp (process_sample.h). FindMax steps
-// the session count up to the largest the server sustains (Sustainable).
+// and RSS over the window after the ramp, and its CPU time per frame
+// answered in that window (process_sample.h). FindMax steps the session
+// count up to the largest the server sustains (Sustainable).
 //
 //   Servers servers(connection, {"127.0.0.1:50051"}, kDefaultConnections);
 //   LoadConfig config;  config.sessions = 50;  config.duration_s = 10;

@@ -27,6 +27,10 @@ void PrintResult(const LoadResult& r) {
     std::printf("  %-26s CPU %.0f%% (100%% = one core), RSS %.1f MB\n", "server",
                 *r.server_cpu_percent, *r.server_rss_mb);
   }
+  if (r.server_cpu_us_per_frame) {
+    std::printf("  %-26s %.1f us per frame answered\n", "server CPU",
+                *r.server_cpu_us_per_frame);
+  }
   if (r.client_cpu_percent) {
     std::printf("  %-26s CPU %.0f%% (this load client)\n", "client", *r.client_cpu_percent);
   }
@@ -61,6 +65,9 @@ void ResultJson(cli::JsonWriter& json, const LoadResult& r) {
   optional_number(r.server_rss_mb);
   json.Key("client_cpu_percent");
   optional_number(r.client_cpu_percent);
+  if (r.server_cpu_us_per_frame) {
+    json.Key("server_cpu_us_per_frame").Number(*r.server_cpu_us_per_frame);
+  }
 }
 
 bool Sustainable(const LoadResult& r, double p99_ms) {

@@ -5,6 +5,8 @@
 //   throughput_fps  = frames_received / (last session ended − start)
 //   offered_fps     = sessions_admitted · the recording's rate
 //   latency_ms      = result arrival − the frame's intended send time
+//   server_cpu_us_per_frame = the server's CPU time (user + system) over the
+//                     measured window / the results that arrived in it
 //
 //   LoadResult result = *RunLoad(servers, options, recording, config);
 //   PrintResult(result);                 // the text report on stdout
@@ -37,6 +39,9 @@ struct LoadResult {
   std::vector<double> processing_us;        // sorted, the server's time per frame
   std::map<std::string, int> status_codes;  // each session's final status
   std::optional<double> server_cpu_percent;
+  // The server's CPU µs per frame answered in the same window (nullopt
+  // without a server_pid, or when no result arrived in the window).
+  std::optional<double> server_cpu_us_per_frame;
   std::optional<double> server_rss_mb;
   std::optional<double> client_cpu_percent;  // this process, same window as the server's
 
@@ -52,7 +57,9 @@ void PrintResult(const LoadResult& result);
 // frames_unexpected, reconnects, latency_ms {p50, p90, p99, p999, max},
 // throughput_fps, offered_fps, server_processing_us {p50, p99},
 // status_codes {CODE: count}, server_cpu_percent, server_rss_mb,
-// client_cpu_percent (null when not measured).
+// client_cpu_percent (null when not measured), then
+// server_cpu_us_per_frame, which is left out when not measured (no
+// server_pid): a missing key, not a null.
 void ResultJson(cli::JsonWriter& json, const LoadResult& result);
 
 // A step of --find_max passes when every session was admitted and ended OK,

@@ -47,4 +47,10 @@ std::optional<double> CpuPercent(const std::optional<ProcessSample>& before,
          std::chrono::duration<double>(after->at - before->at).count();
 }
 
+std::optional<double> CpuUsPerFrame(const std::optional<ProcessSample>& before,
+                                    const std::optional<ProcessSample>& after, int64_t frames) {
+  if (!before || !after || !(after->at > before->at) || frames <= 0) return std::nullopt;
+  return 1e6 * (after->cpu_s - before->cpu_s) / static_cast<double>(frames);
+}
+
 }  // namespace mocap::loadtest

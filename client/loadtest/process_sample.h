@@ -5,11 +5,14 @@
 //   CPU % over a window = 100 · (cpu_s(after) − cpu_s(before)) / (at(after) − at(before))
 //
 // (100 % = one core busy), cpu_s = (utime + stime) / CLK_TCK from
-// /proc/PID/stat, rss_mb = VmRSS of /proc/PID/status / 1024.
+// /proc/PID/stat, rss_mb = VmRSS of /proc/PID/status / 1024, and
+//
+//   CPU µs per frame = 10⁶ · (cpu_s(after) − cpu_s(before)) / frames answered in the window
 //
 //   std::optional<ProcessSample> before = SampleProcess(pid);
 //   ...
 //   std::optional<double> cpu = CpuPercent(before, SampleProcess(pid));
+//   std::optional<double> per_frame = CpuUsPerFrame(before, SampleProcess(pid), 4500);
 #ifndef MOCAP_CLIENT_LOADTEST_PROCESS_SAMPLE_H_
 #define MOCAP_CLIENT_LOADTEST_PROCESS_SAMPLE_H_
 
@@ -33,6 +36,13 @@ std::optional<ProcessSample> SampleProcess(int64_t pid);
 // `after` is later.
 std::optional<double> CpuPercent(const std::optional<ProcessSample>& before,
                                  const std::optional<ProcessSample>& after);
+
+// CPU µs per frame between two samples (formula above); nullopt unless both
+// exist, `after` is later and frames > 0. /proc counts in clock ticks
+// (10 ms at CLK_TCK 100), so the window needs thousands of frames for the
+// quotient to mean something.
+std::optional<double> CpuUsPerFrame(const std::optional<ProcessSample>& before,
+                                    const std::optional<ProcessSample>& after, int64_t frames);
 
 }  // namespace mocap::loadtest
 

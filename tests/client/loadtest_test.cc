@@ -52,7 +52,7 @@ TEST(LoadtestCommand, FewSessionsReportEveryKeyAndLoseNothing) {
   for (const char* key :
        {"sessions_admitted", "sessions_rejected", "frames_sent", "frames_received", "frames_lost",
         "latency_ms", "p50", "p90", "p99", "p999", "max", "throughput_fps", "server_processing_us",
-        "status_codes", "server_cpu_percent", "server_rss_mb"}) {
+        "status_codes", "server_cpu_percent", "server_rss_mb", "server_cpu_us_per_frame"}) {
     EXPECT_THAT(json, HasSubstr(absl::StrCat("\"", key, "\": "))) << key;
   }
   EXPECT_EQ(NumberAt(json, "sessions_admitted"), 3.0);
@@ -71,6 +71,7 @@ TEST(LoadtestCommand, FewSessionsReportEveryKeyAndLoseNothing) {
   ASSERT_TRUE(rss.has_value());
   EXPECT_GT(*rss, 0.0);
   EXPECT_THAT(ReadWholeFile(dir + "/loadtest.out"), HasSubstr("latency (ms)"));
+  EXPECT_THAT(ReadWholeFile(dir + "/loadtest.out"), HasSubstr("us per frame answered"));
 }
 
 TEST(LoadtestCommand, CountsSessionsTheServerRefuses) {
@@ -92,6 +93,8 @@ TEST(LoadtestCommand, CountsSessionsTheServerRefuses) {
   EXPECT_EQ(NumberAt(json, "sessions_rejected"), 2.0);
   EXPECT_EQ(NumberAt(json, "RESOURCE_EXHAUSTED"), 2.0);
   EXPECT_EQ(NumberAt(json, "frames_lost"), 0.0);
+  // No --server_pid: no CPU per frame, and no key standing in for it.
+  EXPECT_THAT(json, ::testing::Not(HasSubstr("server_cpu_us_per_frame")));
 }
 
 TEST(LoadtestCommand, SessionsResumeOnTheNextServerWhenTheFirstDrainsAndLoseNothing) {

@@ -1,15 +1,19 @@
 // The load generator in process: a few stations for about a second against
 // the real server on 127.0.0.1:0 (tests/server/test_server.h), the counts
-// and the report's shape; the config's bounds; the replay's closed form.
+// and the report's shape; the config's bounds; the replay's closed form;
+// CPU per frame on a known pair of samples.
 #include "client/loadtest/load_generator.h"
 
 #include <unistd.h>
 
+#include <chrono>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "client/loadtest/process_sample.h"
 #include "client/loadtest/replay.h"
 #include "core/io/json_value.h"
 #include "core/synth/walk.h"
@@ -95,6 +99,10 @@ TEST(LoadtestGenerator, FewSessionsAreAdmittedAndEveryFrameSentIsAnswered) {
   ASSERT_TRUE(result->server_rss_mb.has_value());
   EXPECT_GT(*result->server_rss_mb, 0.0);
   EXPECT_TRUE(result->client_cpu_percent.has_value());  // this process, always sampled
+  // With a pid and results in the window: CPU per frame, ≥ 0 (the window's
+  // CPU time may round to 0 clock ticks in a run this short).
+  ASSERT_TRUE(result->server_cpu_us_per_frame.has_value());
+  EXPECT_GE(*result->server_cpu_us_per_frame, 0.0);
   EXPECT_TRUE(Sustainable(*result, /*p99_ms=*/1e9));
   EXPECT_FALSE(Sustainable(*result, /*p99_ms=*/0.0));  // latencies are > 0
 
@@ -112,7 +120,8 @@ TEST(LoadtestGenerator, FewSessionsAreAdmittedAndEveryFrameSentIsAnswered) {
                                 "frames_received", "frames_lost", "frames_unexpected", "reconnects",
                                 "latency_ms", "throughput_fps", "offered_fps",
                                 "server_processing_us", "status_codes", "server_cpu_percent",
-                                "server_rss_mb", "client_cpu_percent"));
+                                "server_rss_mb", "client_cpu_percent",
+                                "server_cpu_us_per_frame"));
   EXPECT_EQ(report->Find("sessions_admitted")->number(), 3.0);
   EXPECT_EQ(report->Find("frames_sent")->number(), static_cast<double>(result->sent));
   EXPECT_EQ(report->Find("frames_received")->number(), static_cast<double>(result->sent));
@@ -144,6 +153,7 @@ TEST(LoadtestGenerator, CountsTheSessionsTheServerRefuses) {
   EXPECT_THAT(result->status_codes, ElementsAre(Pair("OK", 2), Pair("RESOURCE_EXHAUSTED", 2)));
   EXPECT_EQ(result->lost, 0);
   EXPECT_FALSE(result->server_cpu_percent.has_value());  // no server_pid
+  EXPECT_FALSE(result->server_cpu_us_per_frame.has_value());
   EXPECT_FALSE(Sustainable(*result, 1e9));               // refusals
 }
 
@@ -243,6 +253,47 @@ TEST(LoadtestGenerator, RefusesConfigsOutsideItsBoundsBeforeConnecting) {
   find_max.max_sessions = 0;
   EXPECT_EQ(FindMax(servers, KalmanSessions(), recording, ShortRun(1), find_max).status().code(),
             absl::StatusCode::kInvalidArgument);
+}
+
+TEST(LoadtestProcessSample, CpuPerFrameIsTheWindowsCpuTimeOverTheFramesAnswered) {
+  const std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+  ProcessSample before;
+  before.cpu_s = 2.00;
+  before.at = t0;
+  ProcessSample after;
+  after.cpu_s = 2.45;
+  after.at = t0 + std::chrono::seconds(5);
+  // 0.45 s of CPU over 4500 frames: 10⁶ · 0.45 / 4500 = 100 µs per frame;
+  // the same window's CPU % is 100 · 0.45 / 5 = 9 %.
+  ASSERT_TRUE(CpuUsPerFrame(before, after, 4500).has_value());
+  EXPECT_NEAR(*CpuUsPerFrame(before, after, 4500), 100.0, 1e-9);
+  EXPECT_NEAR(*CpuPercent(before, after), 9.0, 1e-9);
+  // No quotient without both samples, a later second one and a frame.
+  EXPECT_FALSE(CpuUsPerFrame(std::nullopt, after, 4500).has_value());
+  EXPECT_FALSE(CpuUsPerFrame(before, std::nullopt, 4500).has_value());
+  EXPECT_FALSE(CpuUsPerFrame(after, before, 4500).has_value());
+  EXPECT_FALSE(CpuUsPerFrame(before, after, 0).has_value());
+}
+
+TEST(LoadtestResult, CpuPerFrameIsAKeyOnlyWhenMeasured) {
+  auto report_of = [](const LoadResult& result) {
+    cli::JsonWriter json;
+    json.BeginObject();
+    ResultJson(json, result);
+    json.EndObject();
+    absl::StatusOr<io::JsonValue> report = io::ParseJson(json.Take(), "report");
+    EXPECT_TRUE(report.ok()) << report.status();
+    return report.ok() ? *std::move(report) : io::JsonValue{};
+  };
+  LoadResult result;  // no server_pid: nothing measured
+  const io::JsonValue unmeasured = report_of(result);
+  EXPECT_EQ(unmeasured.Find("server_cpu_us_per_frame"), nullptr);  // absent, not null
+  ASSERT_NE(unmeasured.Find("server_cpu_percent"), nullptr);     // null, as before
+  EXPECT_EQ(unmeasured.Find("server_cpu_percent")->type(), io::JsonValue::Type::kNull);
+  result.server_cpu_us_per_frame = 42.5;
+  const io::JsonValue measured = report_of(result);
+  ASSERT_NE(measured.Find("server_cpu_us_per_frame"), nullptr);
+  EXPECT_EQ(measured.Find("server_cpu_us_per_frame")->number(), 42.5);
 }
 
 TEST(LoadtestConfig, OnlyServersOnThisMachineAreTargets) {
