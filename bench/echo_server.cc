@@ -315,9 +315,10 @@ absl::Status CheckListen(const std::string& listen) {
         absl::StrCat("--listen '", listen, "': the port must be a number in 0-65535"));
   }
   if (host != "localhost" && host != "[::1]" && host.rfind("127.", 0) != 0) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--listen '", listen, "': a benchmark server listens on this machine only (127.x, "
-                              "localhost or [::1])"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--listen '", listen,
+                     "': a benchmark server listens on this machine only (127.x, "
+                     "localhost or [::1])"));
   }
   return absl::OkStatus();
 }
@@ -334,7 +335,8 @@ absl::Status CheckFlags() {
         {absl::GetFlag(FLAGS_max_streams_per_connection), "max_streams_per_connection"},
         {absl::GetFlag(FLAGS_http2_stream_window_bytes), "http2_stream_window_bytes"}}) {
     if (value < 1) {
-      return absl::InvalidArgumentError(absl::StrCat("--", name, ": must be positive, got ", value));
+      return absl::InvalidArgumentError(
+          absl::StrCat("--", name, ": must be positive, got ", value));
     }
   }
   const double run_s = absl::GetFlag(FLAGS_run_s);

@@ -154,8 +154,7 @@ absl::StatusOr<LoadResult> RunLoad(Servers& servers, const client::SessionOption
   result.throughput_fps = span_s > 0 ? static_cast<double>(result.received) / span_s : 0.0;
   result.offered_fps = result.admitted * std::max(1.0, recording.nominal_rate_hz);
   result.server_cpu_percent = CpuPercent(before, after);
-  result.server_cpu_us_per_frame =
-      CpuUsPerFrame(before, after, received_after - received_before);
+  result.server_cpu_us_per_frame = CpuUsPerFrame(before, after, received_after - received_before);
   if (result.server_cpu_percent) result.server_rss_mb = after->rss_mb;
   result.client_cpu_percent = CpuPercent(client_before, client_after);
   return result;

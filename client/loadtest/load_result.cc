@@ -28,8 +28,7 @@ void PrintResult(const LoadResult& r) {
                 *r.server_cpu_percent, *r.server_rss_mb);
   }
   if (r.server_cpu_us_per_frame) {
-    std::printf("  %-26s %.1f us per frame answered\n", "server CPU",
-                *r.server_cpu_us_per_frame);
+    std::printf("  %-26s %.1f us per frame answered\n", "server CPU", *r.server_cpu_us_per_frame);
   }
   if (r.client_cpu_percent) {
     std::printf("  %-26s CPU %.0f%% (this load client)\n", "client", *r.client_cpu_percent);

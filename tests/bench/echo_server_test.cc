@@ -106,8 +106,8 @@ TEST(EchoServer, AnswersEveryFrameOfALoadtestAndReportsItsCpuPerFrame) {
 // One stream: writes `requests`, half-closes, reads everything; the status.
 grpc::Status Stream(const std::string& address, const std::vector<v1::RefineRequest>& requests,
                     std::vector<v1::RefineResponse>* responses) {
-  auto stub = v1::Refiner::NewStub(
-      grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+  auto stub =
+      v1::Refiner::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
   grpc::ClientContext context;
   context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
   auto stream = stub->Refine(&context);
@@ -142,9 +142,9 @@ TEST(EchoServer, AnswersLikeTheRealServerAndRefusesWhatItRefuses) {
   // lower6: 6 joints, 18 positions. Frames 1, 2, a duplicate 2, then 3:
   // SessionOpened, three results of the real server's shape, the summary.
   std::vector<v1::RefineResponse> responses;
-  grpc::Status status = Stream(
-      echo.address(), {Open("lower6"), Frame(1, 18), Frame(2, 18), Frame(2, 18), Frame(3, 18)},
-      &responses);
+  grpc::Status status =
+      Stream(echo.address(),
+             {Open("lower6"), Frame(1, 18), Frame(2, 18), Frame(2, 18), Frame(3, 18)}, &responses);
   ASSERT_TRUE(status.ok()) << status.error_message();
   ASSERT_EQ(responses.size(), 5u);
   ASSERT_TRUE(responses[0].has_opened());
@@ -179,8 +179,8 @@ TEST(EchoServer, AnswersLikeTheRealServerAndRefusesWhatItRefuses) {
   EXPECT_EQ(status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
 
   // --max_sessions 1: a second stream while one is open is refused.
-  auto stub = v1::Refiner::NewStub(
-      grpc::CreateChannel(echo.address(), grpc::InsecureChannelCredentials()));
+  auto stub =
+      v1::Refiner::NewStub(grpc::CreateChannel(echo.address(), grpc::InsecureChannelCredentials()));
   grpc::ClientContext held_context;
   auto held = stub->Refine(&held_context);
   ASSERT_TRUE(held->Write(Open("lower6")));

@@ -120,8 +120,7 @@ TEST(LoadtestGenerator, FewSessionsAreAdmittedAndEveryFrameSentIsAnswered) {
                                 "frames_received", "frames_lost", "frames_unexpected", "reconnects",
                                 "latency_ms", "throughput_fps", "offered_fps",
                                 "server_processing_us", "status_codes", "server_cpu_percent",
-                                "server_rss_mb", "client_cpu_percent",
-                                "server_cpu_us_per_frame"));
+                                "server_rss_mb", "client_cpu_percent", "server_cpu_us_per_frame"));
   EXPECT_EQ(report->Find("sessions_admitted")->number(), 3.0);
   EXPECT_EQ(report->Find("frames_sent")->number(), static_cast<double>(result->sent));
   EXPECT_EQ(report->Find("frames_received")->number(), static_cast<double>(result->sent));
@@ -154,7 +153,7 @@ TEST(LoadtestGenerator, CountsTheSessionsTheServerRefuses) {
   EXPECT_EQ(result->lost, 0);
   EXPECT_FALSE(result->server_cpu_percent.has_value());  // no server_pid
   EXPECT_FALSE(result->server_cpu_us_per_frame.has_value());
-  EXPECT_FALSE(Sustainable(*result, 1e9));               // refusals
+  EXPECT_FALSE(Sustainable(*result, 1e9));  // refusals
 }
 
 TEST(LoadtestGenerator, SessionsResumeOnTheNextServerWhenTheFirstDrainsAndLoseNothing) {
@@ -288,7 +287,7 @@ TEST(LoadtestResult, CpuPerFrameIsAKeyOnlyWhenMeasured) {
   LoadResult result;  // no server_pid: nothing measured
   const io::JsonValue unmeasured = report_of(result);
   EXPECT_EQ(unmeasured.Find("server_cpu_us_per_frame"), nullptr);  // absent, not null
-  ASSERT_NE(unmeasured.Find("server_cpu_percent"), nullptr);     // null, as before
+  ASSERT_NE(unmeasured.Find("server_cpu_percent"), nullptr);       // null, as before
   EXPECT_EQ(unmeasured.Find("server_cpu_percent")->type(), io::JsonValue::Type::kNull);
   result.server_cpu_us_per_frame = 42.5;
   const io::JsonValue measured = report_of(result);
