@@ -81,7 +81,8 @@ const std::vector<std::string>& Params::Keys() {
                                                                 "missing_velocity_decay_s",
                                                                 "bone_range_guard",
                                                                 "bone_range_guard_floor",
-                                                                "smoothing_process_noise"};
+                                                                "smoothing_process_noise",
+                                                                "process_noise_rate_hz"};
   return *kKeys;
 }
 
@@ -91,6 +92,8 @@ absl::Status ApplyParam(const std::string& key, double value, pipeline::Options&
     options.filter.model.process_noise = value;
   } else if (key == "smoothing_process_noise") {
     options.smoothing_process_noise = value;
+  } else if (key == "process_noise_rate_hz") {
+    options.process_noise_rate_hz = value;
   } else if (key == "measurement_sigma_m") {
     options.filter.measurement_noise = filters::MeasurementNoise::FromSigma(value);
   } else if (key == "velocity_window_frames") {

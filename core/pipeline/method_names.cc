@@ -147,6 +147,10 @@ Options DefaultOptions(MethodChoice choice) {
       break;
     case Method::kDefault:
       options.filter.model.process_noise = kTunedDefaultProcessNoise;
+      // Tuned at 30 Hz; at other rates q keeps its velocity diffusion per
+      // second (refiner.h). At 120 Hz on the tuning clips (AWGN): q 119 as
+      // is 63.9 % joint reduction, 400 68.0 %, 476 (= 119 · 4) 67.9 %, 1500 67.0 %.
+      options.process_noise_rate_hz = 30.0;
       options.default_filter = filters::FilterMethod::kKalman;
       break;
     case Method::kOneEuro:

@@ -114,6 +114,11 @@ absl::Status Options::Validate(const skeleton::Skeleton& skeleton) const {
     return absl::InvalidArgumentError(absl::StrCat(
         "smoothing_process_noise must be finite and >= 0, got ", smoothing_process_noise));
   }
+  if (!(process_noise_rate_hz >= 0.0) || !(process_noise_rate_hz <= kMaxNominalRateHz)) {
+    return absl::InvalidArgumentError(absl::StrCat("process_noise_rate_hz must be in [0, ",
+                                                   kMaxNominalRateHz, "] Hz, got ",
+                                                   process_noise_rate_hz));
+  }
   if (lag_ms > 0 && !SupportsLag(method)) {
     return absl::InvalidArgumentError(absl::StrCat("method ", MethodName({method, bone_lengths}),
                                                    " does not support lag_ms > 0"));
@@ -178,6 +183,10 @@ absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options opt
   options.filter.model.nominal_rate_hz = options.nominal_rate_hz;
   if (state->lag_frames > 0 && options.smoothing_process_noise > 0.0) {
     options.filter.model.process_noise = options.smoothing_process_noise;
+  }
+  if (options.process_noise_rate_hz > 0.0) {
+    // Options::process_noise_rate_hz; the factor is exactly 1 at the tuning rate.
+    options.filter.model.process_noise *= options.nominal_rate_hz / options.process_noise_rate_hz;
   }
   options.one_euro.nominal_rate_hz = options.nominal_rate_hz;
 

@@ -139,6 +139,15 @@ struct Options {
   // smoother model a causal filter cannot (it would lag); 0 = the filter's
   // own q (filter.model.process_noise). Sensor profiles set it.
   double smoothing_process_noise = 0.0;
+  // The rate, Hz, at which the q above were tuned; > 0: Create multiplies the
+  // filter's q by nominal_rate_hz / this. The piecewise white-acceleration q
+  // (constant_velocity_model.h) is a variance per step, so the same q at a
+  // higher rate diffuses the velocity less per second (q·Δt): a q tuned at
+  // 30 Hz smooths a 120 Hz stream four times harder than it did at 30 Hz.
+  // Scaling keeps q·Δt, the model's velocity diffusion per second. 0: q as
+  // given. `default` uses 30 (its tuning rate); the paper's rows and the
+  // peers keep their q.
+  double process_noise_rate_hz = 0.0;
   // The filter `default` (and `offline`) runs; the paper's rows fix theirs.
   filters::FilterMethod default_filter = filters::FilterMethod::kTobit;
 

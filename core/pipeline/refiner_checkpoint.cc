@@ -247,6 +247,10 @@ void BindOptions(const Options& o, Writer& w) {
   w.Bool(o.debias_bone_lengths);
   w.F64(o.bone_debias_fraction);
   w.F64(o.smoothing_process_noise);
+  // process_noise_rate_hz is bound through the q it gives: Create stores the
+  // scaled filter.model.process_noise in the options bound here, so sessions
+  // that run the same filter (at the tuning rate, with or without it) accept
+  // each other's checkpoints.
   w.I32(static_cast<int32_t>(o.default_filter));
 }
 

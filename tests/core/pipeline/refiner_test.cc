@@ -69,6 +69,48 @@ TEST(MethodNames, RoundTripEveryName) {
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("tkf_g-de_ref")));
 }
 
+TEST(Refiner, TheProcessNoiseRateScalesQByTheSessionsRate) {
+  // At 120 Hz, default's q (tuned at 30 Hz) with process_noise_rate_hz 30
+  // runs the filter of q · 120/30 given as is: the same outputs, bit for bit.
+  synth::WalkOptions walk;
+  walk.duration_s = 2.0;
+  walk.rate_hz = 120.0;
+  noise::NoiseOptions noise;
+  noise.model = noise::NoiseModel::kAwgn;
+  const motion::Recording noisy = *noise::Corrupt(*synth::Walk(walk), noise, 3);
+  Options scaled = OptionsFor("default", noisy);
+  ASSERT_EQ(scaled.process_noise_rate_hz, 30.0);
+  Options given = scaled;
+  given.process_noise_rate_hz = 0.0;
+  given.filter.model.process_noise = scaled.filter.model.process_noise * 4.0;
+  Options unscaled = scaled;
+  unscaled.process_noise_rate_hz = 0.0;
+  const std::vector<RefinedFrame> a = *RefineRecording(noisy, scaled);
+  const std::vector<RefinedFrame> b = *RefineRecording(noisy, given);
+  const std::vector<RefinedFrame> c = *RefineRecording(noisy, unscaled);
+  ASSERT_EQ(a.size(), b.size());
+  bool differs_from_unscaled = false;
+  for (size_t k = 0; k < a.size(); ++k) {
+    ASSERT_TRUE((a[k].positions_m.array() == b[k].positions_m.array()).all()) << "frame " << k;
+    differs_from_unscaled |= !(a[k].positions_m.array() == c[k].positions_m.array()).all();
+  }
+  EXPECT_TRUE(differs_from_unscaled);
+  // At the tuning rate the factor is exactly 1: the same outputs as without it.
+  const Take take = MakeTake("cmu21", 4);
+  Options at_30 = OptionsFor("default", take.noisy);
+  Options off = at_30;
+  off.process_noise_rate_hz = 0.0;
+  const std::vector<RefinedFrame> d = *RefineRecording(take.noisy, at_30);
+  const std::vector<RefinedFrame> e = *RefineRecording(take.noisy, off);
+  for (size_t k = 0; k < d.size(); ++k) {
+    ASSERT_TRUE((d[k].positions_m.array() == e[k].positions_m.array()).all()) << "frame " << k;
+  }
+  Options bad = at_30;
+  bad.process_noise_rate_hz = -1.0;
+  EXPECT_THAT(Refiner::Create(take.noisy.skeleton, bad).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("process_noise_rate_hz")));
+}
+
 TEST(Refiner, RawPassesTheInputThroughAndHoldsMissingJoints) {
   Take take = MakeTake("lower6", 3);
   absl::StatusOr<Refiner> refiner =
