@@ -140,10 +140,7 @@ absl::Status Session::Open(const v1::SessionOpen& open, std::vector<v1::RefineRe
     last_capture_time_us_.reset();
     return fits;
   }
-  const pipeline::Method method = config->options.method;
-  cheap_ = method != pipeline::Method::kTobitPlusDe &&
-           method != pipeline::Method::kTobitUniformDe &&
-           method != pipeline::Method::kTobitGaussianDe;
+  cheap_ = pipeline::SpecOf(config->options.method).cost == pipeline::CostClass::kCheap;
   *out.emplace_back().mutable_opened() =
       wire::DescribeSession(*config, options_.session_id, options_.inbox_capacity);
   return absl::OkStatus();

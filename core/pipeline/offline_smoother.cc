@@ -76,7 +76,7 @@ absl::StatusOr<OfflineSmoother> OfflineSmoother::Create(const motion::Recording&
   if (!refiner.ok()) return refiner.status();
   // The bank exactly as the Refiner runs it (filter method and rate resolved).
   absl::StatusOr<filters::FilterBank> bank =
-      filters::FilterBank::Create(recording.skeleton.joint_count(), refiner->options().filter);
+      filters::FilterBank::Create(recording.skeleton.joint_count(), refiner->filter_options());
   if (!bank.ok()) return bank.status();
   OfflineSmoother smoother(refiner->options(), *std::move(bank), block_frames);
   // Without feedback the Refiner's filter state is its bank's alone: stepping

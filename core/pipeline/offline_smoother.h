@@ -89,7 +89,8 @@ class OfflineSmoother final {
 
   // The forward pass's filter bank (its rule for missing joints).
   const filters::FilterBank& bank() const { return bank_; }
-  // The options the forward pass runs with (as the Refiner resolved them).
+  // The options the forward pass's Refiner was created with (`default`, no
+  // lag); its filter bank runs bank().options() (Refiner::filter_options).
   const Options& options() const { return options_; }
 
  private:

@@ -21,39 +21,25 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-filters::FilterMethod FilterMethodOf(const Options& options) {
-  switch (options.method) {
-    case Method::kDefault:
-      return options.default_filter;
-    case Method::kKalman:
-    case Method::kKalmanProjection:
-      return filters::FilterMethod::kKalman;
-    case Method::kExtendedKalman:
-      return filters::FilterMethod::kExtended;
-    case Method::kUnscentedKalman:
-      return filters::FilterMethod::kUnscented;
-    default:
-      return filters::FilterMethod::kTobit;
-  }
-}
-
-bool IsDe(Method method) {
-  return method == Method::kTobitPlusDe || method == Method::kTobitUniformDe ||
-         method == Method::kTobitGaussianDe;
-}
-
-bool Projects(Method method) {
-  return method == Method::kDefault || method == Method::kKalmanProjection;
-}
-
-bool UsesBank(Method method) { return method != Method::kRaw && method != Method::kOneEuro; }
-
-bool NeedsReference(Method method) { return IsDe(method) || Projects(method); }
-
 int LagFrames(const Options& options) {
   if (options.lag_ms <= 0) return 0;
   return std::max(1,
                   static_cast<int>(std::lround(options.lag_ms * 1e-3 * options.nominal_rate_hz)));
+}
+
+// The options the stages run with (Refiner::State::resolved): the filter
+// bank's method from the spec, the nominal rate into the filter and One
+// Euro, and under a lag the smoothing q as the filter's (the smoother shares
+// its model).
+Options Resolve(const Options& options, const MethodSpec& spec, int lag_frames) {
+  Options resolved = options;
+  resolved.filter.method = spec.FilterMethodOf(options.default_filter);
+  resolved.filter.model.nominal_rate_hz = options.nominal_rate_hz;
+  if (lag_frames > 0 && options.smoothing_process_noise > 0.0) {
+    resolved.filter.model.process_noise = options.smoothing_process_noise;
+  }
+  resolved.one_euro.nominal_rate_hz = options.nominal_rate_hz;
+  return resolved;
 }
 
 // filters::FilteredPositions into an existing 3×J pose (no allocation):
@@ -97,6 +83,11 @@ void FillRefinedFrame(const skeleton::Skeleton& skeleton, const angles::JointAng
 }
 
 absl::Status Options::Validate(const skeleton::Skeleton& skeleton) const {
+  const MethodSpec* spec = FindMethodSpec(method);
+  if (spec == nullptr) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("method ", static_cast<int>(method), " is not a pipeline::Method"));
+  }
   if (!(nominal_rate_hz > 0.0) || !(nominal_rate_hz <= kMaxNominalRateHz)) {
     return absl::InvalidArgumentError(absl::StrCat(
         "nominal_rate_hz must be in (0, ", kMaxNominalRateHz, "] Hz, got ", nominal_rate_hz));
@@ -114,11 +105,11 @@ absl::Status Options::Validate(const skeleton::Skeleton& skeleton) const {
     return absl::InvalidArgumentError(absl::StrCat(
         "smoothing_process_noise must be finite and >= 0, got ", smoothing_process_noise));
   }
-  if (lag_ms > 0 && !SupportsLag(method)) {
+  if (lag_ms > 0 && !spec->supports_lag) {
     return absl::InvalidArgumentError(absl::StrCat("method ", MethodName({method, bone_lengths}),
                                                    " does not support lag_ms > 0"));
   }
-  if (bone_lengths == BoneLengthSource::kGiven && NeedsReference(method)) {
+  if (bone_lengths == BoneLengthSource::kGiven && spec->uses_bone_lengths()) {
     if (static_cast<int>(reference_bone_lengths_m.size()) != skeleton.bone_count()) {
       return absl::InvalidArgumentError(absl::StrCat(
           "reference_bone_lengths_m has ", reference_bone_lengths_m.size(), " lengths; skeleton '",
@@ -161,126 +152,227 @@ Refiner::~Refiner() = default;
 
 const skeleton::Skeleton& Refiner::skeleton() const { return state_->skeleton; }
 const Options& Refiner::options() const { return state_->options; }
+const filters::FilterBank::Options& Refiner::filter_options() const {
+  return state_->resolved.filter;
+}
 int64_t Refiner::frames_pushed() const { return state_->frames_pushed; }
 int Refiner::lag_frames() const { return state_->lag_frames; }
 const filters::BankState* Refiner::filter_state() const {
-  return UsesBank(state_->options.method) ? &state_->bank_state : nullptr;
+  return state_->spec->uses_filter_bank() ? &state_->bank_state : nullptr;
 }
 
 const Eigen::VectorXd& Refiner::reference_lengths_m() const { return state_->ReferenceLengths(); }
 
 absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options options) {
   if (absl::Status valid = options.Validate(skeleton); !valid.ok()) return valid;
-  auto state = std::make_unique<State>();
+  const MethodSpec& spec = SpecOf(options.method);
   const int J = skeleton.joint_count();
-  state->lag_frames = LagFrames(options);
-  options.filter.method = FilterMethodOf(options);
-  options.filter.model.nominal_rate_hz = options.nominal_rate_hz;
-  if (state->lag_frames > 0 && options.smoothing_process_noise > 0.0) {
-    options.filter.model.process_noise = options.smoothing_process_noise;
-  }
-  options.one_euro.nominal_rate_hz = options.nominal_rate_hz;
+  const int lag_frames = LagFrames(options);
+  Options resolved = Resolve(options, spec, lag_frames);
 
-  absl::StatusOr<filters::FilterBank> bank = filters::FilterBank::Create(J, options.filter);
+  absl::StatusOr<filters::FilterBank> bank = filters::FilterBank::Create(J, resolved.filter);
   if (!bank.ok()) return bank.status();
-  state->bank = *std::move(bank);
-  state->bank_state = state->bank->InitialState();
-
-  if (state->lag_frames > 0) {
-    absl::StatusOr<filters::FixedLagSmoother> smoother =
-        filters::FixedLagSmoother::Create(J, {state->lag_frames});
-    if (!smoother.ok()) return smoother.status();
-    state->smoother = *std::move(smoother);
-    state->lag_state = state->smoother->InitialState();
-  }
-  state->ring_sequence.assign(state->lag_frames + 1, 0);
-  state->ring_report.assign(state->lag_frames + 1, FrameReport{});
-  state->ring_observed = Eigen::MatrixXd::Zero(J, state->lag_frames + 1);
-  state->placement = JointPlacement(skeleton);
-  state->output_m = motion::Positions::Zero(3, J);
-  state->observed.assign(J, false);
-
   absl::StatusOr<optimise::BoneLengthEstimator> estimator = optimise::BoneLengthEstimator::Create(
-      skeleton, options.bone_estimator, options.nominal_rate_hz);
+      skeleton, resolved.bone_estimator, resolved.nominal_rate_hz);
   if (!estimator.ok()) return estimator.status();
-  state->estimator = *std::move(estimator);
-  state->given_lengths_m = Eigen::VectorXd::Constant(skeleton.bone_count(), kNaN);
-  if (options.bone_lengths == BoneLengthSource::kGiven &&
-      !options.reference_bone_lengths_m.empty()) {
-    state->given_lengths_m = Eigen::Map<const Eigen::VectorXd>(
-        options.reference_bone_lengths_m.data(), skeleton.bone_count());
-  }
-
-  if (Projects(options.method)) {
-    absl::StatusOr<optimise::BoneProjection> projection =
-        optimise::BoneProjection::Create(skeleton, options.projection);
-    if (!projection.ok()) return projection.status();
-    state->projection = *std::move(projection);
-  }
-  if (IsDe(options.method)) {
-    absl::StatusOr<optimise::DifferentialEvolution> evolution =
-        optimise::DifferentialEvolution::Create(3 * J, options.evolution);
-    if (!evolution.ok()) return evolution.status();
-    state->evolution = *std::move(evolution);
-    absl::StatusOr<optimise::BoneObjective> objective =
-        optimise::BoneObjective::Create(skeleton, options.objective);
-    if (!objective.ok()) return objective.status();
-    state->objective = *std::move(objective);
-    state->previous_best = Eigen::VectorXd::Zero(3 * J);
-    state->previous_anchor_m = motion::Positions::Zero(3, J);
-    state->lower_ = Eigen::VectorXd::Zero(3 * J);
-    state->upper_ = Eigen::VectorXd::Zero(3 * J);
-  }
-  if (options.method == Method::kOneEuro) {
-    absl::StatusOr<filters::OneEuroFilter> one_euro =
-        filters::OneEuroFilter::Create(options.one_euro);
-    if (!one_euro.ok()) return one_euro.status();
-    state->one_euro = *std::move(one_euro);
-    state->one_euro_states.assign(3 * J, filters::OneEuroFilter::State{});
-  }
   absl::StatusOr<angles::JointAngles> joint_angles =
-      angles::JointAngles::Create(skeleton, options.angles);
+      angles::JointAngles::Create(skeleton, resolved.angles);
   if (!joint_angles.ok()) return joint_angles.status();
-  state->angles = *std::move(joint_angles);
+  auto projection = [&]() { return optimise::BoneProjection::Create(skeleton, resolved.projection); };
 
-  state->rng.seed(options.seed);
-  state->held_m = motion::Positions::Constant(3, J, kNaN);
-  state->estimate_m = motion::Positions::Zero(3, J);
-  state->masked_m = motion::Positions::Zero(3, J);
-  state->covariances_m2.assign(J, Eigen::Matrix3d::Identity());
-  state->measurement_covariances_m2.assign(
-      J, Eigen::Matrix3d(options.filter.measurement_noise.variances_m2.asDiagonal()));
-  state->skeleton = std::move(skeleton);
-  state->options = std::move(options);
+  // The stages of the method's row, in the order Push runs them.
+  std::vector<Stage> stages;
+  if (spec.filter == FilterKind::kOneEuro) {
+    absl::StatusOr<filters::OneEuroFilter> one_euro =
+        filters::OneEuroFilter::Create(resolved.one_euro);
+    if (!one_euro.ok()) return one_euro.status();
+    stages.push_back(OneEuroStage{*std::move(one_euro)});
+  }
+  if (!spec.uses_filter_bank()) {
+    stages.push_back(HoldStage{});
+  } else {
+    stages.push_back(FilterStage{});
+    if (spec.uses_bone_lengths() && resolved.bone_lengths != BoneLengthSource::kGiven) {
+      stages.push_back(LengthStage{});
+    }
+    if (spec.runs_de()) {
+      absl::StatusOr<optimise::DifferentialEvolution> evolution =
+          optimise::DifferentialEvolution::Create(3 * J, resolved.evolution);
+      if (!evolution.ok()) return evolution.status();
+      absl::StatusOr<optimise::BoneObjective> objective =
+          optimise::BoneObjective::Create(skeleton, resolved.objective);
+      if (!objective.ok()) return objective.status();
+      stages.push_back(
+          EvolutionStage{spec.bone_stage, *std::move(evolution), *std::move(objective)});
+    }
+    // With a lag the projection runs on the smoothed pose instead (LagStage):
+    // the smoother needs the filter's own estimates (feeding a projection back
+    // into them biased the fixed-lag RTS, measured in docs/methods.md).
+    if (spec.projects() && lag_frames == 0) {
+      absl::StatusOr<optimise::BoneProjection> projected = projection();
+      if (!projected.ok()) return projected.status();
+      stages.push_back(ProjectionStage{
+          *std::move(projected), spec.feeds_back_projection && resolved.projection_feedback});
+    }
+    if (lag_frames > 0) {
+      absl::StatusOr<filters::FixedLagSmoother> smoother =
+          filters::FixedLagSmoother::Create(J, {lag_frames});
+      if (!smoother.ok()) return smoother.status();
+      LagStage lag{*std::move(smoother), std::nullopt};
+      if (spec.projects()) {
+        absl::StatusOr<optimise::BoneProjection> projected = projection();
+        if (!projected.ok()) return projected.status();
+        lag.projection = *std::move(projected);
+      }
+      stages.push_back(std::move(lag));
+    }
+  }
+
+  auto state = std::make_unique<State>(std::move(skeleton), std::move(options),
+                                       std::move(resolved), spec, *std::move(bank),
+                                       *std::move(estimator), *std::move(joint_angles));
+  State& s = *state;
+  const Options& o = s.resolved;
+  s.lag_frames = lag_frames;
+  s.stages = std::move(stages);
+  s.bank_state = s.bank.InitialState();
+  if (LagStage* lag = s.lag_stage(); lag != nullptr) s.lag_state = lag->smoother.InitialState();
+  s.ring_sequence.assign(lag_frames + 1, 0);
+  s.ring_report.assign(lag_frames + 1, FrameReport{});
+  s.ring_observed = Eigen::MatrixXd::Zero(J, lag_frames + 1);
+  s.placement = JointPlacement(s.skeleton);
+  s.output_m = motion::Positions::Zero(3, J);
+  s.observed.assign(J, false);
+
+  s.given_lengths_m = Eigen::VectorXd::Constant(s.skeleton.bone_count(), kNaN);
+  if (o.bone_lengths == BoneLengthSource::kGiven && !o.reference_bone_lengths_m.empty()) {
+    s.given_lengths_m =
+        Eigen::Map<const Eigen::VectorXd>(o.reference_bone_lengths_m.data(), s.skeleton.bone_count());
+  }
+  if (spec.runs_de()) {
+    s.previous_best = Eigen::VectorXd::Zero(3 * J);
+    s.previous_anchor_m = motion::Positions::Zero(3, J);
+    s.lower_ = Eigen::VectorXd::Zero(3 * J);
+    s.upper_ = Eigen::VectorXd::Zero(3 * J);
+  }
+  if (spec.filter == FilterKind::kOneEuro) {
+    s.one_euro_states.assign(3 * J, filters::OneEuroFilter::State{});
+  }
+
+  s.rng.seed(o.seed);
+  s.held_m = motion::Positions::Constant(3, J, kNaN);
+  s.estimate_m = motion::Positions::Zero(3, J);
+  s.masked_m = motion::Positions::Zero(3, J);
+  s.covariances_m2.assign(J, Eigen::Matrix3d::Identity());
+  s.measurement_covariances_m2.assign(
+      J, Eigen::Matrix3d(o.filter.measurement_noise.variances_m2.asDiagonal()));
   return Refiner(std::move(state));
+}
+
+absl::Status OneEuroStage::Run(Refiner::State& s, StagePass& pass) {
+  const motion::Frame& frame = *pass.frame;
+  for (int j = 0; j < s.joint_count(); ++j) {
+    if (!std::isfinite(s.masked_m(0, j))) continue;
+    for (int i = 0; i < 3; ++i) {
+      s.held_m(i, j) =
+          filter.Filter(frame.positions_m(i, j), frame.capture_time_us, s.one_euro_states[3 * j + i]);
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status HoldStage::Run(Refiner::State& s, StagePass& pass) {
+  const double sigma_m2 = s.resolved.filter.measurement_noise.variances_m2.mean();
+  for (int j = 0; j < s.joint_count(); ++j) {
+    s.covariances_m2[j] = Eigen::Matrix3d::Identity() * sigma_m2;
+  }
+  // The raw input's lengths when asked for (bone_error_m reports against them).
+  if (s.resolved.bone_lengths == BoneLengthSource::kFromRaw) s.estimator.Add(s.masked_m);
+  pass.pose = &s.held_m;
+  return absl::OkStatus();
+}
+
+absl::Status FilterStage::Run(Refiner::State& s, StagePass& pass) {
+  const motion::Frame& frame = *pass.frame;
+  const filters::JointCounters before = filters::TotalCounters(s.bank_state);
+  if (absl::Status stepped = s.bank.Step(frame, s.bank_state); !stepped.ok()) return stepped;
+  const filters::JointCounters after = filters::TotalCounters(s.bank_state);
+  pass.report.coasting_joints = static_cast<int>(after.coasting - before.coasting);
+  for (int j = 0; j < s.joint_count(); ++j) {
+    if (!std::isfinite(s.masked_m(0, j))) continue;
+    const filters::JointState& joint = s.bank_state.joints[j];
+    for (int i = 0; i < 3; ++i) {
+      const double y = frame.positions_m(i, j);
+      if (y < joint.band_lower_m[i] || y > joint.band_upper_m[i]) ++pass.report.censored_axes;
+    }
+  }
+  CopyFilteredPositions(s.bank_state, s.estimate_m);
+  s.CollectCovariances();
+  pass.pose = &s.estimate_m;
+  return absl::OkStatus();
+}
+
+// Reference bone lengths: from the raw input or the filter output, each
+// with the frame's missing joints left out.
+absl::Status LengthStage::Run(Refiner::State& s, StagePass&) {
+  const Options& o = s.resolved;
+  // The range guard's moments come from the raw input (bone_length_estimator.h, E5).
+  if (o.debias_bone_lengths) s.estimator.ObserveRaw(s.masked_m);
+  if (o.bone_lengths == BoneLengthSource::kFromFilter) {
+    for (int j = 0; j < s.joint_count(); ++j) {
+      if (std::isfinite(s.masked_m(0, j))) s.masked_m.col(j) = s.estimate_m.col(j);
+      // Debiasing needs a covariance that describes the error: a joint
+      // whose P still exceeds R (right after a dropout) is left out.
+      if (o.debias_bone_lengths &&
+          s.covariances_m2[j].trace() > s.measurement_covariances_m2[j].trace()) {
+        s.masked_m.col(j).setConstant(kNaN);
+      }
+    }
+  }
+  if (!o.debias_bone_lengths) {
+    s.estimator.Add(s.masked_m);
+  } else if (o.bone_lengths == BoneLengthSource::kFromFilter) {
+    s.estimator.Add(s.masked_m, s.covariances_m2, o.bone_debias_fraction);
+  } else {
+    s.estimator.Add(s.masked_m, s.measurement_covariances_m2, o.bone_debias_fraction);
+  }
+  return absl::OkStatus();
 }
 
 // The DE stage of TKF+DE, TKF_U-DE and TKF_G-DE on estimate_m (= χ, the TKF
 // output), writing the refined pose back into estimate_m.
-void Refiner::State::RunEvolution(const motion::Frame& frame, FrameReport& report) {
-  const int J = joint_count();
-  const Eigen::VectorXd& reference = ReferenceLengths();
-  if (!reference.array().isFinite().any()) return;
+absl::Status EvolutionStage::Run(Refiner::State& s, StagePass& pass) {
+  const motion::Frame& frame = *pass.frame;
+  const Options& options = s.resolved;
+  const int J = s.joint_count();
+  const Eigen::VectorXd& reference = s.ReferenceLengths();
+  motion::Positions& estimate_m = s.estimate_m;
+  std::vector<Eigen::Matrix3d>& covariances_m2 = s.covariances_m2;
+  const auto done = [&s] {
+    s.CollectCovariances();
+    return absl::OkStatus();
+  };
+  if (!reference.array().isFinite().any()) return done();
   // Joints the filter has not seen yet join the search where the skeleton
   // places them (with σ = kPlacedJointSigmaM); they are placed anew after it.
-  placement.Place(reference, estimate_m);
-  if (!objective->SetReferenceLengths(reference).ok()) return;
+  s.placement.Place(reference, estimate_m);
+  if (!objective.SetReferenceLengths(reference).ok()) return done();
   // S' (§3.1): the data term pulls the pose towards the filter's χ_j, weighted by P_j⁻¹.
   if (options.objective.data_weight_m > 0.0 &&
-      !objective->SetDataTerm(estimate_m, covariances_m2).ok())
-    return;
+      !objective.SetDataTerm(estimate_m, covariances_m2).ok())
+    return done();
   Eigen::Map<const Eigen::VectorXd> anchor(estimate_m.data(), 3 * J);
 
-  switch (options.method) {
-    case Method::kTobitGaussianDe:
+  switch (variant) {
+    case BoneStage::kGaussianDe:
       // (27) population from the TKF's predictive distribution N(χ_j, P_j).
-      evolution->InitialiseGaussian(anchor, covariances_m2, rng);
+      evolution.InitialiseGaussian(anchor, covariances_m2, s.rng);
       break;
-    case Method::kTobitUniformDe:
+    case BoneStage::kUniformDe:
       // (28) uniform within the TKF band; before the band exists (the first
       // N frames) a box of ±uniform_box_sigmas position SDs around χ_j.
       for (int j = 0; j < J; ++j) {
-        const filters::JointState& joint = bank_state.joints[j];
+        const filters::JointState& joint = s.bank_state.joints[j];
         for (int i = 0; i < 3; ++i) {
           double lower = joint.band_lower_m[i], upper = joint.band_upper_m[i];
           if (!std::isfinite(lower) || !std::isfinite(upper)) {
@@ -288,58 +380,58 @@ void Refiner::State::RunEvolution(const motion::Frame& frame, FrameReport& repor
             lower = estimate_m(i, j) - half;
             upper = estimate_m(i, j) + half;
           }
-          lower_[3 * j + i] = lower;
-          upper_[3 * j + i] = upper;
+          s.lower_[3 * j + i] = lower;
+          s.upper_[3 * j + i] = upper;
         }
       }
-      evolution->InitialiseUniform(lower_, upper_, rng);
-      MOCAP_CHECK_OK(evolution->SetBounds(lower_, upper_));
+      evolution.InitialiseUniform(s.lower_, s.upper_, s.rng);
+      MOCAP_CHECK_OK(evolution.SetBounds(s.lower_, s.upper_));
       break;
     default: {
       // TKF+DE: DE on the measurement itself (Das et al. combine a filter and
       // a DE run on the data), population N(y_j, R); missing joints from χ.
       for (int j = 0; j < J; ++j) {
-        if (!bank->IsMissing(frame, j)) {
-          masked_m.col(j) = frame.positions_m.col(j);
+        if (!s.bank.IsMissing(frame, j)) {
+          s.masked_m.col(j) = frame.positions_m.col(j);
           covariances_m2[j] = options.filter.measurement_noise.variances_m2.asDiagonal();
         } else {
-          masked_m.col(j) = estimate_m.col(j);
+          s.masked_m.col(j) = estimate_m.col(j);
         }
       }
-      evolution->InitialiseGaussian(Eigen::Map<const Eigen::VectorXd>(masked_m.data(), 3 * J),
-                                    covariances_m2, rng);
+      evolution.InitialiseGaussian(Eigen::Map<const Eigen::VectorXd>(s.masked_m.data(), 3 * J),
+                                   covariances_m2, s.rng);
       break;
     }
   }
   // The population is carried across frames: the last frame's best member,
   // moved with the filter, replaces member 0.
-  if (has_previous_best) {
-    Eigen::Ref<Eigen::MatrixXd> population = evolution->mutable_population();
+  if (s.has_previous_best) {
+    Eigen::Ref<Eigen::MatrixXd> population = evolution.mutable_population();
     for (int j = 0; j < J; ++j) {
       population.col(0).segment<3>(3 * j) =
-          previous_best.segment<3>(3 * j) + estimate_m.col(j) - previous_anchor_m.col(j);
+          s.previous_best.segment<3>(3 * j) + estimate_m.col(j) - s.previous_anchor_m.col(j);
     }
-    if (options.method == Method::kTobitUniformDe) {
-      population.col(0) = population.col(0).cwiseMax(lower_).cwiseMin(upper_);
+    if (variant == BoneStage::kUniformDe) {
+      population.col(0) = population.col(0).cwiseMax(s.lower_).cwiseMin(s.upper_);
     }
   }
   // All NP trials of a generation at once (BoneObjective::Evaluate: the same
   // bits as one at a time, cheaper per trial).
-  const optimise::DifferentialEvolution::Summary& summary = evolution->RunBatch(
+  const optimise::DifferentialEvolution::Summary& summary = evolution.RunBatch(
       [this](const Eigen::Ref<const Eigen::MatrixXd>& candidates,
-             Eigen::Ref<Eigen::VectorXd> values) { objective->Evaluate(candidates, values); },
-      rng);
-  report.optimiser_generations = summary.generations;
-  report.optimiser_evaluations = summary.evaluations;
-  previous_best = summary.best;
-  previous_anchor_m = estimate_m;
-  has_previous_best = true;
+             Eigen::Ref<Eigen::VectorXd> values) { objective.Evaluate(candidates, values); },
+      s.rng);
+  pass.report.optimiser_generations = summary.generations;
+  pass.report.optimiser_evaluations = summary.evaluations;
+  s.previous_best = summary.best;
+  s.previous_anchor_m = estimate_m;
+  s.has_previous_best = true;
 
   Eigen::Map<const motion::Positions> best(summary.best.data(), 3, J);
-  if (options.method == Method::kTobitPlusDe) {
+  if (variant == BoneStage::kPlusDe) {
     // x_j = ζ_j x_TKF + (1 − ζ_j) x_DE, ζ_j = clip(1 − |v̂_j|/v_ref, ζ_min, ζ_max).
     for (int j = 0; j < J; ++j) {
-      const double speed = bank_state.joints[j].velocity_mps().norm();
+      const double speed = s.bank_state.joints[j].velocity_mps().norm();
       const double zeta = std::clamp(1.0 - speed / options.plus_de_reference_speed_mps,
                                      options.plus_de_min_weight, options.plus_de_max_weight);
       estimate_m.col(j) = zeta * estimate_m.col(j) + (1.0 - zeta) * best.col(j);
@@ -348,8 +440,56 @@ void Refiner::State::RunEvolution(const motion::Frame& frame, FrameReport& repor
     estimate_m = best;
   }
   for (int j = 0; j < J; ++j) {
-    if (!bank_state.joints[j].initialized) estimate_m.col(j).setConstant(kNaN);
+    if (!s.bank_state.joints[j].initialized) estimate_m.col(j).setConstant(kNaN);
   }
+  return done();
+}
+
+// Joints not seen yet stay out of the projection (bone_projection.h) and are
+// placed from the skeleton when the result is made.
+absl::Status ProjectionStage::Run(Refiner::State& s, StagePass& pass) {
+  const Eigen::VectorXd& reference = s.ReferenceLengths();
+  if (reference.array().isFinite().any()) {
+    const optimise::BoneProjection::Summary projected =
+        projection.Project(s.estimate_m, s.covariances_m2, reference, &s.estimate_m);
+    pass.report.optimiser_generations = projected.iterations;
+    if (feedback) MOCAP_CHECK_OK(s.bank.SetPositions(s.estimate_m, s.bank_state));
+  }
+  return absl::OkStatus();
+}
+
+// Fixed lag: keep this frame's tag, emit frame k − L smoothed given k.
+absl::Status LagStage::Run(Refiner::State& s, StagePass& pass) {
+  const int J = s.joint_count();
+  const int slots = s.lag_frames + 1;
+  const int slot = static_cast<int>((s.frames_pushed - 1) % slots);
+  s.ring_sequence[slot] = pass.sequence;
+  s.ring_report[slot] = pass.report;
+  for (int j = 0; j < J; ++j) s.ring_observed(j, slot) = s.observed[j] ? 1.0 : 0.0;
+  if (absl::Status pushed = smoother.Push(s.bank_state, s.lag_state); !pushed.ok()) {
+    return pushed;
+  }
+  if (!s.lag_state.has_output) {
+    pass.ready = false;
+    return absl::OkStatus();
+  }
+  for (int j = 0; j < J; ++j) {
+    s.estimate_m.col(j) = s.lag_state.position_m(j);
+    s.covariances_m2[j] = s.lag_state.position_covariance_m2(j);
+  }
+  if (projection.has_value()) {
+    const Eigen::VectorXd& reference = s.ReferenceLengths();
+    if (reference.array().isFinite().any()) {
+      projection->Project(s.estimate_m, s.covariances_m2, reference, &s.estimate_m);
+    }
+  }
+  const int output_slot = static_cast<int>(s.lag_state.output_frame_index % slots);
+  pass.pose = &s.estimate_m;
+  pass.result_sequence = s.ring_sequence[output_slot];
+  pass.result_time_us = s.lag_state.output_capture_time_us;
+  pass.result_report = &s.ring_report[output_slot];
+  pass.result_observed = &s.RingObserved(output_slot);
+  return absl::OkStatus();
 }
 
 void Refiner::State::Finish(const motion::Positions& positions_m, uint64_t sequence,
@@ -365,7 +505,7 @@ void Refiner::State::Finish(const motion::Positions& positions_m, uint64_t seque
       covariances_m2[j] = Eigen::Matrix3d::Identity() * (kPlacedJointSigmaM * kPlacedJointSigmaM);
     }
   }
-  FillRefinedFrame(skeleton, *angles, output_m, covariances_m2, ReferenceLengths(), out);
+  FillRefinedFrame(skeleton, angles, output_m, covariances_m2, ReferenceLengths(), out);
   out.joint_observed = observed_joints;
 }
 
@@ -391,132 +531,40 @@ absl::StatusOr<bool> Refiner::Push(uint64_t sequence, const motion::Frame& frame
     return absl::InvalidArgumentError(absl::StrCat(
         "frame ", sequence, " has ", frame.confidence.size(), " confidences; expected 0 or ", J));
   }
-  FrameReport report;
+  StagePass pass;
+  pass.sequence = sequence;
+  pass.frame = &frame;
   for (int j = 0; j < J; ++j) {
-    s.observed[j] = !s.bank->IsMissing(frame, j);
+    s.observed[j] = !s.bank.IsMissing(frame, j);
     if (!s.observed[j]) {
-      ++report.missing_joints;
+      ++pass.report.missing_joints;
       s.masked_m.col(j).setConstant(kNaN);
     } else {
       s.masked_m.col(j) = frame.positions_m.col(j);
       s.held_m.col(j) = frame.positions_m.col(j);
     }
   }
-  const Method method = s.options.method;
   ++s.frames_pushed;
-
-  if (!UsesBank(method)) {
-    if (method == Method::kOneEuro) {
-      for (int j = 0; j < J; ++j) {
-        if (!std::isfinite(s.masked_m(0, j))) continue;
-        for (int i = 0; i < 3; ++i) {
-          s.held_m(i, j) = s.one_euro->Filter(frame.positions_m(i, j), frame.capture_time_us,
-                                              s.one_euro_states[3 * j + i]);
-        }
-      }
-    }
-    const double sigma_m2 = s.options.filter.measurement_noise.variances_m2.mean();
-    for (int j = 0; j < J; ++j) s.covariances_m2[j] = Eigen::Matrix3d::Identity() * sigma_m2;
-    if (s.options.bone_lengths == BoneLengthSource::kFromRaw) s.estimator->Add(s.masked_m);
-    s.Finish(s.held_m, sequence, frame.capture_time_us, report, s.observed, out);
-    return true;
+  // The result is this frame's unless a stage (the lag) says otherwise.
+  pass.result_sequence = sequence;
+  pass.result_time_us = frame.capture_time_us;
+  pass.result_report = &pass.report;
+  pass.result_observed = &s.observed;
+  for (Stage& stage : s.stages) {
+    absl::Status ran = std::visit([&](auto& run) { return run.Run(s, pass); }, stage);
+    if (!ran.ok()) return ran;
+    if (!pass.ready) return false;
   }
-
-  const filters::JointCounters before = filters::TotalCounters(s.bank_state);
-  if (absl::Status stepped = s.bank->Step(frame, s.bank_state); !stepped.ok()) return stepped;
-  const filters::JointCounters after = filters::TotalCounters(s.bank_state);
-  report.coasting_joints = static_cast<int>(after.coasting - before.coasting);
-  for (int j = 0; j < J; ++j) {
-    if (!std::isfinite(s.masked_m(0, j))) continue;
-    const filters::JointState& joint = s.bank_state.joints[j];
-    for (int i = 0; i < 3; ++i) {
-      const double y = frame.positions_m(i, j);
-      if (y < joint.band_lower_m[i] || y > joint.band_upper_m[i]) ++report.censored_axes;
-    }
-  }
-  CopyFilteredPositions(s.bank_state, s.estimate_m);
-  s.CollectCovariances();
-
-  // Reference bone lengths: from the raw input or the filter output, each
-  // with the frame's missing joints left out.
-  if (NeedsReference(method) && s.options.bone_lengths != BoneLengthSource::kGiven) {
-    // The range guard's moments come from the raw input (bone_length_estimator.h, E5).
-    if (s.options.debias_bone_lengths) s.estimator->ObserveRaw(s.masked_m);
-    if (s.options.bone_lengths == BoneLengthSource::kFromFilter) {
-      for (int j = 0; j < J; ++j) {
-        if (std::isfinite(s.masked_m(0, j))) s.masked_m.col(j) = s.estimate_m.col(j);
-        // Debiasing needs a covariance that describes the error: a joint
-        // whose P still exceeds R (right after a dropout) is left out.
-        if (s.options.debias_bone_lengths &&
-            s.covariances_m2[j].trace() > s.measurement_covariances_m2[j].trace()) {
-          s.masked_m.col(j).setConstant(kNaN);
-        }
-      }
-    }
-    if (!s.options.debias_bone_lengths) {
-      s.estimator->Add(s.masked_m);
-    } else if (s.options.bone_lengths == BoneLengthSource::kFromFilter) {
-      s.estimator->Add(s.masked_m, s.covariances_m2, s.options.bone_debias_fraction);
-    } else {
-      s.estimator->Add(s.masked_m, s.measurement_covariances_m2, s.options.bone_debias_fraction);
-    }
-  }
-
-  if (IsDe(method)) {
-    s.RunEvolution(frame, report);
-    s.CollectCovariances();
-  } else if (Projects(method) && s.lag_frames == 0) {
-    // With a lag the projection runs on the smoothed pose below instead: the
-    // smoother needs the filter's own estimates (feeding a projection back
-    // into them biased the fixed-lag RTS, measured in docs/methods.md).
-    // Joints not seen yet stay out of the projection (bone_projection.h) and
-    // are placed from the skeleton when the result is made.
-    const Eigen::VectorXd& reference = s.ReferenceLengths();
-    if (reference.array().isFinite().any()) {
-      const optimise::BoneProjection::Summary projected =
-          s.projection->Project(s.estimate_m, s.covariances_m2, reference, &s.estimate_m);
-      report.optimiser_generations = projected.iterations;
-      if (method == Method::kDefault && s.options.projection_feedback) {
-        MOCAP_CHECK_OK(s.bank->SetPositions(s.estimate_m, s.bank_state));
-      }
-    }
-  }
-
-  if (s.lag_frames == 0) {
-    s.Finish(s.estimate_m, sequence, frame.capture_time_us, report, s.observed, out);
-    return true;
-  }
-
-  // Fixed lag: keep this frame's tag, emit frame k − L smoothed given k.
-  const int slots = s.lag_frames + 1;
-  const int slot = static_cast<int>((s.frames_pushed - 1) % slots);
-  s.ring_sequence[slot] = sequence;
-  s.ring_report[slot] = report;
-  for (int j = 0; j < J; ++j) s.ring_observed(j, slot) = s.observed[j] ? 1.0 : 0.0;
-  if (absl::Status pushed = s.smoother->Push(s.bank_state, s.lag_state); !pushed.ok()) {
-    return pushed;
-  }
-  if (!s.lag_state.has_output) return false;
-  for (int j = 0; j < J; ++j) {
-    s.estimate_m.col(j) = s.lag_state.position_m(j);
-    s.covariances_m2[j] = s.lag_state.position_covariance_m2(j);
-  }
-  if (Projects(method)) {
-    const Eigen::VectorXd& reference = s.ReferenceLengths();
-    if (reference.array().isFinite().any()) {
-      s.projection->Project(s.estimate_m, s.covariances_m2, reference, &s.estimate_m);
-    }
-  }
-  const int output_slot = static_cast<int>(s.lag_state.output_frame_index % slots);
-  s.Finish(s.estimate_m, s.ring_sequence[output_slot], s.lag_state.output_capture_time_us,
-           s.ring_report[output_slot], s.RingObserved(output_slot), out);
+  s.Finish(*pass.pose, pass.result_sequence, pass.result_time_us, *pass.result_report,
+           *pass.result_observed, out);
   return true;
 }
 
 void Refiner::Flush(std::vector<RefinedFrame>& out) {
   State& s = *state_;
-  if (s.lag_frames == 0 || s.lag_state.count == 0) return;
-  const std::vector<motion::Positions> window = s.smoother->SmoothWindow(s.lag_state);
+  LagStage* lag = s.lag_stage();
+  if (lag == nullptr || s.lag_state.count == 0) return;
+  const std::vector<motion::Positions> window = lag->smoother.SmoothWindow(s.lag_state);
   const int slots = s.lag_frames + 1;
   // The window's oldest frame was emitted already once the window was full.
   const int64_t first_index = s.frames_pushed - static_cast<int64_t>(window.size());
@@ -526,10 +574,10 @@ void Refiner::Flush(std::vector<RefinedFrame>& out) {
   s.CollectCovariances();
   for (size_t w = skip; w < window.size(); ++w) {
     s.estimate_m = window[w];
-    if (Projects(s.options.method)) {
+    if (lag->projection.has_value()) {
       const Eigen::VectorXd& reference = s.ReferenceLengths();
       if (reference.array().isFinite().any()) {
-        s.projection->Project(s.estimate_m, s.covariances_m2, reference, &s.estimate_m);
+        lag->projection->Project(s.estimate_m, s.covariances_m2, reference, &s.estimate_m);
       }
     }
     const int64_t index = first_index + static_cast<int64_t>(w);
@@ -541,7 +589,7 @@ void Refiner::Flush(std::vector<RefinedFrame>& out) {
              s.ring_report[slot], s.RingObserved(slot), out.back());
   }
   // Nothing is held any more: a second Flush emits nothing.
-  s.lag_state = s.smoother->InitialState();
+  s.lag_state = lag->smoother.InitialState();
 }
 
 }  // namespace mocap::pipeline

@@ -4,9 +4,10 @@
 //             -> bone-length stage (DE of the paper, or our covariance-weighted
 //                projection) -> optional fixed-lag smoothing -> joint angles
 //
-// The method decides which stages run; every row of the paper's Tables 1-2
-// is a Method plus a BoneLengthSource, and the project's own methods are
-// further Methods. A Refiner is a plain value: copying it copies the whole
+// The method decides which stages run: Create builds the list of stages
+// from the method's row of the MethodSpec table (method_spec.h) and Push
+// runs them in order. Every row of the paper's Tables 1-2 is a Method plus a
+// BoneLengthSource, and the project's own methods are further Methods. A Refiner is a plain value: copying it copies the whole
 // session state (that is what a checkpoint holds). It never reads a clock;
 // the same frames, options and seed give bit-identical results.
 //
@@ -39,50 +40,15 @@
 #include "core/optimise/bone_objective.h"
 #include "core/optimise/bone_projection.h"
 #include "core/optimise/differential_evolution.h"
+#include "core/pipeline/method_spec.h"
 #include "core/skeleton/skeleton.h"
 
 namespace mocap::pipeline {
-
-enum class Method {
-  kRaw,               // input passed through (missing joints hold their last value)
-  kKalman,            // per-joint constant-velocity Kalman filter
-  kExtendedKalman,    // EKF with the censoring as the nonlinearity (algorithms.md §2.1a)
-  kUnscentedKalman,   // UKF, Merwe scaled sigma points through the censoring
-  kTobit,             // Tobit Kalman filter (paper §3.2)
-  kTobitPlusDe,       // TKF+DE: speed-weighted average of TKF and DE (paper §3.4)
-  kTobitUniformDe,    // TKF_U-DE: DE population uniform in the TKF band (eq. 28)
-  kTobitGaussianDe,   // TKF_G-DE: DE population from N(χ_j, P_j) (eq. 27)
-  kDefault,           // the project's recommended causal method (docs/methods.md)
-  kOneEuro,           // peer: One Euro filter per coordinate
-  kKalmanProjection,  // peer: KF + bone-length projection with estimated lengths
-};
-
-// Where the reference bone lengths of the bone-length stage come from.
-enum class BoneLengthSource {
-  kFromFilter,  // estimated online from the filter output ("_tkf" in the tables)
-  kFromRaw,     // estimated online from the raw input ("_raw")
-  kGiven,       // given by the client ("_ref")
-};
-
-// The names used on the command line and in reports: "raw", "kf", "ekf",
-// "ukf", "tkf", "tkf+de_raw", "tkf+de_tkf", "tkf+de_ref", "tkf_u-de_tkf",
-// "tkf_u-de_ref", "tkf_g-de_tkf", "tkf_g-de_ref", "default", "one_euro",
-// "kf+projection". INVALID_ARGUMENT listing them for anything else.
-struct MethodChoice {
-  Method method = Method::kDefault;
-  BoneLengthSource bone_lengths = BoneLengthSource::kFromFilter;
-};
-absl::StatusOr<MethodChoice> ParseMethodName(absl::string_view name);
-std::string MethodName(MethodChoice choice);
-std::vector<std::string> MethodNames();
 
 struct Options;
 // The options a method runs with by default: the project's tuned values
 // (docs/methods.md says where each comes from).
 Options DefaultOptions(MethodChoice choice);
-
-// Whether a method supports lag_ms > 0 (fixed-lag smoothing).
-bool SupportsLag(Method method);
 
 // The bounds Options::Validate enforces. The fixed-lag window holds
 // round(lag_ms · nominal_rate_hz / 1000) frames, allocated at Create (about
@@ -101,8 +67,9 @@ struct Options {
   int lag_ms = 0;                 // fixed-lag smoothing window; 0 = causal, no delay
 
   // The stages' own options. DefaultOptions(choice) fills them with the
-  // project's tuned values for a method; the filter's method is set from
-  // `method` by the Refiner.
+  // project's tuned values for a method. The Refiner runs the filter bank
+  // with the method's filter (MethodSpec::filter) in place of filter.method,
+  // and the nominal rate and smoothing q below: Refiner::filter_options().
   filters::FilterBank::Options filter;
   optimise::BoneLengthEstimator::Options bone_estimator;
   optimise::DifferentialEvolution::Options evolution;
@@ -199,7 +166,12 @@ class Refiner final {
   void Flush(std::vector<RefinedFrame>& out);
 
   const skeleton::Skeleton& skeleton() const;
+  // The options as passed to Create.
   const Options& options() const;
+  // The filter bank's options as the Refiner runs it: options().filter with
+  // the method's filter (MethodSpec::filter, or default_filter), the nominal
+  // rate, and with lag_ms > 0 the smoothing_process_noise (when set).
+  const filters::FilterBank::Options& filter_options() const;
   // Frames pushed so far.
   int64_t frames_pushed() const;
   // Frames the lag window holds back (lag in frames; 0 without lag).
@@ -222,8 +194,11 @@ class Refiner final {
   static absl::StatusOr<Refiner> Restore(skeleton::Skeleton skeleton, Options options,
                                          absl::string_view state);
 
- private:
+  // The session state and the stages that run on it (refiner_state.h): not
+  // part of the API, named here for the stages of refiner.cc.
   struct State;
+
+ private:
   explicit Refiner(std::unique_ptr<State> state);
   std::unique_ptr<State> state_;
 };

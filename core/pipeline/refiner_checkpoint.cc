@@ -6,7 +6,9 @@
 //
 //   binding  = FNV-1a-64 of the skeleton (name, joints, parents, bones, angle
 //              definitions) and every field of the Options the Refiner runs
-//              with: a checkpoint restores only into the same session set-up.
+//              with (Refiner::State::resolved: as passed, with the filter
+//              bank's method, rate and smoothing q resolved): a checkpoint
+//              restores only into the same session set-up.
 //   checksum = FNV-1a-64 of every byte before it. One FNV-1a step,
 //              h ← (h ⊕ b)·p mod 2⁶⁴ with p odd, is a bijection of h for each
 //              byte b, so changing any single byte changes the checksum.
@@ -487,9 +489,9 @@ std::string Refiner::SerializeState() const {
   const State& s = *state_;
   Writer payload;
   PutBank(s.bank_state, payload);
-  payload.Bool(s.smoother.has_value());
-  if (s.smoother.has_value()) PutLag(s.lag_state, payload);
-  PutEstimator(s.estimator->ExportState(), payload);
+  payload.Bool((s.lag_frames > 0));
+  if ((s.lag_frames > 0)) PutLag(s.lag_state, payload);
+  PutEstimator(s.estimator.ExportState(), payload);
   payload.U32(static_cast<uint32_t>(s.one_euro_states.size()));
   for (const filters::OneEuroFilter::State& one : s.one_euro_states) {
     payload.Bool(one.initialized);
@@ -524,7 +526,7 @@ std::string Refiner::SerializeState() const {
   Writer out;
   out.bytes().assign(kMagic.data(), kMagic.size());
   out.U32(kStateVersion);
-  out.U64(Binding(s.skeleton, s.options));
+  out.U64(Binding(s.skeleton, s.resolved));
   out.U32(static_cast<uint32_t>(payload.bytes().size()));
   out.bytes() += payload.bytes();
   out.U64(Fnv1a(out.bytes()));
@@ -555,15 +557,15 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
   absl::StatusOr<Refiner> refiner = Create(std::move(skeleton), std::move(options));
   if (!refiner.ok()) return refiner.status();
   State& s = *refiner->state_;
-  if (binding != Binding(s.skeleton, s.options)) {
+  if (binding != Binding(s.skeleton, s.resolved)) {
     return refuse("made for another skeleton, method or options");
   }
 
   Reader r(body.substr(kHeader));
   GetBank(r, s.bank_state);
-  if (r.Bool() != s.smoother.has_value()) r.Fail();
-  if (r.ok() && s.smoother.has_value()) GetLag(r, s.lag_state);
-  optimise::BoneLengthEstimator::State estimator = s.estimator->ExportState();
+  if (r.Bool() != (s.lag_frames > 0)) r.Fail();
+  if (r.ok() && (s.lag_frames > 0)) GetLag(r, s.lag_state);
+  optimise::BoneLengthEstimator::State estimator = s.estimator.ExportState();
   GetEstimator(r, estimator);
   if (r.Count(s.one_euro_states.size())) {
     for (filters::OneEuroFilter::State& one : s.one_euro_states) {
@@ -605,7 +607,7 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
   // Values a session could have made: finite filter states and covariances
   // within the bank's coordinate limit, bone lengths NaN (not yet) or in
   // [0, 10] m. A forged state with NaN or ±1e308 would otherwise refine to NaN.
-  const double limit_m = s.options.filter.max_abs_coordinate_m * 10.0;
+  const double limit_m = s.resolved.filter.max_abs_coordinate_m * 10.0;
   for (const filters::JointState& joint : s.bank_state.joints) {
     if (!joint.initialized) continue;
     for (const filters::AxisState& axis : joint.axes) {
@@ -624,7 +626,7 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
       return refuse("a bone length is out of range");
     }
   }
-  if (!s.estimator->ImportState(estimator).ok()) return refuse("bone-length estimator state");
+  if (!s.estimator.ImportState(estimator).ok()) return refuse("bone-length estimator state");
   if (!SetEngineWords(words, s.rng)) return refuse("random engine state");
   return refiner;
 }

@@ -1,12 +1,33 @@
 // Refiner::State: everything one session's Refiner holds, shared by the
 // Refiner's implementation files (refiner.cc runs it, refiner_checkpoint.cc
 // serialises it). Not part of the public API.
+//
+// Create builds the list of stages from the method's row of the MethodSpec
+// table (method_spec.h); Push validates the frame and runs the stages in
+// order, each on the pose the previous one left (State::estimate_m or
+// held_m), then makes the result of the pose the last one chose:
+//
+//   raw             Hold
+//   one_euro        OneEuro, Hold
+//   kf, ekf, ukf,   Filter                      (+ Lag with lag_ms > 0)
+//   tkf
+//   tkf+de, _u-de,  Filter, Lengths*, Evolution
+//   _g-de
+//   default,        Filter, Lengths*, Projection  (with lag_ms > 0: Filter,
+//   kf+projection                                  Lengths*, Lag(+projection))
+//
+// (* unless the lengths are given, kGiven). A stage holds what only it uses
+// (its optimiser, smoother or filter objects); the session's mutable state
+// (filter and lag states, the pose, covariances, DE carry-over, the lag
+// ring) is in State, where the checkpoint reads it in a fixed order.
 #ifndef MOCAP_CORE_PIPELINE_REFINER_STATE_H_
 #define MOCAP_CORE_PIPELINE_REFINER_STATE_H_
 
 #include <cstdint>
 #include <optional>
 #include <random>
+#include <utility>
+#include <variant>
 #include <vector>
 
 #include "core/angles/joint_angles.h"
@@ -18,26 +39,90 @@
 #include "core/optimise/bone_projection.h"
 #include "core/optimise/differential_evolution.h"
 #include "core/pipeline/joint_placement.h"
+#include "core/pipeline/method_spec.h"
 #include "core/pipeline/refiner.h"
 
 namespace mocap::pipeline {
 
-struct Refiner::State {
-  skeleton::Skeleton skeleton;
-  Options options;
-  int lag_frames = 0;
+// One Push through the stages: the input, its report, and the result to make
+// (a lag stage replaces it with the frame it emits).
+struct StagePass {
+  uint64_t sequence = 0;
+  const motion::Frame* frame = nullptr;
+  FrameReport report;
+  bool ready = true;                         // false: nothing to emit (the lag window fills)
+  const motion::Positions* pose = nullptr;   // the result's pose
+  uint64_t result_sequence = 0;
+  int64_t result_time_us = 0;
+  const FrameReport* result_report = nullptr;
+  const std::vector<bool>* result_observed = nullptr;
+};
 
-  std::optional<filters::FilterBank> bank;
-  filters::BankState bank_state;
-  std::optional<filters::FixedLagSmoother> smoother;
-  filters::FixedLagState lag_state;
-  std::optional<optimise::BoneLengthEstimator> estimator;
+// The stages. Run(state, pass) advances one frame; OK unless a component
+// refuses the frame.
+struct HoldStage {  // the held input is the pose, R its covariance
+  absl::Status Run(Refiner::State& s, StagePass& pass);
+};
+struct OneEuroStage {  // One Euro per coordinate into the held input
+  filters::OneEuroFilter filter;
+  absl::Status Run(Refiner::State& s, StagePass& pass);
+};
+struct FilterStage {  // the filter bank's step; its output is the pose
+  absl::Status Run(Refiner::State& s, StagePass& pass);
+};
+struct LengthStage {  // the online bone-length estimator (not with given lengths)
+  absl::Status Run(Refiner::State& s, StagePass& pass);
+};
+struct EvolutionStage {  // DE on the pose (TKF+DE, TKF_U-DE, TKF_G-DE)
+  BoneStage variant = BoneStage::kGaussianDe;
+  optimise::DifferentialEvolution evolution;
+  optimise::BoneObjective objective;
+  absl::Status Run(Refiner::State& s, StagePass& pass);
+};
+struct ProjectionStage {  // causal projection onto the lengths, maybe fed back
+  optimise::BoneProjection projection;
+  bool feedback = false;
+  absl::Status Run(Refiner::State& s, StagePass& pass);
+};
+struct LagStage {  // fixed-lag smoothing, then the projection if the method projects
+  filters::FixedLagSmoother smoother;
   std::optional<optimise::BoneProjection> projection;
-  std::optional<optimise::DifferentialEvolution> evolution;
-  std::optional<optimise::BoneObjective> objective;
-  std::optional<angles::JointAngles> angles;
-  std::optional<filters::OneEuroFilter> one_euro;
-  std::vector<filters::OneEuroFilter::State> one_euro_states;  // 3J
+  absl::Status Run(Refiner::State& s, StagePass& pass);
+};
+using Stage = std::variant<HoldStage, OneEuroStage, FilterStage, LengthStage, EvolutionStage,
+                           ProjectionStage, LagStage>;
+
+struct Refiner::State {
+  State(skeleton::Skeleton skeleton_in, Options options_in, Options resolved_in,
+        const MethodSpec& spec_in, filters::FilterBank bank_in,
+        optimise::BoneLengthEstimator estimator_in, angles::JointAngles angles_in)
+      : skeleton(std::move(skeleton_in)),
+        options(std::move(options_in)),
+        resolved(std::move(resolved_in)),
+        spec(&spec_in),
+        bank(std::move(bank_in)),
+        estimator(std::move(estimator_in)),
+        angles(std::move(angles_in)) {}
+
+  skeleton::Skeleton skeleton;
+  Options options;   // as passed to Create (Refiner::options)
+  // What the stages run with: `options` with the filter bank's method from
+  // the spec, the nominal rate and (lagged) smoothing q resolved. The
+  // checkpoint binding hashes these.
+  Options resolved;
+  const MethodSpec* spec;  // the method's row (never null)
+  int lag_frames = 0;
+  std::vector<Stage> stages;
+
+  // Every method has these: the bank's rule for missing joints validates
+  // every frame, the estimator holds the reference lengths, the angles make
+  // every result.
+  filters::FilterBank bank;
+  filters::BankState bank_state;
+  optimise::BoneLengthEstimator estimator;
+  angles::JointAngles angles;
+  filters::FixedLagState lag_state;                            // LagStage's window
+  std::vector<filters::OneEuroFilter::State> one_euro_states;  // 3J, OneEuroStage's
 
   std::mt19937_64 rng;
   Eigen::VectorXd given_lengths_m;
@@ -69,7 +154,7 @@ struct Refiner::State {
   // Reference bone lengths now known (NaN = not yet).
   const Eigen::VectorXd& ReferenceLengths() const {
     if (options.bone_lengths == BoneLengthSource::kGiven) return given_lengths_m;
-    return estimator->lengths_m();
+    return estimator.lengths_m();
   }
 
   // P_j of every joint; a joint the filter has not seen yet is placed from
@@ -89,7 +174,11 @@ struct Refiner::State {
     return observed;
   }
 
-  void RunEvolution(const motion::Frame& frame, FrameReport& report);
+  // The lag stage (the last one) when lag_frames > 0, else nullptr.
+  LagStage* lag_stage() {
+    return stages.empty() ? nullptr : std::get_if<LagStage>(&stages.back());
+  }
+
   // The result of a pose: unknown joints placed (into output_m), every field filled.
   void Finish(const motion::Positions& positions_m, uint64_t sequence, int64_t time_us,
               const FrameReport& report, const std::vector<bool>& observed, RefinedFrame& out);

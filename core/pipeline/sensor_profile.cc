@@ -49,13 +49,13 @@ absl::Status ApplySensorProfile(absl::string_view name, Options& options) {
   options.filter.measurement_noise =
       filters::MeasurementNoise::FromSigma(profile->measurement_sigma_m);
   options.bone_estimator.prior_sample_sigma_m = profile->measurement_sigma_m;
-  const bool projects =
-      options.method == Method::kDefault || options.method == Method::kKalmanProjection;
+  const MethodSpec* spec = FindMethodSpec(options.method);
+  const bool projects = spec != nullptr && spec->projects();
   options.filter.model.process_noise =
       projects ? profile->projection_process_noise : profile->process_noise;
   options.bone_debias_fraction = profile->bone_debias_fraction;
   options.smoothing_process_noise = profile->smoothing_process_noise;
-  if (options.method == Method::kDefault) {
+  if (spec != nullptr && spec->bone_prior) {
     options.bone_estimator.prior_weight = profile->bone_prior_weight;
   }
   return absl::OkStatus();

@@ -1,4 +1,4 @@
-mocap_test(pipeline_test SOURCES refiner_test.cc batch_test.cc joint_placement_test.cc
+mocap_test(pipeline_test SOURCES refiner_test.cc method_spec_test.cc batch_test.cc joint_placement_test.cc
   sensor_profile_test.cc
   DEPS mocap::pipeline mocap::synth mocap::noise mocap::metrics mocap::io)
 mocap_test(refiner_checkpoint_test SOURCES refiner_checkpoint_test.cc

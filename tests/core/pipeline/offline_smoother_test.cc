@@ -72,7 +72,7 @@ Smoothed SmoothWholeHistory(const motion::Recording& take, Options options) {
   options.method = Method::kDefault;
   Refiner refiner = *Refiner::Create(take.skeleton, options);
   const filters::FilterBank bank =
-      *filters::FilterBank::Create(take.skeleton.joint_count(), refiner.options().filter);
+      *filters::FilterBank::Create(take.skeleton.joint_count(), refiner.filter_options());
   const int J = take.skeleton.joint_count();
   const size_t K = take.frames.size();
   std::vector<filters::BankState> states;

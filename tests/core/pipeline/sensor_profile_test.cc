@@ -52,10 +52,10 @@ TEST(SensorProfile, SmoothersGetTheirOwnProcessNoise) {
   EXPECT_EQ(options.smoothing_process_noise, kinect.smoothing_process_noise);
   // Causal: the filter keeps the causal q; with a lag window it runs the
   // smoothing q (the smoother shares the filter's model).
-  EXPECT_EQ(Refiner::Create(skeleton, options)->options().filter.model.process_noise,
+  EXPECT_EQ(Refiner::Create(skeleton, options)->filter_options().model.process_noise,
             kinect.projection_process_noise);
   options.lag_ms = 100;
-  EXPECT_EQ(Refiner::Create(skeleton, options)->options().filter.model.process_noise,
+  EXPECT_EQ(Refiner::Create(skeleton, options)->filter_options().model.process_noise,
             kinect.smoothing_process_noise);
   // awgn keeps the tuned defaults: no separate smoothing q.
   Options awgn = DefaultOptions({Method::kDefault, BoneLengthSource::kFromFilter});
