@@ -83,7 +83,8 @@ class Session final : public SessionHandler {
   const std::string& skeleton_name() const { return skeleton_name_; }
   const v1::SessionSummary& summary() const override { return summary_; }
   // Open with a method without differential evolution (a DE frame costs
-  // milliseconds; every other method tens of microseconds).
+  // milliseconds; every other method tens of microseconds): the method's
+  // MethodSpec::cost (core/pipeline/method_spec.h).
   bool cheap() const override { return cheap_; }
   // The serialised size of the largest Checkpoint response this open session
   // can make: its refiner state (fixed in size for a configuration) with

@@ -18,7 +18,7 @@ namespace mocap::cli {
 namespace {
 
 // filter_method: the filter of `default` and `offline`, named as the method
-// that runs that filter alone (method_names.cc); its index is the code of
+// that runs that filter alone (its MethodSpec row, method_spec.cc); its index is the code of
 // older files (0 KF, 1 EKF, 2 UKF, 3 TKF), the filters::FilterMethod value.
 struct NamedFilter {
   const char* name;

@@ -102,30 +102,33 @@ constexpr B kAny = B::kFromFilter;  // an unused listed_sources slot
 // kFromFilter with any suffix, filter, bone stage, projection fed back, lag,
 // cost, bone prior, tuned values.
 const std::vector<MethodSpec>& Table() {
+  // Two lines a row, the columns above.
+  // clang-format off
   static const auto* const kTable = new std::vector<MethodSpec>{
-      {M::kRaw, "raw", {kAny, kAny, kAny}, 0, false,  //
+      {M::kRaw, "raw", {kAny, kAny, kAny}, 0, false,
        F::kHold, S::kNone, false, false, C::kCheap, false, TuneNothing},
-      {M::kKalman, "kf", {kAny, kAny, kAny}, 0, false,  //
+      {M::kKalman, "kf", {kAny, kAny, kAny}, 0, false,
        F::kKalman, S::kNone, false, true, C::kCheap, false, TuneNothing},
-      {M::kExtendedKalman, "ekf", {kAny, kAny, kAny}, 0, false,  //
+      {M::kExtendedKalman, "ekf", {kAny, kAny, kAny}, 0, false,
        F::kExtendedKalman, S::kNone, false, true, C::kCheap, false, TuneExtended},
-      {M::kUnscentedKalman, "ukf", {kAny, kAny, kAny}, 0, false,  //
+      {M::kUnscentedKalman, "ukf", {kAny, kAny, kAny}, 0, false,
        F::kUnscentedKalman, S::kNone, false, true, C::kCheap, false, TuneExtended},
-      {M::kTobit, "tkf", {kAny, kAny, kAny}, 0, false,  //
+      {M::kTobit, "tkf", {kAny, kAny, kAny}, 0, false,
        F::kTobit, S::kNone, false, true, C::kCheap, false, TuneTobit},
-      {M::kTobitPlusDe, "tkf+de", {B::kFromRaw, B::kFromFilter, B::kGiven}, 3, false,  //
+      {M::kTobitPlusDe, "tkf+de", {B::kFromRaw, B::kFromFilter, B::kGiven}, 3, false,
        F::kTobit, S::kPlusDe, false, false, C::kOptimiser, false, TuneTobit},
-      {M::kTobitUniformDe, "tkf_u-de", {B::kFromFilter, B::kGiven, kAny}, 2, false,  //
+      {M::kTobitUniformDe, "tkf_u-de", {B::kFromFilter, B::kGiven, kAny}, 2, false,
        F::kTobit, S::kUniformDe, false, false, C::kOptimiser, false, TuneUniformDe},
-      {M::kTobitGaussianDe, "tkf_g-de", {B::kFromFilter, B::kGiven, kAny}, 2, false,  //
+      {M::kTobitGaussianDe, "tkf_g-de", {B::kFromFilter, B::kGiven, kAny}, 2, false,
        F::kTobit, S::kGaussianDe, false, false, C::kOptimiser, false, TuneTobit},
-      {M::kDefault, "default", {kAny, kAny, kAny}, 0, true,  //
+      {M::kDefault, "default", {kAny, kAny, kAny}, 0, true,
        F::kChosen, S::kProjection, true, true, C::kCheap, true, TuneDefault},
-      {M::kOneEuro, "one_euro", {kAny, kAny, kAny}, 0, false,  //
+      {M::kOneEuro, "one_euro", {kAny, kAny, kAny}, 0, false,
        F::kOneEuro, S::kNone, false, false, C::kCheap, false, TuneOneEuro},
-      {M::kKalmanProjection, "kf+projection", {kAny, kAny, kAny}, 0, true,  //
+      {M::kKalmanProjection, "kf+projection", {kAny, kAny, kAny}, 0, true,
        F::kKalman, S::kProjection, false, true, C::kCheap, false, TuneProjectionPeer},
   };
+  // clang-format on
   return *kTable;
 }
 
@@ -183,8 +186,8 @@ const MethodSpec* FindMethodSpec(Method method) {
 const MethodSpec& SpecOf(Method method) {
   const MethodSpec* spec = FindMethodSpec(method);
   MOCAP_CHECK_OK(spec != nullptr ? absl::OkStatus()
-                                 : absl::InternalError(absl::StrCat(
-                                       "no MethodSpec for Method ", static_cast<int>(method))));
+                                 : absl::InternalError(absl::StrCat("no MethodSpec for Method ",
+                                                                    static_cast<int>(method))));
   return *spec;
 }
 
@@ -203,7 +206,8 @@ absl::StatusOr<MethodChoice> ParseMethodName(absl::string_view name) {
   for (const MethodSpec& spec : Table()) {
     if (!spec.takes_any_suffix) continue;
     for (BoneLengthSource source : {B::kFromRaw, B::kFromFilter, B::kGiven}) {
-      if (name == absl::StrCat(spec.name, SuffixOf(source))) return MethodChoice{spec.method, source};
+      if (name == absl::StrCat(spec.name, SuffixOf(source)))
+        return MethodChoice{spec.method, source};
     }
   }
   return absl::InvalidArgumentError(

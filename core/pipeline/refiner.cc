@@ -178,7 +178,9 @@ absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options opt
   absl::StatusOr<angles::JointAngles> joint_angles =
       angles::JointAngles::Create(skeleton, resolved.angles);
   if (!joint_angles.ok()) return joint_angles.status();
-  auto projection = [&]() { return optimise::BoneProjection::Create(skeleton, resolved.projection); };
+  auto projection = [&]() {
+    return optimise::BoneProjection::Create(skeleton, resolved.projection);
+  };
 
   // The stages of the method's row, in the order Push runs them.
   std::vector<Stage> stages;
@@ -211,8 +213,8 @@ absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options opt
     if (spec.projects() && lag_frames == 0) {
       absl::StatusOr<optimise::BoneProjection> projected = projection();
       if (!projected.ok()) return projected.status();
-      stages.push_back(ProjectionStage{
-          *std::move(projected), spec.feeds_back_projection && resolved.projection_feedback});
+      stages.push_back(ProjectionStage{*std::move(projected),
+                                       spec.feeds_back_projection && resolved.projection_feedback});
     }
     if (lag_frames > 0) {
       absl::StatusOr<filters::FixedLagSmoother> smoother =
@@ -228,9 +230,9 @@ absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options opt
     }
   }
 
-  auto state = std::make_unique<State>(std::move(skeleton), std::move(options),
-                                       std::move(resolved), spec, *std::move(bank),
-                                       *std::move(estimator), *std::move(joint_angles));
+  auto state =
+      std::make_unique<State>(std::move(skeleton), std::move(options), std::move(resolved), spec,
+                              *std::move(bank), *std::move(estimator), *std::move(joint_angles));
   State& s = *state;
   const Options& o = s.resolved;
   s.lag_frames = lag_frames;
@@ -246,8 +248,8 @@ absl::StatusOr<Refiner> Refiner::Create(skeleton::Skeleton skeleton, Options opt
 
   s.given_lengths_m = Eigen::VectorXd::Constant(s.skeleton.bone_count(), kNaN);
   if (o.bone_lengths == BoneLengthSource::kGiven && !o.reference_bone_lengths_m.empty()) {
-    s.given_lengths_m =
-        Eigen::Map<const Eigen::VectorXd>(o.reference_bone_lengths_m.data(), s.skeleton.bone_count());
+    s.given_lengths_m = Eigen::Map<const Eigen::VectorXd>(o.reference_bone_lengths_m.data(),
+                                                          s.skeleton.bone_count());
   }
   if (spec.runs_de()) {
     s.previous_best = Eigen::VectorXd::Zero(3 * J);
@@ -274,8 +276,8 @@ absl::Status OneEuroStage::Run(Refiner::State& s, StagePass& pass) {
   for (int j = 0; j < s.joint_count(); ++j) {
     if (!std::isfinite(s.masked_m(0, j))) continue;
     for (int i = 0; i < 3; ++i) {
-      s.held_m(i, j) =
-          filter.Filter(frame.positions_m(i, j), frame.capture_time_us, s.one_euro_states[3 * j + i]);
+      s.held_m(i, j) = filter.Filter(frame.positions_m(i, j), frame.capture_time_us,
+                                     s.one_euro_states[3 * j + i]);
     }
   }
   return absl::OkStatus();

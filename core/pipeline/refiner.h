@@ -4,12 +4,13 @@
 //             -> bone-length stage (DE of the paper, or our covariance-weighted
 //                projection) -> optional fixed-lag smoothing -> joint angles
 //
-// The method decides which stages run: Create builds the list of stages
-// from the method's row of the MethodSpec table (method_spec.h) and Push
-// runs them in order. Every row of the paper's Tables 1-2 is a Method plus a
-// BoneLengthSource, and the project's own methods are further Methods. A Refiner is a plain value: copying it copies the whole
-// session state (that is what a checkpoint holds). It never reads a clock;
-// the same frames, options and seed give bit-identical results.
+// The method decides which stages run: Create builds the list of stages from
+// the method's row of the MethodSpec table (method_spec.h) and Push runs them
+// in order. Every row of the paper's Tables 1-2 is a Method plus a
+// BoneLengthSource, and the project's own methods are further Methods. A
+// Refiner is a plain value: copying it copies the whole session state (that
+// is what a checkpoint holds). It never reads a clock; the same frames,
+// options and seed give bit-identical results.
 //
 //   absl::StatusOr<Refiner> refiner = Refiner::Create(*skeleton::BuiltIn("cmu21"), {});
 //   std::vector<RefinedFrame> out;

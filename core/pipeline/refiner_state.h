@@ -50,8 +50,8 @@ struct StagePass {
   uint64_t sequence = 0;
   const motion::Frame* frame = nullptr;
   FrameReport report;
-  bool ready = true;                         // false: nothing to emit (the lag window fills)
-  const motion::Positions* pose = nullptr;   // the result's pose
+  bool ready = true;                        // false: nothing to emit (the lag window fills)
+  const motion::Positions* pose = nullptr;  // the result's pose
   uint64_t result_sequence = 0;
   int64_t result_time_us = 0;
   const FrameReport* result_report = nullptr;
@@ -105,7 +105,7 @@ struct Refiner::State {
         angles(std::move(angles_in)) {}
 
   skeleton::Skeleton skeleton;
-  Options options;   // as passed to Create (Refiner::options)
+  Options options;  // as passed to Create (Refiner::options)
   // What the stages run with: `options` with the filter bank's method from
   // the spec, the nominal rate and (lagged) smoothing q resolved. The
   // checkpoint binding hashes these.
@@ -175,9 +175,7 @@ struct Refiner::State {
   }
 
   // The lag stage (the last one) when lag_frames > 0, else nullptr.
-  LagStage* lag_stage() {
-    return stages.empty() ? nullptr : std::get_if<LagStage>(&stages.back());
-  }
+  LagStage* lag_stage() { return stages.empty() ? nullptr : std::get_if<LagStage>(&stages.back()); }
 
   // The result of a pose: unknown joints placed (into output_m), every field filled.
   void Finish(const motion::Positions& positions_m, uint64_t sequence, int64_t time_us,

@@ -19,7 +19,7 @@ filters::FilterMethod DefaultFilter(const std::string& text) {
 }
 
 TEST(Params, FilterMethodTakesTheNamesOfTheMethodsThatRunThatFilter) {
-  // The names are those of the single-filter methods (method_names.cc).
+  // The names are those of the single-filter methods (MethodSpec, method_spec.cc).
   const struct {
     const char* name;
     filters::FilterMethod filter;

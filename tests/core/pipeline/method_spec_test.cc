@@ -49,7 +49,8 @@ TEST(MethodSpec, NamesComeFromTheTable) {
   // The DE rows list their sources; nothing else is a name.
   EXPECT_THAT(ParseMethodName("tkf_u-de_raw"),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("unknown method")));
-  EXPECT_THAT(ParseMethodName("kf_ref"), StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("kf")));
+  EXPECT_THAT(ParseMethodName("kf_ref"),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("kf")));
   EXPECT_EQ(MethodName({static_cast<Method>(42), BoneLengthSource::kFromFilter}), "unknown");
 }
 
@@ -75,14 +76,13 @@ TEST(MethodSpec, RefinerKeepsTheOptionsAndRunsTheSpecsFilter) {
     const char* name;
     filters::FilterMethod runs;
   };
-  for (const Case& c : {Case{"raw", filters::FilterMethod::kTobit},
-                        Case{"kf", filters::FilterMethod::kKalman},
-                        Case{"ekf", filters::FilterMethod::kExtended},
-                        Case{"ukf", filters::FilterMethod::kUnscented},
-                        Case{"tkf", filters::FilterMethod::kTobit},
-                        Case{"tkf_g-de_tkf", filters::FilterMethod::kTobit},
-                        Case{"kf+projection", filters::FilterMethod::kKalman},
-                        Case{"default", filters::FilterMethod::kKalman}}) {
+  for (const Case& c :
+       {Case{"raw", filters::FilterMethod::kTobit}, Case{"kf", filters::FilterMethod::kKalman},
+        Case{"ekf", filters::FilterMethod::kExtended},
+        Case{"ukf", filters::FilterMethod::kUnscented}, Case{"tkf", filters::FilterMethod::kTobit},
+        Case{"tkf_g-de_tkf", filters::FilterMethod::kTobit},
+        Case{"kf+projection", filters::FilterMethod::kKalman},
+        Case{"default", filters::FilterMethod::kKalman}}) {
     SCOPED_TRACE(c.name);
     Options options = DefaultOptions(*ParseMethodName(c.name));
     options.filter.method = filters::FilterMethod::kUnscented;  // overridden by the method
