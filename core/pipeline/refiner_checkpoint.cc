@@ -489,8 +489,8 @@ std::string Refiner::SerializeState() const {
   const State& s = *state_;
   Writer payload;
   PutBank(s.bank_state, payload);
-  payload.Bool((s.lag_frames > 0));
-  if ((s.lag_frames > 0)) PutLag(s.lag_state, payload);
+  payload.Bool(s.lag_frames > 0);
+  if (s.lag_frames > 0) PutLag(s.lag_state, payload);
   PutEstimator(s.estimator.ExportState(), payload);
   payload.U32(static_cast<uint32_t>(s.one_euro_states.size()));
   for (const filters::OneEuroFilter::State& one : s.one_euro_states) {
@@ -564,7 +564,7 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
   Reader r(body.substr(kHeader));
   GetBank(r, s.bank_state);
   if (r.Bool() != (s.lag_frames > 0)) r.Fail();
-  if (r.ok() && (s.lag_frames > 0)) GetLag(r, s.lag_state);
+  if (r.ok() && s.lag_frames > 0) GetLag(r, s.lag_state);
   optimise::BoneLengthEstimator::State estimator = s.estimator.ExportState();
   GetEstimator(r, estimator);
   if (r.Count(s.one_euro_states.size())) {
