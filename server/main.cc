@@ -34,6 +34,9 @@ ABSL_FLAG(int, outbox_bytes, 1 << 20,
 ABSL_FLAG(int, max_checkpoint_bytes_per_frame, 16 << 10,
           "checkpoint bytes per refined frame a session may cost; a smaller checkpoint interval "
           "is refused at open");
+ABSL_FLAG(int, max_checkpoint_bytes, 512 << 10,
+          "largest checkpoint an admitted session may make (capped at --max_message_bytes); a "
+          "set-up whose worst case is larger is refused at open");
 ABSL_FLAG(double, open_timeout_s, 10.0,
           "a stream that sends no SessionOpen within this ends DEADLINE_EXCEEDED; 0 = never");
 ABSL_FLAG(
@@ -131,6 +134,7 @@ int main(int argc, char** argv) {
   options.inbox_bytes = absl::GetFlag(FLAGS_inbox_bytes);
   options.outbox_bytes = absl::GetFlag(FLAGS_outbox_bytes);
   options.max_checkpoint_bytes_per_frame = absl::GetFlag(FLAGS_max_checkpoint_bytes_per_frame);
+  options.max_checkpoint_bytes = absl::GetFlag(FLAGS_max_checkpoint_bytes);
   options.open_timeout_s = absl::GetFlag(FLAGS_open_timeout_s);
   options.idle_timeout_s = absl::GetFlag(FLAGS_idle_timeout_s);
   options.keepalive_time_s = absl::GetFlag(FLAGS_keepalive_time_s);

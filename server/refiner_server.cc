@@ -58,6 +58,7 @@ absl::Status ServerOptions::Validate() const {
         {inbox_bytes, "inbox_bytes"},
         {outbox_bytes, "outbox_bytes"},
         {max_checkpoint_bytes_per_frame, "max_checkpoint_bytes_per_frame"},
+        {max_checkpoint_bytes, "max_checkpoint_bytes"},
         {max_streams_per_connection, "max_streams_per_connection"},
         {http2_stream_window_bytes, "http2_stream_window_bytes"},
         {metrics_threads, "metrics_threads"}}) {
@@ -127,6 +128,7 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
   service_options.outbox_bytes = options.outbox_bytes;
   service_options.max_message_bytes = options.max_message_bytes;
   service_options.max_checkpoint_bytes_per_frame = options.max_checkpoint_bytes_per_frame;
+  service_options.max_checkpoint_bytes = options.max_checkpoint_bytes;
   auto timeout = [](double seconds) {
     return seconds > 0.0 ? absl::Seconds(seconds) : absl::InfiniteDuration();
   };
@@ -258,6 +260,7 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
                 {"inline_cheap_sessions", options.inline_cheap_sessions},
                 {"max_sessions", options.max_sessions},
                 {"max_message_bytes", options.max_message_bytes},
+                {"max_checkpoint_bytes", options.max_checkpoint_bytes},
                 {"open_timeout_s", options.open_timeout_s},
                 {"idle_timeout_s", options.idle_timeout_s},
                 {"max_streams_per_connection", options.max_streams_per_connection},
@@ -292,18 +295,28 @@ bool RefinerServer::ListenerAccepts() const {
   }
   const int fd = socket(v6 ? AF_INET6 : AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   if (fd < 0) return false;  // out of descriptors: the listener is too
-  bool accepted = false;
+  bool connected = false;
   if (connect(fd, reinterpret_cast<sockaddr*>(&address), length) == 0) {
-    accepted = true;
+    connected = true;
   } else if (errno == EINPROGRESS) {
     pollfd waiting{fd, POLLOUT, 0};
     int error = 0;
     socklen_t error_length = sizeof(error);
-    accepted = poll(&waiting, 1, 2000) == 1 &&
-               getsockopt(fd, SOL_SOCKET, SO_ERROR, &error, &error_length) == 0 && error == 0;
+    connected = poll(&waiting, 1, 2000) == 1 &&
+                getsockopt(fd, SOL_SOCKET, SO_ERROR, &error, &error_length) == 0 && error == 0;
+  }
+  // Connected can still mean "queued in the backlog": only an answer shows
+  // that the server accepted it. Any answer will do (bytes, a close, a reset).
+  bool answered = false;
+  if (connected) {
+    static constexpr char kPreface[] = "PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n";
+    const ssize_t sent = send(fd, kPreface, sizeof(kPreface) - 1, MSG_NOSIGNAL);
+    pollfd reading{fd, POLLIN, 0};
+    answered = sent == static_cast<ssize_t>(sizeof(kPreface) - 1) && poll(&reading, 1, 2000) == 1 &&
+               (reading.revents & (POLLIN | POLLHUP | POLLERR)) != 0;
   }
   close(fd);
-  return accepted;
+  return answered;
 }
 
 void RefinerServer::CheckListenerLoop() {

@@ -56,6 +56,11 @@ struct ServerOptions {
   // Checkpoint bytes per refined frame a session may cost: a checkpoint
   // interval below (largest checkpoint / this) is refused at open.
   int max_checkpoint_bytes_per_frame = 16 << 10;
+  // The largest checkpoint an admitted session may make (its worst case,
+  // Session::WorstCaseCheckpointBytes; capped at max_message_bytes, as a
+  // checkpoint is one message): a set-up above it is refused at open. It bounds a session's memory (its window
+  // state, a checkpoint being encoded, one queued), docs/reliability.md.
+  int max_checkpoint_bytes = 512 << 10;
   // A stream that sends no SessionOpen within this ends DEADLINE_EXCEEDED; 0 = never.
   double open_timeout_s = 10.0;
   // A stream on which nothing is read or written for this ends; 0 = never.
@@ -121,7 +126,12 @@ class RefinerServer final {
 
  private:
   RefinerServer(const ServerOptions& options, JsonLogger* logger, ServiceOptions service_options);
-  // Whether a TCP connect to the gRPC port succeeds (within 2 s).
+  // Whether the gRPC port's process takes a new connection: a TCP connect
+  // succeeds and the server answers (within 2 s each) the HTTP/2 client
+  // preface sent on it (its SETTINGS in plaintext; with TLS, the close of a
+  // failed handshake). A connect alone is not enough: the kernel completes it
+  // into the listen backlog even when gRPC has stopped accepting (gRPC 1.51's
+  // accept loop ends for good at its first EMFILE).
   bool ListenerAccepts() const;
   // Every listener_check_interval_s until a drain starts: ListenerAccepts,
   // health NOT_SERVING after three failures in a row, SERVING again after a success.

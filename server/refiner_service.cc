@@ -1,5 +1,6 @@
 #include "server/refiner_service.h"
 
+#include <algorithm>
 #include <random>
 #include <utility>
 #include <vector>
@@ -227,7 +228,8 @@ grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* RefinerService::
   session_options.defaults = options_.defaults;
   session_options.limits = options_.limits;
   session_options.inbox_capacity = static_cast<uint32_t>(options_.inbox_capacity);
-  session_options.max_checkpoint_bytes = options_.max_message_bytes;
+  session_options.max_checkpoint_bytes =
+      std::min(options_.max_checkpoint_bytes, options_.max_message_bytes);
   session_options.max_checkpoint_bytes_per_frame = options_.max_checkpoint_bytes_per_frame;
   session_options.checkpoint_key = options_.checkpoint_key;
   SessionStream::Options options;

@@ -54,6 +54,9 @@ struct ServiceOptions {
   int64_t max_message_bytes = 1 << 20;  // a larger response ends its session
   // Session::Options: checkpoint bytes per frame above this -> refused at open.
   int64_t max_checkpoint_bytes_per_frame = 16 << 10;
+  // Session::Options::max_checkpoint_bytes: a set-up whose worst-case
+  // checkpoint is larger is refused at open (capped at max_message_bytes).
+  int64_t max_checkpoint_bytes = 512 << 10;
   std::string checkpoint_key;  // Session::Options::checkpoint_key; empty = unauthenticated
   // SessionStream::Options: no message within open_timeout, nothing read or
   // written for idle_timeout -> DEADLINE_EXCEEDED. InfiniteDuration = never.

@@ -117,9 +117,10 @@ absl::Status Session::Open(const v1::SessionOpen& open, std::vector<v1::RefineRe
     fits = absl::InvalidArgumentError(absl::StrCat(
         "SessionOpen: skeleton '", skeleton_name_, "' with lag_ms ", config->options.lag_ms,
         " at nominal_rate_hz ", config->options.nominal_rate_hz, " makes checkpoints of up to ",
-        checkpoint_bytes, " bytes, more than the server's message limit of ",
+        checkpoint_bytes, " bytes, more than the server's checkpoint limit of ",
         options_.max_checkpoint_bytes,
-        " bytes (--max_message_bytes): ask for a shorter lag_ms or a lower nominal_rate_hz"));
+        " bytes (--max_checkpoint_bytes, capped at --max_message_bytes): ask for a shorter lag_ms "
+        "or a lower nominal_rate_hz"));
   } else if (options_.max_checkpoint_bytes_per_frame > 0 && checkpoint_interval_frames_ > 0 &&
              checkpoint_bytes > options_.max_checkpoint_bytes_per_frame *
                                     static_cast<int64_t>(checkpoint_interval_frames_)) {

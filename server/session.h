@@ -43,8 +43,9 @@ class Session final : public SessionHandler {
     wire::FrameLimits limits;     // what counts as an absurd coordinate
     uint32_t inbox_capacity = 0;  // reported in SessionOpened
     // A configuration whose largest Checkpoint response (WorstCaseCheckpointBytes)
-    // exceeds this is refused at open (INVALID_ARGUMENT naming the limit), so
-    // every checkpoint of an admitted session fits the message limit; 0 = no check.
+    // exceeds this is refused at open (INVALID_ARGUMENT naming the limit,
+    // --max_checkpoint_bytes), so every checkpoint of an admitted session fits
+    // the message limit and its memory is bounded; 0 = no check.
     int64_t max_checkpoint_bytes = 0;
     // Checkpoint bytes per refined frame: a checkpoint interval below
     // WorstCaseCheckpointBytes / this is refused at open; 0 = no check.

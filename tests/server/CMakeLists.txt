@@ -82,6 +82,12 @@ target_compile_definitions(hostile_process_test PRIVATE
   MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>")
 add_dependencies(hostile_process_test mocap-refine-server)
 
+# The hostile tests' attacks at once against a running server, for
+# scripts/attack_mix_benchmark (not a test: build/bin/mocap_attack_mix).
+add_executable(mocap_attack_mix attack_mix.cc tcp_proxy.cc tcp_proxy.h)
+target_link_libraries(mocap_attack_mix PRIVATE mocap_server_test_support)
+mocap_set_warnings(mocap_attack_mix)
+
 # Scale-out through a real L7 proxy: three replicas behind HAProxy (deploy/haproxy/haproxy.cfg,
 # used as it is), `mocap-refine loadtest` through it, one replica SIGKILLed mid-run; every
 # session resumes, no frame is lost. `ctest -L proxy` runs it alone; without haproxy it is

@@ -35,6 +35,7 @@
 #include "server/checkpoint_state.h"
 #include "server/json_logger.h"
 #include "server/session.h"
+#include "tests/server/grpc_probe.h"
 #include "tests/server/server_process.h"
 #include "tests/server/tcp_proxy.h"
 #include "tests/server/test_server.h"
@@ -150,16 +151,17 @@ TEST(HostileProcess, AnAbsurdRateOrLagIsRefusedNamingTheLimitAndTheServerLives) 
 
 // cmu21 at 120 Hz with a 5 s lag made a 1.96 MB checkpoint against a 1 MiB
 // message limit: the first checkpoint ended the session. Such a set-up is now
-// refused at open naming the limit; one whose checkpoints fit runs and its
-// checkpoints arrive, each within the limit.
+// refused at open naming the limit (--max_checkpoint_bytes, 512 KiB = 524288
+// bytes by default, below the message limit); one whose checkpoints fit runs
+// and its checkpoints arrive, each within the limit.
 TEST(HostileProcess, ASessionWhoseCheckpointsWouldNotFitIsRefusedAtOpen) {
   Server server("checkpoint_size");
   ASSERT_GT(server.port(), 0);
   auto stub = v1::Refiner::NewStub(server.Channel());
   const grpc::Status big = OpenOnce(*stub, Open("cmu21", 120.0, 5000));
   EXPECT_EQ(big.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_THAT(big.error_message(), HasSubstr("--max_message_bytes"));
-  EXPECT_THAT(big.error_message(), HasSubstr("1048576"));
+  EXPECT_THAT(big.error_message(), HasSubstr("--max_checkpoint_bytes"));
+  EXPECT_THAT(big.error_message(), HasSubstr("524288"));
 
   // 1 s of lag at 30 Hz (30 frames, ~0.15 MB) with a checkpoint every 30
   // frames fits both the message limit and the bytes-per-frame bound.
@@ -341,6 +343,55 @@ TEST(HostileProcess, AnIdleSessionEndsAfterTheIdleTimeout) {
   EXPECT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(10)));
 }
 
+// A client whose peer goes silent without closing (a half-open connection:
+// the TCP relay between them drops every byte both ways from then on). With
+// --keepalive_time_s=1 --keepalive_timeout_s=1 the server's HTTP/2 ping goes
+// unanswered, it closes the connection and ends the session (CANCELLED), and
+// the slot is free again. Nothing else would end it: the idle timeout is off
+// (0) and neither TCP end is closed, so without the ping the session would be
+// held until TCP gave up (hours). The wait is a bound, not a speed: 15 s
+// against 1 s + 1 s.
+TEST(HostileProcess, AHalfOpenPeerIsFoundByKeepaliveAndItsSessionEnds) {
+  Server server("keepalive",
+                {"--keepalive_time_s=1", "--keepalive_timeout_s=1", "--idle_timeout_s=0"});
+  ASSERT_GT(server.port(), 0);
+  TcpProxy proxy(server.port());
+  ASSERT_GT(proxy.port(), 0);
+  grpc::ChannelArguments args;
+  args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  auto channel = grpc::CreateCustomChannel(absl::StrCat("127.0.0.1:", proxy.port()),
+                                           grpc::InsecureChannelCredentials(), args);
+  auto stub = v1::Refiner::NewStub(channel);
+  grpc::ClientContext context;
+  context.set_deadline(In(60));
+  std::unique_ptr<Stream> stream = stub->Refine(&context);
+  ASSERT_TRUE(stream->Write(Open("lower6", 30.0, 0, pipeline::Method::kKalman)));
+  v1::RefineResponse response;
+  ASSERT_TRUE(stream->Read(&response));
+  ASSERT_TRUE(response.has_opened());
+  for (const v1::Frame& frame : WalkFrames("lower6", 10.0 / 30.0, 30.0, 5)) {
+    ASSERT_TRUE(stream->Write(FrameRequest(frame)));
+    ASSERT_TRUE(stream->Read(&response));
+  }
+  ASSERT_TRUE(server.ActiveSessionsBecome(1, absl::Seconds(10)));
+  proxy.BlackHole();
+
+  EXPECT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(15))) << server.process().log();
+  EXPECT_TRUE(WaitUntil(
+      [&] {
+        return LinesWith(server.process().log(), "\"event\":\"session_finished\"",
+                         "\"status\":\"CANCELLED\"") == 1;
+      },
+      absl::Seconds(5)))
+      << server.process().log();
+  EXPECT_EQ(server.Metric("mocap_sessions_total", "outcome=\"cancelled\"").value_or(0), 1);
+  EXPECT_EQ(proxy.connections_accepted(), 1);
+  context.TryCancel();
+  stream->Finish();
+  // The slot is back: a client on its own connection is served.
+  EXPECT_TRUE(ServesAWellBehavedClient(server));
+}
+
 // A TCP connection to 127.0.0.1:port that sends nothing (-1 if it failed).
 int IdleConnection(int port) {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
@@ -400,62 +451,169 @@ TEST(HostileProcess, TheSoftDescriptorLimitIsRaisedAndManyIdleConnectionsDoNotSt
   EXPECT_FALSE(absl::StrContains(server.process().log(), "listener_not_accepting"));
 }
 
-// The largest session the default limits admit (cmu21, `default`, 5 s of
-// lag at 60 Hz: a 300-frame window, checkpoints of about 1 MB every 64
-// frames) with a client that writes and never reads: the inbox, the outbox
-// (in bytes), the HTTP/2 window and the state bound what it pins. RSS growth
-// stays below 16 MiB (a coarse regression bound, allocator high-water marks
-// included: the window's in-memory state, a checkpoint being encoded, one in
-// the outbox; measured +9.4 MB, docs/reliability.md; the 4 MiB goal holds for
-// sessions without lag, see FaultProcess.AClientThatStopsReading...).
+// A server out of descriptors (RLIMIT_NOFILE 64/64: nothing to raise the
+// soft limit to) with its gRPC port flooded by idle TCP connections that
+// never finish the handshake (held for --handshake_timeout_s=120): gRPC's
+// accept fails with EMFILE, and the listener check (1 s apart) fails three
+// times; health turns NOT_SERVING (asked on a connection made before the
+// flood). Then the flood closes and the descriptors come back. gRPC 1.51
+// ends its accept loop for good at the first EMFILE: the port still
+// completes TCP connects (into the kernel's backlog) but nothing is ever
+// accepted. The check used to take a completed connect for "accepting" and
+// turned health SERVING again (listener_recovered) on a server no new client
+// could reach; it now waits for the server's answer to the HTTP/2 preface.
+// Either way health must tell the truth: SERVING again only if a new
+// connection is served. Waits are bounds, not speeds.
+TEST(HostileProcess, AListenerOutOfDescriptorsIsReportedNotServingWhileNewClientsAreNotServed) {
+  Server server("listener_stuck",
+                {"--listener_check_interval_s=1", "--handshake_timeout_s=120",
+                 "--max_connection_idle_s=120"},
+                std::make_pair<uint64_t, uint64_t>(64, 64));
+  ASSERT_GT(server.port(), 0);
+  EXPECT_EQ(LoggedInt(server.process().log(), "file_descriptor_limit", "soft"), 64);
+  auto health = server.Channel();
+  ASSERT_EQ(HealthCheck(health, "").value_or(-1), kServing);
+
+  // More connections than the server has descriptors: the kernel completes
+  // the handshakes into the listen backlog, gRPC accepts until EMFILE.
+  std::vector<int> flood;
+  for (int k = 0; k < 100; ++k) {
+    const int fd = IdleConnection(server.port());
+    if (fd >= 0) flood.push_back(fd);
+  }
+  EXPECT_GE(flood.size(), 64u);
+  const bool not_serving = WaitUntil(
+      [&] {
+        return absl::StrContains(server.process().log(), "listener_not_accepting") &&
+               HealthCheck(health, "").value_or(-1) == kNotServing;
+      },
+      absl::Seconds(20));
+  EXPECT_TRUE(not_serving) << server.process().log();
+  const int fds_flooded = server.OpenFds();
+  for (int fd : flood) ::close(fd);
+
+  // The descriptors come back (the accepted idle connections see EOF).
+  EXPECT_TRUE(WaitUntil([&] { return server.OpenFds() < fds_flooded - 10; }, absl::Seconds(20)));
+  // Does a new connection get served? (A fresh channel: its own TCP connection.)
+  const absl::StatusOr<int> fresh = HealthCheck(server.Channel(), "");
+  absl::SleepFor(absl::Seconds(4));  // more than 3 check intervals after it
+  const int reported = HealthCheck(health, "").value_or(-1);
+  std::printf(
+      "listener out of descriptors: %zu connections, server fds %d of 64 flooded, %d after; a new "
+      "connection %s; health %d\n",
+      flood.size(), fds_flooded, server.OpenFds(),
+      fresh.ok() ? "is served" : std::string(fresh.status().message()).c_str(), reported);
+  if (fresh.ok()) {
+    EXPECT_EQ(reported, kServing);
+    EXPECT_TRUE(ServesAWellBehavedClient(server));
+  } else {
+    EXPECT_EQ(reported, kNotServing) << server.process().log();
+    EXPECT_EQ(LinesWith(server.process().log(), "listener_recovered", ""), 0)
+        << server.process().log();
+  }
+}
+
+// The largest session the default limits admit (cmu21, `default`, 4.8 s of
+// lag at 30 Hz: a 144-frame window, worst-case checkpoints of about 516 kB
+// against --max_checkpoint_bytes 512 KiB, one every 64 frames) with clients
+// that write and never read: the inbox, the outbox (in bytes), the HTTP/2
+// window and the checkpoint limit bound what each pins. The goal is at most
+// 4 MiB per admitted session: measured as the RSS growth of four further
+// stalled sessions once a first one has paid the process's one-off costs
+// (the workers' malloc arenas, gRPC's buffers); about 3 MB each here, 6-7 MB
+// with the 1 MiB checkpoints the message limit alone admitted
+// (docs/reliability.md).
 TEST(HostileProcess, TheLargestAdmittedSessionWithAStalledReaderIsBounded) {
 #if defined(__SANITIZE_ADDRESS__)
   GTEST_SKIP() << "ASan's quarantine and redzones make RSS meaningless";
 #endif
+  constexpr double rate = 30.0;
+  constexpr uint32_t lag = 4800;
+  {
+    // The largest: its worst case fits 512 KiB, 100 ms more lag does not.
+    server::Session::Options options;
+    options.max_checkpoint_bytes = 512 << 10;
+    server::Session largest(options);
+    std::vector<v1::RefineResponse> out;
+    ASSERT_TRUE(largest.Handle(Open("cmu21", rate, lag), 0, out).ok());
+    std::printf("largest admitted session: worst-case checkpoint %lld bytes\n",
+                static_cast<long long>(largest.WorstCaseCheckpointBytes()));
+    server::Session longer(options);
+    EXPECT_FALSE(longer.Handle(Open("cmu21", rate, lag + 100), 0, out).ok());
+  }
   Server server("largest_stalled");
   ASSERT_GT(server.port(), 0);
   const int64_t rss_before_kb = server.RssKb();
-  auto stub = v1::Refiner::NewStub(server.Channel());
-  grpc::ClientContext context;
-  context.set_deadline(In(120));
-  std::unique_ptr<Stream> stream = stub->Refine(&context);
-  ASSERT_TRUE(stream->Write(Open("cmu21", 60.0, 5000, pipeline::Method::kDefault, 64)));
-  v1::RefineResponse opened;
-  ASSERT_TRUE(stream->Read(&opened));
-  ASSERT_TRUE(opened.has_opened()) << stream->Finish().error_message();
-  const std::vector<v1::Frame> walk = WalkFrames("cmu21", 2.0, 60.0, 31);
+  const std::vector<v1::Frame> walk = WalkFrames("cmu21", 2.0, rate, 31);
+  // A stalled session: opens, then writes until its Write blocks (the
+  // server has stopped reading) or kMaxFrames.
   constexpr int kMaxFrames = 20000;
-  std::atomic<int> written{0};
-  std::thread writer([&] {
-    for (int k = 0; k < kMaxFrames; ++k) {
-      v1::Frame frame = walk[k % walk.size()];
-      frame.set_sequence(k + 1);
-      frame.set_capture_time_us(16667LL * k);
-      if (!stream->Write(FrameRequest(frame))) return;
-      written.fetch_add(1);
-    }
-  });
-  int last = -1;
-  const bool blocked = WaitUntil(
-      [&] {
-        const int now = written.load();
-        const bool still = now == last;
-        last = now;
-        absl::SleepFor(absl::Seconds(1));
-        return still && now < kMaxFrames;
-      },
-      absl::Seconds(90));
+  struct Stalled {
+    grpc::ClientContext context;
+    std::unique_ptr<Stream> stream;
+    std::atomic<int> written{0};
+    std::thread writer;
+  };
+  auto stall = [&](Stalled& s) {
+    auto stub = v1::Refiner::NewStub(server.Channel());
+    s.context.set_deadline(In(120));
+    s.stream = stub->Refine(&s.context);
+    ASSERT_TRUE(s.stream->Write(Open("cmu21", rate, lag, pipeline::Method::kDefault, 64)));
+    v1::RefineResponse opened;
+    ASSERT_TRUE(s.stream->Read(&opened));
+    ASSERT_TRUE(opened.has_opened()) << s.stream->Finish().error_message();
+    s.writer = std::thread([&s, &walk, rate] {
+      for (int k = 0; k < kMaxFrames; ++k) {
+        v1::Frame frame = walk[k % walk.size()];
+        frame.set_sequence(k + 1);
+        frame.set_capture_time_us(static_cast<int64_t>(1e6 / rate) * k);
+        if (!s.stream->Write(FrameRequest(frame))) return;
+        s.written.fetch_add(1);
+      }
+    });
+  };
+  // Until every writer has made no progress for a second.
+  auto all_blocked = [&](std::vector<std::unique_ptr<Stalled>>& sessions) {
+    int last = -1;
+    return WaitUntil(
+        [&] {
+          int now = 0;
+          for (auto& s : sessions) now += s->written.load();
+          const bool still = now == last;
+          last = now;
+          absl::SleepFor(absl::Seconds(1));
+          return still;
+        },
+        absl::Seconds(90));
+  };
+  // The first stalled session pays once for what any would (the workers'
+  // malloc arenas, gRPC's buffers): it is the baseline.
+  std::vector<std::unique_ptr<Stalled>> sessions;
+  sessions.push_back(std::make_unique<Stalled>());
+  stall(*sessions.back());
+  ASSERT_TRUE(all_blocked(sessions));
+  const int64_t rss_one_kb = server.RssKb();
+  constexpr int kMore = 4;
+  for (int k = 0; k < kMore; ++k) {
+    sessions.push_back(std::make_unique<Stalled>());
+    stall(*sessions.back());
+  }
+  EXPECT_TRUE(all_blocked(sessions));
   const int64_t rss_stalled_kb = server.RssKb();
+  const int64_t per_session_kb = (rss_stalled_kb - rss_one_kb) / kMore;
   std::printf(
-      "largest admitted session, stalled reader: blocked after %d frames; RSS %lld -> %lld kB "
-      "(+%lld kB)\n",
-      written.load(), static_cast<long long>(rss_before_kb), static_cast<long long>(rss_stalled_kb),
-      static_cast<long long>(rss_stalled_kb - rss_before_kb));
-  EXPECT_TRUE(blocked);
-  EXPECT_LT(rss_stalled_kb - rss_before_kb, 16 * 1024);
-  context.TryCancel();
-  writer.join();
-  stream->Finish();
+      "largest admitted session, stalled readers: blocked after %d frames each; RSS %lld kB "
+      "before, %lld with one (+%lld), %lld with %d (+%lld kB per further session)\n",
+      sessions.front()->written.load(), static_cast<long long>(rss_before_kb),
+      static_cast<long long>(rss_one_kb), static_cast<long long>(rss_one_kb - rss_before_kb),
+      static_cast<long long>(rss_stalled_kb), 1 + kMore, static_cast<long long>(per_session_kb));
+  for (auto& s : sessions) EXPECT_LT(s->written.load(), kMaxFrames);
+  EXPECT_LT(per_session_kb, 4 * 1024);
+  for (auto& s : sessions) {
+    s->context.TryCancel();
+    if (s->writer.joinable()) s->writer.join();
+    s->stream->Finish();
+  }
   EXPECT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(20)));
 }
 

@@ -111,13 +111,13 @@ void TcpProxy::AcceptLoop() {
     auto link = std::make_unique<Link>();
     link->client_fd = client_fd;
     link->upstream_fd = upstream_fd;
-    link->pump = std::thread(&TcpProxy::Pump, client_fd, upstream_fd);
+    link->pump = std::thread(&TcpProxy::Pump, client_fd, upstream_fd, &black_hole_);
     absl::MutexLock lock(&mutex_);
     links_.push_back(std::move(link));
   }
 }
 
-void TcpProxy::Pump(int client_fd, int upstream_fd) {
+void TcpProxy::Pump(int client_fd, int upstream_fd, const std::atomic<bool>* black_hole) {
   char buffer[1 << 16];
   while (true) {
     pollfd fds[2] = {{client_fd, POLLIN, 0}, {upstream_fd, POLLIN, 0}};
@@ -131,7 +131,10 @@ void TcpProxy::Pump(int client_fd, int upstream_fd) {
       const int from = fds[side].fd;
       const int to = side == 0 ? upstream_fd : client_fd;
       const ssize_t received = ::recv(from, buffer, sizeof(buffer), 0);
-      open = received > 0 && SendAll(to, buffer, static_cast<size_t>(received));
+      // Black-holed: the bytes are dropped and the connection stays open
+      // (a side that closes is still passed on as a close, below).
+      open = received > 0 &&
+             (black_hole->load() || SendAll(to, buffer, static_cast<size_t>(received)));
     }
     if (!open) break;
   }

@@ -2,12 +2,16 @@
 // 127.0.0.1:<free port>, connects each accepted client to the upstream
 // port and copies bytes both ways; Cut() breaks every open connection at
 // once (both sockets shut down, as a network failure or a middlebox reset
-// would), while the listener keeps accepting new ones.
+// would), while the listener keeps accepting new ones. BlackHole() instead
+// keeps every connection open and stops forwarding: bytes from either side
+// are read and dropped, nothing is closed (a half-open peer: a host that
+// vanished, a NAT that lost its mapping).
 //
 //   TcpProxy proxy(server_port);
 //   ASSERT_GT(proxy.port(), 0);
 //   ... connect a client to 127.0.0.1:proxy.port() ...
 //   proxy.Cut();   // the client's stream breaks; its reconnect goes through again
+//   proxy.BlackHole();   // or: both ends hear nothing more, neither is closed
 #ifndef MOCAP_TESTS_SERVER_TCP_PROXY_H_
 #define MOCAP_TESTS_SERVER_TCP_PROXY_H_
 
@@ -33,6 +37,9 @@ class TcpProxy final {
   int port() const { return port_; }
   // Breaks every connection open now. Returns how many it broke.
   int Cut();
+  // From now on every connection (open or new) forwards nothing and is not
+  // closed by the proxy: what either side sends is read and dropped.
+  void BlackHole() { black_hole_.store(true); }
   // Connections accepted so far.
   int connections_accepted() const { return accepted_.load(); }
 
@@ -43,13 +50,14 @@ class TcpProxy final {
     std::thread pump;
   };
   void AcceptLoop();
-  static void Pump(int client_fd, int upstream_fd);
+  static void Pump(int client_fd, int upstream_fd, const std::atomic<bool>* black_hole);
 
   const int upstream_port_;
   int listen_fd_ = -1;
   int port_ = 0;
   int wake_[2] = {-1, -1};  // a pipe: written to stop the accept loop
   std::atomic<int> accepted_{0};
+  std::atomic<bool> black_hole_{false};
   std::thread acceptor_;
   absl::Mutex mutex_;
   std::vector<std::unique_ptr<Link>> links_ ABSL_GUARDED_BY(mutex_);
