@@ -307,6 +307,12 @@ bool RefinerServer::ListenerAccepts() const {
   }
   // Connected can still mean "queued in the backlog": only an answer shows
   // that the server accepted it. Any answer will do (bytes, a close, a reset).
+  // With TLS the preface would be a failed handshake, which gRPC logs as an
+  // error every interval: there a connect is all that is checked.
+  if (!options_.tls_cert_file.empty()) {
+    close(fd);
+    return connected;
+  }
   bool answered = false;
   if (connected) {
     static constexpr char kPreface[] = "PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n";

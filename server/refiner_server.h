@@ -128,10 +128,11 @@ class RefinerServer final {
   RefinerServer(const ServerOptions& options, JsonLogger* logger, ServiceOptions service_options);
   // Whether the gRPC port's process takes a new connection: a TCP connect
   // succeeds and the server answers (within 2 s each) the HTTP/2 client
-  // preface sent on it (its SETTINGS in plaintext; with TLS, the close of a
-  // failed handshake). A connect alone is not enough: the kernel completes it
-  // into the listen backlog even when gRPC has stopped accepting (gRPC 1.51's
-  // accept loop ends for good at its first EMFILE).
+  // preface sent on it with its SETTINGS. A connect alone is not enough: the
+  // kernel completes it into the listen backlog even when gRPC has stopped
+  // accepting (gRPC 1.51's accept loop ends for good at its first EMFILE).
+  // With TLS only the connect is checked (a preface would be a failed
+  // handshake, logged by gRPC as an error on every check).
   bool ListenerAccepts() const;
   // Every listener_check_interval_s until a drain starts: ListenerAccepts,
   // health NOT_SERVING after three failures in a row, SERVING again after a success.

@@ -225,12 +225,15 @@ int Run(const Args& args) {
         context.set_deadline(call_deadline);
         std::unique_ptr<Stream> stream = silent_stub->Refine(&context);
         // Nothing is sent; the server's open timeout (or the end) ends it.
+        std::atomic<bool> finished{false};
         std::thread cancel_at_end([&] {
-          while (running()) absl::SleepFor(absl::Milliseconds(100));
-          context.TryCancel();
+          while (running() && !finished.load()) absl::SleepFor(absl::Milliseconds(100));
+          if (!finished.load()) context.TryCancel();
         });
-        tally.Add("silent", stream->Finish());
+        const grpc::Status status = stream->Finish();
+        finished.store(true);
         cancel_at_end.join();
+        tally.Add("silent", status);
       }
     });
   }
