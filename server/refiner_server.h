@@ -58,8 +58,8 @@ struct ServerOptions {
   int max_checkpoint_bytes_per_frame = 16 << 10;
   // The largest checkpoint an admitted session may make (its worst case,
   // Session::WorstCaseCheckpointBytes; capped at max_message_bytes, as a
-  // checkpoint is one message): a set-up above it is refused at open. It bounds a session's memory (its window
-  // state, a checkpoint being encoded, one queued), docs/reliability.md.
+  // checkpoint is one message): a set-up above it is refused at open. It bounds a session's memory
+  // (its window state, a checkpoint being encoded, one queued), docs/reliability.md.
   int max_checkpoint_bytes = 512 << 10;
   // A stream that sends no SessionOpen within this ends DEADLINE_EXCEEDED; 0 = never.
   double open_timeout_s = 10.0;

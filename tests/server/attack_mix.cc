@@ -81,7 +81,8 @@ class Tally {
   std::string Json() {
     absl::MutexLock lock(&mutex_);
     std::vector<std::string> fields;
-    for (const auto& [key, count] : counts_) fields.push_back(absl::StrCat("\"", key, "\":", count));
+    for (const auto& [key, count] : counts_)
+      fields.push_back(absl::StrCat("\"", key, "\":", count));
     return absl::StrCat("{", absl::StrJoin(fields, ","), "}");
   }
 
@@ -186,9 +187,8 @@ bool ParseArgs(int argc, char** argv, Args& args) {
   }
   const bool valid = args.port > 0 && args.port < 65536 && args.metrics_port >= 0 &&
                      args.metrics_port < 65536 && args.duration_s > 0 && args.duration_s <= 600 &&
-                     args.silent_streams >= 0 && args.silent_streams <= 1024 &&
-                     args.stalled >= 0 && args.stalled <= 256 && args.stalled_lag_ms >= 0 &&
-                     args.stalled_lag_ms <= 5000;
+                     args.silent_streams >= 0 && args.silent_streams <= 1024 && args.stalled >= 0 &&
+                     args.stalled <= 256 && args.stalled_lag_ms >= 0 && args.stalled_lag_ms <= 5000;
   if (!valid) {
     std::fprintf(stderr,
                  "mocap_attack_mix: --port in (0, 65536), --metrics_port in [0, 65536) (0 = no "
@@ -268,9 +268,9 @@ int Run(const Args& args) {
 
   auto stub = v1::Refiner::NewStub(OwnChannel(args.port));
   every(absl::Milliseconds(100), [&] {
-    tally.Add("huge_name", OpenOnce(*stub, Open(std::string(900'000, 'x'), 30.0, 0,
-                                                pipeline::Method::kKalman),
-                                    call_deadline));
+    tally.Add("huge_name",
+              OpenOnce(*stub, Open(std::string(900'000, 'x'), 30.0, 0, pipeline::Method::kKalman),
+                       call_deadline));
   });
   every(absl::Milliseconds(100), [&] {
     tally.Add("absurd_rate",

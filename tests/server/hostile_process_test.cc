@@ -465,10 +465,10 @@ TEST(HostileProcess, TheSoftDescriptorLimitIsRaisedAndManyIdleConnectionsDoNotSt
 // Either way health must tell the truth: SERVING again only if a new
 // connection is served. Waits are bounds, not speeds.
 TEST(HostileProcess, AListenerOutOfDescriptorsIsReportedNotServingWhileNewClientsAreNotServed) {
-  Server server("listener_stuck",
-                {"--listener_check_interval_s=1", "--handshake_timeout_s=120",
-                 "--max_connection_idle_s=120"},
-                std::make_pair<uint64_t, uint64_t>(64, 64));
+  Server server(
+      "listener_stuck",
+      {"--listener_check_interval_s=1", "--handshake_timeout_s=120", "--max_connection_idle_s=120"},
+      std::make_pair<uint64_t, uint64_t>(64, 64));
   ASSERT_GT(server.port(), 0);
   EXPECT_EQ(LoggedInt(server.process().log(), "file_descriptor_limit", "soft"), 64);
   auto health = server.Channel();
