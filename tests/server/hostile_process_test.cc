@@ -518,7 +518,7 @@ TEST(HostileProcess, AListenerOutOfDescriptorsIsReportedNotServingWhileNewClient
 // against --max_checkpoint_bytes 512 KiB, one every 64 frames) with clients
 // that write and never read: the inbox, the outbox (in bytes), the HTTP/2
 // window and the checkpoint limit bound what each pins. The goal is at most
-// 4 MiB per admitted session: measured as the RSS growth of four further
+// 4 MiB per admitted session: measured as the RSS growth of eight further
 // stalled sessions once a first one has paid the process's one-off costs
 // (the workers' malloc arenas, gRPC's buffers); about 3 MB each here, 6-7 MB
 // with the 1 MiB checkpoints the message limit alone admitted
@@ -593,7 +593,7 @@ TEST(HostileProcess, TheLargestAdmittedSessionWithAStalledReaderIsBounded) {
   stall(*sessions.back());
   ASSERT_TRUE(all_blocked(sessions));
   const int64_t rss_one_kb = server.RssKb();
-  constexpr int kMore = 4;
+  constexpr int kMore = 8;
   for (int k = 0; k < kMore; ++k) {
     sessions.push_back(std::make_unique<Stalled>());
     stall(*sessions.back());
