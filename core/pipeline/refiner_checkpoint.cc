@@ -610,7 +610,9 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
   if (!r.ok() || !r.empty()) return refuse("malformed payload");
   // Values a session could have made: finite filter states and covariances
   // within the bank's coordinate limit, bone lengths NaN (not yet) or in
-  // [0, 10] m. A forged state with NaN or ±1e308 would otherwise refine to NaN.
+  // [0, limit] (two joints within the coordinate limit are at most 2√3 times
+  // it apart, below 10 times it). A forged state with NaN or ±1e308 would
+  // otherwise refine to NaN.
   const double limit_m = s.resolved.filter.max_abs_coordinate_m * 10.0;
   for (const filters::JointState& joint : s.bank_state.joints) {
     if (!joint.initialized) continue;
@@ -626,7 +628,7 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
   }
   for (Eigen::Index m = 0; m < estimator.lengths_m.size(); ++m) {
     const double length = estimator.lengths_m[m];
-    if (!std::isnan(length) && !(length >= 0.0 && length <= 10.0)) {
+    if (!std::isnan(length) && !(length >= 0.0 && length <= limit_m)) {
       return refuse("a bone length is out of range");
     }
   }

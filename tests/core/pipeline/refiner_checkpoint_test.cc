@@ -130,6 +130,21 @@ TEST(RefinerCheckpoint, ResumesAFreshRefinerAndOneOnTheFullSkeleton) {
   ExpectResumeIsSeamless(take, OptionsFor("tkf_g-de_tkf", take, 0), 35, "cmu21 tkf_g-de cut 35");
 }
 
+TEST(RefinerCheckpoint, ASkeletonOfHugeButValidCoordinatesResumes) {
+  // Every coordinate within the bank's limit (±100 m), so a session takes
+  // them and its estimator learns bone lengths of tens of metres; its own
+  // checkpoint must resume (the request fuzzer found one refused for a bone
+  // over 10 m, which would lose the session at failover).
+  motion::Recording take = MakeTake("lower6");
+  for (motion::Frame& frame : take.frames) frame.positions_m *= 60.0;
+  ExpectResumeIsSeamless(take, OptionsFor("default", take, 0), 20, "lower6 × 60 default cut 20");
+  absl::StatusOr<Refiner> refiner = Refiner::Create(take.skeleton, OptionsFor("default", take, 0));
+  ASSERT_THAT(refiner, IsOk());
+  std::vector<RefinedFrame> out;
+  for (size_t k = 0; k < 20; ++k) ASSERT_THAT(refiner->Push(k, take.frames[k], out), IsOk());
+  EXPECT_GT(refiner->reference_lengths_m().maxCoeff(), 10.0);  // the case the limit refused
+}
+
 TEST(RefinerCheckpoint, CheckpointOfAResumedRefinerIsTheSameBytes) {
   const motion::Recording take = MakeTake("lower6");
   const Options options = OptionsFor("default", take, 200);
