@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <regex>
 #include <string>
 #include <vector>
@@ -330,6 +331,20 @@ std::vector<std::vector<double>> CsvRows(const std::string& text) {
   return rows;
 }
 
+// The mean of column a over the rows with time (column 0) ≤ until_s, NaN
+// values left out; NaN when no row counts.
+double ColumnMean(const std::vector<std::vector<double>>& rows, size_t a, double until_s) {
+  double sum = 0.0;
+  int count = 0;
+  for (const std::vector<double>& row : rows) {
+    if (row[0] <= until_s + 1e-9 && std::isfinite(row[a])) {
+      sum += row[a];
+      ++count;
+    }
+  }
+  return count > 0 ? sum / count : std::nan("");
+}
+
 TEST(RefineCommand, NeutralSubtractsEachAnglesMeanOverTheFirstSeconds) {
   const std::string dir = ::testing::TempDir() + "refine_neutral";
   ::mkdir(dir.c_str(), 0777);
@@ -348,16 +363,8 @@ TEST(RefineCommand, NeutralSubtractsEachAnglesMeanOverTheFirstSeconds) {
   ASSERT_GT(plain.size(), 31u);
   // Independently: the mean of each column of the plain angles over t ≤ 1 s.
   for (size_t a = 1; a < plain.front().size(); ++a) {
-    double sum = 0.0;
-    int count = 0;
-    for (const std::vector<double>& row : plain) {
-      if (row[0] <= 1.0 + 1e-9 && std::isfinite(row[a])) {
-        sum += row[a];
-        ++count;
-      }
-    }
-    ASSERT_GT(count, 0);
-    const double mean = sum / count;
+    const double mean = ColumnMean(plain, a, 1.0);
+    ASSERT_TRUE(std::isfinite(mean)) << "column " << a;
     for (size_t k = 0; k < plain.size(); ++k) {
       // The CSV's printed precision (6 decimals) on both sides.
       ASSERT_NEAR(neutral[k][a], plain[k][a] - mean, 2e-6) << "column " << a << " row " << k;
@@ -399,16 +406,8 @@ TEST(RefineCommand, NeutralInputSubtractsTheStaticTrialsMeanAngles) {
   ASSERT_FALSE(trial_angles.empty());
   // Independently: each column's mean over the whole static trial, refined alone.
   for (size_t a = 1; a < plain.front().size(); ++a) {
-    double sum = 0.0;
-    int count = 0;
-    for (const std::vector<double>& row : trial_angles) {
-      if (std::isfinite(row[a])) {
-        sum += row[a];
-        ++count;
-      }
-    }
-    ASSERT_GT(count, 0);
-    const double mean = sum / count;
+    const double mean = ColumnMean(trial_angles, a, std::numeric_limits<double>::infinity());
+    ASSERT_TRUE(std::isfinite(mean)) << "column " << a;
     for (size_t k = 0; k < plain.size(); ++k) {
       ASSERT_NEAR(neutral[k][a], plain[k][a] - mean, 2e-6) << "column " << a << " row " << k;
     }
