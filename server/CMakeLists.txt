@@ -2,7 +2,7 @@
 # run the real service in-process. Without MOCAP_BUILD_SERVICE (the TSan
 # configuration) only mocap_server_base, which needs no gRPC.
 find_package(prometheus-cpp CONFIG REQUIRED)
-find_package(OpenSSL REQUIRED)  # libcrypto: HMAC-SHA256 of checkpoints
+find_package(OpenSSL REQUIRED)  # libcrypto: HMAC-SHA256 of checkpoints; libssl: the TLS listener check
 
 # The transport pieces, free of gRPC calls and of the refiner: worker pool,
 # stream flow control, the session table, tokens, logs, metrics, checkpoint bytes. Links the
@@ -11,7 +11,9 @@ add_library(mocap_server_base STATIC
   checkpoint_state.cc checkpoint_state.h
   json_logger.cc json_logger.h
   server_metrics.cc server_metrics.h
+  frame_rate_bound.cc frame_rate_bound.h
   session_handler.h
+  session_memory_budget.cc session_memory_budget.h
   session_stream.cc session_stream.h
   session_table.cc session_table.h
   token_authenticator.cc token_authenticator.h
@@ -31,13 +33,14 @@ endif()
 find_package(gRPC CONFIG REQUIRED)
 
 add_library(mocap_server STATIC
+  listener_probe.cc listener_probe.h
   refiner_server.cc refiner_server.h
   refiner_service.cc refiner_service.h
   session.cc session.h)
 add_library(mocap::server ALIAS mocap_server)
 target_link_libraries(mocap_server PUBLIC
   mocap::server_base mocap::wire mocap::proto mocap::skeleton
-  gRPC::grpc++ gRPC::grpc++_reflection prometheus-cpp::pull
+  gRPC::grpc++ gRPC::grpc++_reflection prometheus-cpp::pull OpenSSL::SSL
   absl::flat_hash_map absl::span)
 mocap_set_warnings(mocap_server)
 

@@ -55,6 +55,15 @@ ABSL_FLAG(int, max_streams_per_connection, 128,
           "concurrent streams per TCP connection (HTTP/2 MAX_CONCURRENT_STREAMS)");
 ABSL_FLAG(int, http2_stream_window_bytes, 64 << 10,
           "per-stream HTTP/2 receive window, bytes (fixed: no BDP probing)");
+ABSL_FLAG(double, frame_rate_factor, 1.5,
+          "a session's frames beyond this many times its nominal_rate_hz per second (after a "
+          "burst, --frame_burst_s) are served after the sessions within their rate; 0 = no bound");
+ABSL_FLAG(double, frame_burst_s, 2.0,
+          "seconds of a session's nominal rate it may send at once within its frame-rate bound "
+          "(a reconnect's resent frames, jitter)");
+ABSL_FLAG(int64_t, session_memory_budget_bytes, int64_t{400} << 20,
+          "bytes all open sessions may hold together (each is charged what it can hold at "
+          "worst); a SessionOpen beyond it gets RESOURCE_EXHAUSTED; 0 = none");
 ABSL_FLAG(std::string, default_method, "default", "method for METHOD_UNSPECIFIED (a CLI name)");
 ABSL_FLAG(uint32_t, checkpoint_interval_frames, 300,
           "frames between checkpoints when the client does not choose; 0 = only on drain");
@@ -144,6 +153,9 @@ int main(int argc, char** argv) {
   options.handshake_timeout_s = absl::GetFlag(FLAGS_handshake_timeout_s);
   options.listener_check_interval_s = absl::GetFlag(FLAGS_listener_check_interval_s);
   options.http2_stream_window_bytes = absl::GetFlag(FLAGS_http2_stream_window_bytes);
+  options.frame_rate_factor = absl::GetFlag(FLAGS_frame_rate_factor);
+  options.frame_burst_s = absl::GetFlag(FLAGS_frame_burst_s);
+  options.session_memory_budget_bytes = absl::GetFlag(FLAGS_session_memory_budget_bytes);
   options.default_method = absl::GetFlag(FLAGS_default_method);
   options.checkpoint_interval_frames = absl::GetFlag(FLAGS_checkpoint_interval_frames);
   options.max_abs_coordinate_m = absl::GetFlag(FLAGS_max_abs_coordinate_m);

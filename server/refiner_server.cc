@@ -1,13 +1,7 @@
 #include "server/refiner_server.h"
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <poll.h>
-#include <sys/socket.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <exception>
 #include <fstream>
@@ -23,6 +17,7 @@
 #include "grpcpp/security/server_credentials.h"
 #include "grpcpp/server_builder.h"
 #include "server/checkpoint_state.h"
+#include "server/listener_probe.h"
 
 namespace mocap::server {
 namespace {
@@ -86,6 +81,14 @@ absl::Status ServerOptions::Validate() const {
           absl::StrCat(name, ": must be in [1, 86400] seconds, got ", value));
     }
   }
+  if (absl::Status valid = FrameRateBound::Options{frame_rate_factor, frame_burst_s}.Validate();
+      !valid.ok()) {
+    return valid;
+  }
+  if (session_memory_budget_bytes < 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "session_memory_budget_bytes: must be >= 0 (0 = none), got ", session_memory_budget_bytes));
+  }
   if (!std::isfinite(listener_check_interval_s) || listener_check_interval_s < 0.0 ||
       listener_check_interval_s > 3600.0) {
     return absl::InvalidArgumentError("listener_check_interval_s: must be in [0, 3600] seconds");
@@ -135,6 +138,9 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
   service_options.open_timeout = timeout(options.open_timeout_s);
   service_options.idle_timeout = timeout(options.idle_timeout_s);
   service_options.run_cheap_inline = options.inline_cheap_sessions;
+  service_options.frame_rate = {options.frame_rate_factor, options.frame_burst_s};
+  service_options.session_memory_budget_bytes = options.session_memory_budget_bytes;
+  service_options.http2_stream_window_bytes = options.http2_stream_window_bytes;
   service_options.defaults.method = *pipeline::ParseMethodName(options.default_method);
   service_options.defaults.checkpoint_interval_frames = options.checkpoint_interval_frames;
   service_options.limits.max_abs_coordinate_m = options.max_abs_coordinate_m;
@@ -162,6 +168,8 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
   }
 
   const bool tls = !options.tls_cert_file.empty();
+  std::string probe_cert_pem;
+  std::string probe_key_pem;
   std::shared_ptr<grpc::ServerCredentials> credentials = grpc::InsecureServerCredentials();
   if (tls) {
     absl::StatusOr<std::string> cert = ReadFile(options.tls_cert_file, "tls_cert");
@@ -176,6 +184,11 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
       ssl.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
     }
     ssl.pem_key_cert_pairs.push_back({*key, *cert});
+    if (!options.tls_client_ca_file.empty()) {
+      // The listener check presents the server's own certificate (listener_probe.h).
+      probe_cert_pem = *cert;
+      probe_key_pem = *key;
+    }
     credentials = grpc::SslServerCredentials(ssl);
     service_options.require_tls = !options.health_listen_address.empty();
   } else if (service_options.tokens.has_value()) {
@@ -185,6 +198,8 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
 
   std::unique_ptr<RefinerServer> server(
       new RefinerServer(options, logger, std::move(service_options)));
+  server->probe_cert_pem_ = std::move(probe_cert_pem);
+  server->probe_key_pem_ = std::move(probe_key_pem);
 
   if (!options.metrics_address.empty()) {
     try {
@@ -264,6 +279,9 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
                 {"open_timeout_s", options.open_timeout_s},
                 {"idle_timeout_s", options.idle_timeout_s},
                 {"max_streams_per_connection", options.max_streams_per_connection},
+                {"frame_rate_factor", options.frame_rate_factor},
+                {"frame_burst_s", options.frame_burst_s},
+                {"session_memory_budget_bytes", options.session_memory_budget_bytes},
                 {"tls", tls},
                 {"mutual_tls", !options.tls_client_ca_file.empty()},
                 {"tokens", !options.auth_tokens_file.empty()},
@@ -274,55 +292,20 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
 
 bool RefinerServer::ListenerAccepts() const {
   // The listen address's host, or loopback for a wildcard one.
-  std::string host = options_.listen_address.substr(0, options_.listen_address.rfind(':'));
-  if (host.size() >= 2 && host.front() == '[') host = host.substr(1, host.size() - 2);
-  if (host.empty() || host == "0.0.0.0" || host == "::" || host == "localhost") host = "127.0.0.1";
-  const bool v6 = host.find(':') != std::string::npos;
-  sockaddr_storage address{};
-  socklen_t length = 0;
-  if (v6) {
-    auto* in6 = reinterpret_cast<sockaddr_in6*>(&address);
-    in6->sin6_family = AF_INET6;
-    in6->sin6_port = htons(static_cast<uint16_t>(port_));
-    if (inet_pton(AF_INET6, host.c_str(), &in6->sin6_addr) != 1) return true;  // a name: skip
-    length = sizeof(sockaddr_in6);
-  } else {
-    auto* in4 = reinterpret_cast<sockaddr_in*>(&address);
-    in4->sin_family = AF_INET;
-    in4->sin_port = htons(static_cast<uint16_t>(port_));
-    if (inet_pton(AF_INET, host.c_str(), &in4->sin_addr) != 1) return true;  // a name: skip
-    length = sizeof(sockaddr_in);
+  ListenerProbe probe;
+  probe.host = options_.listen_address.substr(0, options_.listen_address.rfind(':'));
+  if (probe.host.size() >= 2 && probe.host.front() == '[') {
+    probe.host = probe.host.substr(1, probe.host.size() - 2);
   }
-  const int fd = socket(v6 ? AF_INET6 : AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-  if (fd < 0) return false;  // out of descriptors: the listener is too
-  bool connected = false;
-  if (connect(fd, reinterpret_cast<sockaddr*>(&address), length) == 0) {
-    connected = true;
-  } else if (errno == EINPROGRESS) {
-    pollfd waiting{fd, POLLOUT, 0};
-    int error = 0;
-    socklen_t error_length = sizeof(error);
-    connected = poll(&waiting, 1, 2000) == 1 &&
-                getsockopt(fd, SOL_SOCKET, SO_ERROR, &error, &error_length) == 0 && error == 0;
+  if (probe.host.empty() || probe.host == "0.0.0.0" || probe.host == "::" ||
+      probe.host == "localhost") {
+    probe.host = "127.0.0.1";
   }
-  // Connected can still mean "queued in the backlog": only an answer shows
-  // that the server accepted it. Any answer will do (bytes, a close, a reset).
-  // With TLS the preface would be a failed handshake, which gRPC logs as an
-  // error every interval: there a connect is all that is checked.
-  if (!options_.tls_cert_file.empty()) {
-    close(fd);
-    return connected;
-  }
-  bool answered = false;
-  if (connected) {
-    static constexpr char kPreface[] = "PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n";
-    const ssize_t sent = send(fd, kPreface, sizeof(kPreface) - 1, MSG_NOSIGNAL);
-    pollfd reading{fd, POLLIN, 0};
-    answered = sent == static_cast<ssize_t>(sizeof(kPreface) - 1) && poll(&reading, 1, 2000) == 1 &&
-               (reading.revents & (POLLIN | POLLHUP | POLLERR)) != 0;
-  }
-  close(fd);
-  return answered;
+  probe.port = port_;
+  probe.tls = !options_.tls_cert_file.empty();
+  probe.client_cert_pem = probe_cert_pem_;
+  probe.client_key_pem = probe_key_pem_;
+  return ProbeListener(probe);
 }
 
 void RefinerServer::CheckListenerLoop() {

@@ -77,6 +77,17 @@ struct ServerOptions {
   // Per-stream HTTP/2 receive window (BDP probing off), bytes: what a stream
   // can have in flight towards the server beyond its inbox.
   int http2_stream_window_bytes = 64 << 10;
+  // Frame-rate bound per session (FrameRateBound): frames beyond
+  // frame_rate_factor · nominal_rate_hz per second, after a burst of
+  // frame_burst_s seconds of frames, are served after the sessions within
+  // their bound. 0 = no bound.
+  double frame_rate_factor = 1.5;
+  double frame_burst_s = 2.0;
+  // What all open sessions may hold together (SessionMemoryBudget): a
+  // SessionOpen whose charge would exceed it is RESOURCE_EXHAUSTED. 0 = none.
+  // 400 MiB: 256 sessions of 1.6 MB each, or 133 of the largest the default
+  // limits admit (3.0 MB), under 512 MB with the process's own ~40 MB.
+  int64_t session_memory_budget_bytes = int64_t{400} << 20;
   std::string default_method = "default";     // METHOD_UNSPECIFIED means this (a CLI name)
   uint32_t checkpoint_interval_frames = 300;  // periodic Checkpoint; 0 = only on drain
   double max_abs_coordinate_m = motion::kMaxAbsCoordinateM;  // beyond: joint missing, metres
@@ -131,8 +142,7 @@ class RefinerServer final {
   // preface sent on it with its SETTINGS. A connect alone is not enough: the
   // kernel completes it into the listen backlog even when gRPC has stopped
   // accepting (gRPC 1.51's accept loop ends for good at its first EMFILE).
-  // With TLS only the connect is checked (a preface would be a failed
-  // handshake, logged by gRPC as an error on every check).
+  // With TLS the check is a TLS handshake (listener_probe.h).
   bool ListenerAccepts() const;
   // Every listener_check_interval_s until a drain starts: ListenerAccepts,
   // health NOT_SERVING after three failures in a row, SERVING again after a success.
@@ -148,6 +158,9 @@ class RefinerServer final {
   int port_ = 0;
   int health_port_ = 0;
   int metrics_port_ = 0;
+  // With mutual TLS, what the listener check presents as its certificate.
+  std::string probe_cert_pem_;
+  std::string probe_key_pem_;
   absl::Mutex drain_mutex_;
   std::optional<absl::Time> drain_start_ ABSL_GUARDED_BY(drain_mutex_);
   bool drained_ ABSL_GUARDED_BY(drain_mutex_) = false;

@@ -57,6 +57,7 @@ class RefinerService::SessionReactor final
       metrics->ResultWritten(end_to_end);
     };
     hooks.on_inbox_change = [metrics](int delta) { metrics->InboxChanged(delta); };
+    hooks.on_over_rate_frame = [metrics] { metrics->FrameOverRate(); };
     hooks.on_finish = [this](const absl::Status& status, const v1::SessionSummary& summary) {
       absl::MutexLock lock(&end_mutex_);
       end_status_ = status;
@@ -148,6 +149,11 @@ RefinerService::RefinerService(ServiceOptions options, WorkerPool* pool, ServerM
       metrics_(metrics),
       logger_(logger),
       sessions_(options_.max_sessions, RandomIdPrefix()) {
+  if (options_.session_memory_budget_bytes > 0) {
+    memory_budget_ = std::make_unique<SessionMemoryBudget>(
+        options_.session_memory_budget_bytes,
+        [metrics](int64_t reserved) { metrics->SessionMemoryReserved(reserved); });
+  }
   if (options_.open_timeout != absl::InfiniteDuration() ||
       options_.idle_timeout != absl::InfiniteDuration()) {
     reaper_ = std::thread([this] { ReapLoop(); });
@@ -232,6 +238,10 @@ grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* RefinerService::
       std::min(options_.max_checkpoint_bytes, options_.max_message_bytes);
   session_options.max_checkpoint_bytes_per_frame = options_.max_checkpoint_bytes_per_frame;
   session_options.checkpoint_key = options_.checkpoint_key;
+  session_options.memory_budget = memory_budget_.get();
+  session_options.inbox_bytes = options_.inbox_bytes;
+  session_options.outbox_bytes = options_.outbox_bytes;
+  session_options.http2_stream_window_bytes = options_.http2_stream_window_bytes;
   SessionStream::Options options;
   options.session_id = session_id;
   options.inbox_capacity = options_.inbox_capacity;
@@ -242,6 +252,7 @@ grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* RefinerService::
   options.max_message_bytes = options_.max_message_bytes;
   options.open_timeout = options_.open_timeout;
   options.idle_timeout = options_.idle_timeout;
+  options.frame_rate = options_.frame_rate;
   return new SessionReactor(this, context, std::move(options), std::move(session_options),
                             context->peer());
 }

@@ -5,6 +5,8 @@
 //   TLS configured and the call came in on the plaintext health port -> UNAUTHENTICATED
 //   draining                                  -> UNAVAILABLE
 //   --max_sessions sessions already open      -> RESOURCE_EXHAUSTED
+// and at SessionOpen, a session whose charge (session_memory_budget.h) would
+// exceed --session_memory_budget_bytes -> RESOURCE_EXHAUSTED.
 // An admitted stream becomes a SessionStream; the reactor forwards reactions
 // to it. The open streams, the session limit and the drain are a SessionTable
 // (session_table.h). A thread checks every open stream's open and idle
@@ -37,7 +39,9 @@
 #include "proto/wire/session_config.h"
 #include "server/json_logger.h"
 #include "server/server_metrics.h"
+#include "server/frame_rate_bound.h"
 #include "server/session.h"
+#include "server/session_memory_budget.h"
 #include "server/session_stream.h"
 #include "server/session_table.h"
 #include "server/token_authenticator.h"
@@ -67,6 +71,12 @@ struct ServiceOptions {
   wire::FrameLimits limits;                  // absurd-coordinate bound
   std::optional<TokenAuthenticator> tokens;  // nullopt: no bearer tokens required
   bool require_tls = false;                  // refuse calls that did not come over TLS
+  // SessionStream::Options::frame_rate: frames beyond factor · nominal rate
+  // (after a burst) are served after the sessions within theirs; factor 0 = none.
+  FrameRateBound::Options frame_rate;
+  // SessionMemoryBudget of all open sessions, bytes; 0 = none.
+  int64_t session_memory_budget_bytes = 0;
+  int64_t http2_stream_window_bytes = 64 << 10;  // for each session's charge
 };
 
 class RefinerService final : public ::mocap::refine::v1::Refiner::CallbackService {
@@ -108,6 +118,8 @@ class RefinerService final : public ::mocap::refine::v1::Refiner::CallbackServic
   // Admission, drain and the open streams; ids start with a random prefix
   // per process, so they differ across replicas.
   SessionTable sessions_;
+  // Sessions reserve from it at open; null when the budget is 0 (none).
+  std::unique_ptr<SessionMemoryBudget> memory_budget_;
 
   absl::Mutex reaper_mutex_;
   bool stop_reaper_ ABSL_GUARDED_BY(reaper_mutex_) = false;

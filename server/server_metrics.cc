@@ -48,6 +48,16 @@ ServerMetrics::ServerMetrics()
                       .Name("mocap_rejections_total")
                       .Help("Streams refused at admission by reason")
                       .Register(*registry_)),
+      over_rate_family_(prometheus::BuildCounter()
+                            .Name("mocap_frames_over_rate_total")
+                            .Help("Frames beyond their session's frame-rate bound, served after "
+                                  "the sessions within theirs")
+                            .Register(*registry_)),
+      session_memory_family_(prometheus::BuildGauge()
+                                 .Name("mocap_session_memory_bytes")
+                                 .Help("Bytes open sessions reserved from the session memory "
+                                       "budget (what they can hold at worst)")
+                                 .Register(*registry_)),
       active_sessions_(active_sessions_family_.Add({})),
       frames_refined_(frames_.Add({{"result", "refined"}})),
       frames_duplicate_(frames_.Add({{"result", "duplicate"}})),
@@ -57,7 +67,9 @@ ServerMetrics::ServerMetrics()
       inbox_frames_(inbox_family_.Add({})),
       rejected_unauthenticated_(rejections_.Add({{"reason", "unauthenticated"}})),
       rejected_max_sessions_(rejections_.Add({{"reason", "max_sessions"}})),
-      rejected_draining_(rejections_.Add({{"reason", "draining"}})) {}
+      rejected_draining_(rejections_.Add({{"reason", "draining"}})),
+      frames_over_rate_(over_rate_family_.Add({})),
+      session_memory_bytes_(session_memory_family_.Add({})) {}
 
 void ServerMetrics::SessionStarted() { active_sessions_.Increment(); }
 
@@ -100,6 +112,12 @@ void ServerMetrics::Rejected(Rejection reason) {
       rejected_draining_.Increment();
       break;
   }
+}
+
+void ServerMetrics::FrameOverRate() { frames_over_rate_.Increment(); }
+
+void ServerMetrics::SessionMemoryReserved(int64_t bytes) {
+  session_memory_bytes_.Set(static_cast<double>(bytes));
 }
 
 std::string ServerMetrics::Scrape() const {

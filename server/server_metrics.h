@@ -9,6 +9,10 @@
 //   written mocap_inbox_frames                    gauge      frames waiting in all session inboxes
 //   mocap_rejections_total{reason}        counter    streams refused at admission:
 //                                                    "unauthenticated", "max_sessions", "draining"
+//   mocap_frames_over_rate_total          counter    frames taken beyond their session's
+//                                                    frame-rate bound (served after the others)
+//   mocap_session_memory_bytes            gauge      bytes reserved by open sessions from the
+//                                                    session memory budget
 // Labels take values from those fixed sets only (no session ids). All
 // methods are thread-safe and cheap (prometheus-cpp atomics), so reactions
 // may call them.
@@ -19,6 +23,7 @@
 #ifndef MOCAP_SERVER_SERVER_METRICS_H_
 #define MOCAP_SERVER_SERVER_METRICS_H_
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -49,6 +54,8 @@ class ServerMetrics final {
   void ResultWritten(absl::Duration end_to_end);
   void InboxChanged(int delta);
   void Rejected(Rejection reason);
+  void FrameOverRate();
+  void SessionMemoryReserved(int64_t bytes);
 
   // The registry to expose (prometheus::Exposer::RegisterCollectable).
   std::shared_ptr<prometheus::Registry> registry() const { return registry_; }
@@ -65,6 +72,8 @@ class ServerMetrics final {
   prometheus::Family<prometheus::Histogram>& end_to_end_family_;
   prometheus::Family<prometheus::Gauge>& inbox_family_;
   prometheus::Family<prometheus::Counter>& rejections_;
+  prometheus::Family<prometheus::Counter>& over_rate_family_;
+  prometheus::Family<prometheus::Gauge>& session_memory_family_;
   prometheus::Gauge& active_sessions_;
   prometheus::Counter& frames_refined_;
   prometheus::Counter& frames_duplicate_;
@@ -75,6 +84,8 @@ class ServerMetrics final {
   prometheus::Counter& rejected_unauthenticated_;
   prometheus::Counter& rejected_max_sessions_;
   prometheus::Counter& rejected_draining_;
+  prometheus::Counter& frames_over_rate_;
+  prometheus::Gauge& session_memory_bytes_;
 };
 
 }  // namespace mocap::server

@@ -133,6 +133,20 @@ absl::Status Session::Open(const v1::SessionOpen& open, std::vector<v1::RefineRe
                      " checkpoint bytes per frame (--max_checkpoint_bytes_per_frame); at least ",
                      minimum, " frames"));
   }
+  if (fits.ok() && options_.memory_budget != nullptr) {
+    absl::StatusOr<SessionMemoryBudget::Reservation> reserved =
+        options_.memory_budget->Reserve(SessionCharge(checkpoint_bytes, options_.inbox_bytes,
+                                                      options_.outbox_bytes,
+                                                      options_.http2_stream_window_bytes));
+    if (reserved.ok()) {
+      memory_ = *std::move(reserved);
+    } else {
+      fits = absl::ResourceExhaustedError(
+          absl::StrCat("SessionOpen: skeleton '", skeleton_name_, "' with lag_ms ",
+                       config->options.lag_ms, " at nominal_rate_hz ",
+                       config->options.nominal_rate_hz, ": ", reserved.status().message()));
+    }
+  }
   if (!fits.ok()) {
     refiner_.reset();
     summary_.Clear();
@@ -141,7 +155,9 @@ absl::Status Session::Open(const v1::SessionOpen& open, std::vector<v1::RefineRe
     last_capture_time_us_.reset();
     return fits;
   }
-  cheap_ = pipeline::SpecOf(config->options.method).cost == pipeline::CostClass::kCheap;
+  cheap_ = pipeline::SpecOf(config->options.method).cost == pipeline::CostClass::kCheap &&
+           refiner_->lag_frames() <= kMaxInlineLagFrames;
+  nominal_rate_hz_ = config->options.nominal_rate_hz;
   *out.emplace_back().mutable_opened() =
       wire::DescribeSession(*config, options_.session_id, options_.inbox_capacity);
   return absl::OkStatus();

@@ -32,8 +32,13 @@
 #include "proto/wire/session_config.h"
 #include "server/checkpoint_state.h"
 #include "server/session_handler.h"
+#include "server/session_memory_budget.h"
 
 namespace mocap::server {
+
+// The longest fixed-lag window (frames) of a session that counts as cheap:
+// the smoother costs about 61 µs per frame at 10 (docs/benchmarks.md).
+inline constexpr int kMaxInlineLagFrames = 10;
 
 class Session final : public SessionHandler {
  public:
@@ -52,6 +57,14 @@ class Session final : public SessionHandler {
     int64_t max_checkpoint_bytes_per_frame = 0;
     // HMAC key of checkpoints (CheckpointState); empty = unauthenticated.
     std::string checkpoint_key;
+    // The server-wide budget the session's charge (SessionCharge of its
+    // worst-case checkpoint and the stream's bounds below) is reserved from
+    // at open, until the Session is destroyed; a SessionOpen beyond it is
+    // RESOURCE_EXHAUSTED. Null = no budget. Must outlive the Session.
+    SessionMemoryBudget* memory_budget = nullptr;
+    int64_t inbox_bytes = 0;                // SessionStream's bounds, bytes
+    int64_t outbox_bytes = 0;
+    int64_t http2_stream_window_bytes = 0;  // the server's per-stream window
   };
 
   // Not copyable (the id is unique); movable.
@@ -86,7 +99,13 @@ class Session final : public SessionHandler {
   // Open with a method without differential evolution (a DE frame costs
   // milliseconds; every other method tens of microseconds): the method's
   // MethodSpec::cost (core/pipeline/method_spec.h).
+  // A lag window of more than kMaxInlineLagFrames frames is not cheap either
+  // (the fixed-lag smoother's cost grows with it: about 0.9 ms per cmu21
+  // frame at 144 frames).
   bool cheap() const override { return cheap_; }
+  double nominal_rate_hz() const override { return nominal_rate_hz_; }
+  // The bytes reserved from Options::memory_budget (0 before open or without one).
+  int64_t reserved_memory_bytes() const { return memory_.bytes(); }
   // The serialised size of the largest Checkpoint response this open session
   // can make: its refiner state (fixed in size for a configuration) with
   // every lag-window input pending, each with every problem counter at its
@@ -117,6 +136,8 @@ class Session final : public SessionHandler {
   std::string skeleton_name_;
   uint32_t checkpoint_interval_frames_ = 0;
   bool cheap_ = false;
+  double nominal_rate_hz_ = 0.0;
+  SessionMemoryBudget::Reservation memory_;
   std::optional<uint64_t> last_sequence_;
   std::optional<int64_t> last_capture_time_us_;
   uint32_t frames_since_checkpoint_ = 0;

@@ -39,6 +39,9 @@ class SessionHandler {
   // stream may handle it on the gRPC thread that read it instead of handing
   // it to the worker pool. Asked after every message; false by default.
   virtual bool cheap() const { return false; }
+  // The frames per second the client said it sends (SessionOpen.nominal_rate_hz,
+  // resolved), once open; 0 = not known: no frame-rate bound applies.
+  virtual double nominal_rate_hz() const { return 0.0; }
 };
 
 }  // namespace mocap::server

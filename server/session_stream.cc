@@ -20,6 +20,7 @@ SessionStream::SessionStream(Options options, std::unique_ptr<SessionHandler> ha
       max_message_bytes_(options.max_message_bytes),
       open_timeout_(options.open_timeout),
       idle_timeout_(options.idle_timeout),
+      frame_rate_(options.frame_rate),
       session_id_(std::move(options.session_id)),
       transport_(transport),
       pool_(pool),
@@ -86,7 +87,7 @@ void SessionStream::OnReadDone(bool ok) {
       if (!run_here) MaybeReadLocked();
     }
   }
-  if (run_here) Run();  // it posts the next read on every way out
+  if (run_here) Run(WorkerPool::Priority::kNormal);  // it posts the next read on every way out
 }
 
 void SessionStream::OnWriteDone(bool ok) {
@@ -116,7 +117,7 @@ void SessionStream::OnWriteDone(bool ok) {
     MaybeWriteLocked();
     MaybeFinishLocked();
   }
-  if (run_here) Run();
+  if (run_here) Run(WorkerPool::Priority::kNormal);
 }
 
 void SessionStream::OnCancel() {
@@ -133,10 +134,11 @@ void SessionStream::RequestDrain() {
   ScheduleLocked();
 }
 
-void SessionStream::Run() {
+void SessionStream::Run(WorkerPool::Priority priority) {
   for (int step = 0;; ++step) {
     Work work = Work::kNone;
     Inbound inbound;
+    bool over_rate = false;
     {
       absl::MutexLock lock(&mutex_);
       if (broken_ || end_status_.has_value()) {
@@ -146,12 +148,7 @@ void SessionStream::Run() {
       if (step >= max_messages_per_run_) {
         // Yield the worker to other sessions; scheduled_ stays true.
         MaybeReadLocked();
-        auto self = shared_from_this();
-        if (!pool_->Submit([self] { self->Run(); })) {
-          scheduled_ = false;
-          SetEndLocked(absl::UnavailableError("the server is shutting down"));
-          MaybeFinishLocked();
-        }
+        SubmitLocked(NextPriorityLocked(absl::Now()));
         return;
       }
       if (OutboxFullLocked()) {
@@ -160,11 +157,26 @@ void SessionStream::Run() {
         MaybeReadLocked();          // the inbox may still take frames meanwhile
         return;
       }
+      if (rate_bound_.has_value() && !inbox_.empty() && inbox_.front().request.has_frame()) {
+        // The rule: a frame beyond the bound is served after the sessions
+        // within theirs; one within it takes a token.
+        const absl::Time now = absl::Now();
+        over_rate = !rate_bound_->Within(now);
+        const WorkerPool::Priority wanted =
+            over_rate ? WorkerPool::Priority::kLow : WorkerPool::Priority::kNormal;
+        if (wanted != priority) {
+          MaybeReadLocked();
+          SubmitLocked(wanted);  // scheduled_ stays true
+          return;
+        }
+        if (!over_rate) rate_bound_->Take(now);
+      }
       if (!inbox_.empty()) {
         inbound = std::move(inbox_.front());
         inbox_.pop_front();
         inbox_bytes_ -= inbound.bytes;
         if (hooks_.on_inbox_change) hooks_.on_inbox_change(-1);
+        if (over_rate && hooks_.on_over_rate_frame) hooks_.on_over_rate_frame();
         work = Work::kMessage;
       } else if (draining_) {
         work = Work::kDrain;
@@ -219,6 +231,9 @@ void SessionStream::Run() {
     absl::MutexLock lock(&mutex_);
     summary_ = handler_->summary();
     cheap_ = handler_->cheap();
+    if (!rate_bound_.has_value() && frame_rate_.factor > 0.0 && handler_->nominal_rate_hz() > 0.0) {
+      rate_bound_.emplace(frame_rate_, handler_->nominal_rate_hz(), absl::Now());
+    }
     if (broken_) {
       scheduled_ = false;
       return;
@@ -256,14 +271,29 @@ void SessionStream::Run() {
 bool SessionStream::ScheduleLocked(bool may_run_here) {
   if (scheduled_ || finished_) return false;
   scheduled_ = true;
-  if (may_run_here && run_cheap_inline_ && cheap_) return true;  // the caller runs it
+  const WorkerPool::Priority priority =
+      rate_bound_.has_value() ? NextPriorityLocked(absl::Now()) : WorkerPool::Priority::kNormal;
+  if (may_run_here && run_cheap_inline_ && cheap_ && priority == WorkerPool::Priority::kNormal) {
+    return true;  // the caller runs it
+  }
+  SubmitLocked(priority);
+  return false;
+}
+
+void SessionStream::SubmitLocked(WorkerPool::Priority priority) {
   auto self = shared_from_this();
-  if (!pool_->Submit([self] { self->Run(); })) {
+  if (!pool_->Submit([self, priority] { self->Run(priority); }, priority)) {
     scheduled_ = false;
     SetEndLocked(absl::UnavailableError("the server is shutting down"));
     MaybeFinishLocked();
   }
-  return false;
+}
+
+WorkerPool::Priority SessionStream::NextPriorityLocked(absl::Time now) {
+  if (!rate_bound_.has_value() || inbox_.empty() || !inbox_.front().request.has_frame()) {
+    return WorkerPool::Priority::kNormal;
+  }
+  return rate_bound_->Within(now) ? WorkerPool::Priority::kNormal : WorkerPool::Priority::kLow;
 }
 
 void SessionStream::MaybeReadLocked() {

@@ -19,6 +19,16 @@
 // known before it), drains and every continuation go to the WorkerPool, so
 // heavy work never blocks gRPC's threads.
 //
+// Frame-rate bound (the rule for who is served first): once the session is
+// open, its frames are counted against a FrameRateBound of its nominal rate
+// (frame_rate_bound.h; Options::frame_rate, off when factor is 0 or the rate is
+// unknown). A frame within the bound runs as above; a frame beyond it is never
+// run inline and its Run goes to the pool as WorkerPool::Priority::kLow, served
+// after the sessions within their bounds, on threads at the lowest OS priority.
+// The check is made before each frame is taken from the inbox; a Run whose
+// next frame changes side re-queues itself at the other priority. Nothing is
+// refused or dropped and the order of a session's messages is kept.
+//
 // Reads and writes in an inline run: the frame's result is written first and
 // the next read posted after it (why: session_stream.cc, "Write, then
 // read"); on the pool the next read is posted at once, before the frame is
@@ -69,6 +79,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "mocap/refine/v1/refiner.pb.h"
+#include "server/frame_rate_bound.h"
 #include "server/session_handler.h"
 #include "server/worker_pool.h"
 
@@ -100,6 +111,9 @@ struct SessionStreamHooks {
   std::function<void(absl::Duration end_to_end)> on_result_written;
   // Frames in the inbox changed by delta (+1 read, -1 taken or discarded).
   std::function<void(int delta)> on_inbox_change;
+  // A Frame beyond the session's frame-rate bound was taken to be handled
+  // (at WorkerPool::Priority::kLow).
+  std::function<void()> on_over_rate_frame;
   // Finish is being called with this status; summary = the session's counters.
   std::function<void(const absl::Status& status, const v1::SessionSummary& summary)> on_finish;
 };
@@ -121,6 +135,8 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
     // for idle_timeout: DEADLINE_EXCEEDED. InfiniteDuration = never.
     absl::Duration open_timeout = absl::InfiniteDuration();
     absl::Duration idle_timeout = absl::InfiniteDuration();
+    // The frame-rate bound against the session's nominal rate; factor 0 = none.
+    FrameRateBound::Options frame_rate = {/*factor=*/0.0, /*burst_s=*/2.0};
   };
 
   // Not copyable or movable: the transport and the pool point at it.
@@ -167,12 +183,18 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
     int64_t bytes = 0;     // response.ByteSizeLong()
   };
 
-  // The worker's step loop; one Run at a time per stream.
-  void Run();
+  // The worker's step loop; one Run at a time per stream. priority: the
+  // queue it was taken from (kNormal for an inline run).
+  void Run(WorkerPool::Priority priority);
   // Arranges a Run unless one is queued or running. With may_run_here, a
-  // cheap session's Run is left to the caller (returns true: call Run()
-  // after releasing the mutex); otherwise it goes to the pool.
+  // cheap session's Run within its frame-rate bound is left to the caller
+  // (returns true: call Run() after releasing the mutex); otherwise it goes
+  // to the pool.
   bool ScheduleLocked(bool may_run_here = false) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  // Queues Run at `priority`; ends the stream if the pool is stopping.
+  void SubmitLocked(WorkerPool::Priority priority) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
+  // kLow when the inbox's next message is a Frame beyond the bound.
+  WorkerPool::Priority NextPriorityLocked(absl::Time now) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
   void MaybeReadLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
   void MaybeWriteLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
   void MaybeFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_);
@@ -191,6 +213,7 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
   const int64_t max_message_bytes_;
   const absl::Duration open_timeout_;
   const absl::Duration idle_timeout_;
+  const FrameRateBound::Options frame_rate_;
   const std::string session_id_;
   StreamTransport* const transport_;
   WorkerPool* const pool_;
@@ -222,6 +245,8 @@ class SessionStream final : public std::enable_shared_from_this<SessionStream> {
   bool paused_for_outbox_ ABSL_GUARDED_BY(mutex_) = false;  // Run stopped on a full outbox
   bool cheap_ ABSL_GUARDED_BY(mutex_) = false;              // handler_->cheap() after the last step
   std::optional<absl::Status> end_status_ ABSL_GUARDED_BY(mutex_);
+  // Set once the session has opened with a known rate (and a factor > 0).
+  std::optional<FrameRateBound> rate_bound_ ABSL_GUARDED_BY(mutex_);
   v1::SessionSummary summary_ ABSL_GUARDED_BY(mutex_);  // copied from handler_ after each step
 };
 
