@@ -6,6 +6,11 @@
 #include "absl/strings/str_cat.h"
 
 namespace mocap::server {
+namespace {
+
+constexpr double kRounding = 1e-9;
+
+}  // namespace
 
 absl::Status FrameRateBound::Options::Validate() const {
   if (!std::isfinite(factor) || (factor != 0.0 && (factor < 1.0 || factor > 1000.0))) {
@@ -33,7 +38,9 @@ void FrameRateBound::Refill(absl::Time now) {
 
 bool FrameRateBound::Within(absl::Time now) {
   Refill(now);
-  return tokens_ >= 1.0;
+  // Tokens accrue in floating-point steps (ten of 0.1 make 0.999...): a
+  // token short by rounding only is a token.
+  return tokens_ >= 1.0 - kRounding;
 }
 
 void FrameRateBound::Take(absl::Time now) {

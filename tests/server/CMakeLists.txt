@@ -5,8 +5,10 @@
 mocap_test(server_base_test
   SOURCES
     checkpoint_state_test.cc
+    frame_rate_bound_test.cc
     json_logger_test.cc
     server_metrics_test.cc
+    session_memory_budget_test.cc
     session_stream_test.cc
     session_table_test.cc
     token_authenticator_test.cc

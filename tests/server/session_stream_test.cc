@@ -1,5 +1,9 @@
 #include "server/session_stream.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <functional>
 #include <memory>
@@ -140,6 +144,8 @@ class EchoHandler final : public SessionHandler {
     uint64_t bad_alloc_sequence = 0;  // throws std::bad_alloc there; 0: never
     size_t checkpoint_bytes = 0;      // Checkpoint.state of this many bytes
     bool cheap = false;               // what SessionHandler::cheap says
+    double nominal_rate_hz = 0.0;     // what SessionHandler::nominal_rate_hz says
+    std::vector<int> nices ABSL_GUARDED_BY(mutex);  // the handling thread's nice, per frame
     std::vector<std::thread::id> threads ABSL_GUARDED_BY(mutex);  // of each handled frame
     int handled_count() {
       absl::MutexLock lock(&mutex);
@@ -160,6 +166,7 @@ class EchoHandler final : public SessionHandler {
       absl::MutexLock lock(&control_->mutex);
       control_->handled.push_back(sequence);
       control_->threads.push_back(std::this_thread::get_id());
+      control_->nices.push_back(getpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid))));
     }
     if (outcome != nullptr) *outcome = FrameOutcome::kRefined;
     if (sequence == control_->bad_alloc_sequence) throw std::bad_alloc();
@@ -181,6 +188,7 @@ class EchoHandler final : public SessionHandler {
   }
   const v1::SessionSummary& summary() const override { return summary_; }
   bool cheap() const override { return control_->cheap; }
+  double nominal_rate_hz() const override { return control_->nominal_rate_hz; }
 
  private:
   Control* const control_;
@@ -208,6 +216,7 @@ struct Fixture {
     if (configure) configure(options);
     SessionStreamHooks hooks;
     hooks.on_inbox_change = [this](int delta) { inbox_total += delta; };
+    hooks.on_over_rate_frame = [this] { ++over_rate; };
     hooks.on_finish = [this](const absl::Status&, const v1::SessionSummary&) { ++finish_hooks; };
     stream = std::make_shared<SessionStream>(options, std::make_unique<EchoHandler>(&control),
                                              &transport, &pool, hooks);
@@ -248,6 +257,7 @@ struct Fixture {
   WorkerPool pool;
   std::atomic<int> inbox_total{0};
   std::atomic<int> finish_hooks{0};
+  std::atomic<int> over_rate{0};
   std::shared_ptr<SessionStream> stream;
 };
 
@@ -451,6 +461,49 @@ TEST(SessionStream, OnThePoolTheNextReadIsPostedBeforeTheFrameIsHandled) {
   f.CloseAndFinish();
   EXPECT_EQ(ResultSequences(f.transport.written()), Range(1, 1));
   EXPECT_EQ(f.transport.violations(), 0);
+}
+
+// A cheap session that sends beyond its frame-rate bound: the frames beyond
+// it are never refined inline but on the pool's kLow threads (nice 19), after
+// the sessions within their bounds; every result still comes, in order. The
+// numbers: rate 0.001 Hz with factor 1 accrues 0.001 tokens per second (none
+// within the test), burst 3000 s is a capacity of 3 frames; the bound starts
+// after frame 1 (the message that tells the rate), so frames 2-4 are within,
+// 5-10 beyond.
+TEST(SessionStream, FramesBeyondTheRateBoundRunOnLowPriorityThreadsNeverInline) {
+  Fixture f(8, 8, /*run_inline=*/true, [](SessionStream::Options& options) {
+    options.frame_rate = {/*factor=*/1.0, /*burst_s=*/3000.0};
+  });
+  f.control.nominal_rate_hz = 0.001;
+  const std::vector<std::thread::id> threads = HandleOneByOne(f, 10);
+  ASSERT_EQ(threads.size(), 10u);
+  EXPECT_EQ(f.over_rate.load(), 6);
+  std::vector<int> nices;
+  {
+    absl::MutexLock lock(&f.control.mutex);
+    nices = f.control.nices;
+  }
+  for (size_t k = 2; k < 4; ++k) {
+    EXPECT_EQ(threads[k], std::this_thread::get_id()) << "frame " << k + 1;
+  }
+  for (size_t k = 4; k < threads.size(); ++k) {
+    EXPECT_NE(threads[k], std::this_thread::get_id()) << "frame " << k + 1;
+    EXPECT_EQ(nices[k], WorkerPool::kLowPriorityNice) << "frame " << k + 1;
+  }
+  EXPECT_EQ(ResultSequences(f.transport.written()), Range(1, 10));
+  EXPECT_EQ(f.transport.violations(), 0);
+}
+
+// Without a known rate (0) no bound applies, whatever the factor.
+TEST(SessionStream, AnUnknownRateIsNotBounded) {
+  Fixture f(8, 8, /*run_inline=*/false, [](SessionStream::Options& options) {
+    options.frame_rate = {/*factor=*/1.0, /*burst_s=*/0.0};
+  });
+  f.control.nominal_rate_hz = 0.0;
+  const std::vector<std::thread::id> threads = HandleOneByOne(f, 10);
+  EXPECT_EQ(threads.size(), 10u);
+  EXPECT_EQ(f.over_rate.load(), 0);
+  EXPECT_EQ(ResultSequences(f.transport.written()), Range(1, 10));
 }
 
 TEST(SessionStream, AnExpensiveSessionAlwaysRunsOnThePool) {
