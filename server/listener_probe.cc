@@ -2,9 +2,7 @@
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
-#include <openssl/bio.h>
 #include <openssl/err.h>
-#include <openssl/pem.h>
 #include <openssl/ssl.h>
 #include <poll.h>
 #include <sys/socket.h>
@@ -84,38 +82,33 @@ struct SslFree {
   void operator()(SSL* ssl) const { SSL_free(ssl); }
 };
 
-// The client certificate and key of the probe on ctx; false if unusable.
-bool UseClientCertificate(SSL_CTX* ctx, const ListenerProbe& probe) {
-  BIO* cert_bio = BIO_new_mem_buf(probe.client_cert_pem.data(),
-                                  static_cast<int>(probe.client_cert_pem.size()));
-  BIO* key_bio =
-      BIO_new_mem_buf(probe.client_key_pem.data(), static_cast<int>(probe.client_key_pem.size()));
-  X509* cert = cert_bio != nullptr ? PEM_read_bio_X509(cert_bio, nullptr, nullptr, nullptr) : nullptr;
-  EVP_PKEY* key =
-      key_bio != nullptr ? PEM_read_bio_PrivateKey(key_bio, nullptr, nullptr, nullptr) : nullptr;
-  const bool used = cert != nullptr && key != nullptr && SSL_CTX_use_certificate(ctx, cert) == 1 &&
-                    SSL_CTX_use_PrivateKey(ctx, key) == 1;
-  X509_free(cert);
-  EVP_PKEY_free(key);
-  BIO_free(cert_bio);
-  BIO_free(key_bio);
-  return used;
+// Called when the server asks for a client certificate (mutual TLS): its
+// first flight has arrived, so it accepted the connection. -1 suspends the
+// handshake (SSL_ERROR_WANT_X509_LOOKUP): no certificate is sent, so gRPC
+// sees a peer that left mid-handshake, not one that failed verification
+// (which it logs as an error).
+int StopAtCertificateRequest(SSL* /*ssl*/, X509** /*certificate*/, EVP_PKEY** /*key*/) {
+  return -1;
 }
 
 // The TLS handshake (then the preface) on a connected fd.
-bool TlsAnswers(int fd, const ListenerProbe& probe, absl::Time deadline) {
+bool TlsAnswers(int fd, absl::Time deadline) {
   std::unique_ptr<SSL_CTX, SslCtxFree> ctx(SSL_CTX_new(TLS_client_method()));
   if (ctx == nullptr) return true;  // not the listener's fault: do not report it
   SSL_CTX_set_verify(ctx.get(), SSL_VERIFY_NONE, nullptr);
   static constexpr unsigned char kAlpn[] = {2, 'h', '2'};
   SSL_CTX_set_alpn_protos(ctx.get(), kAlpn, sizeof(kAlpn));
-  if (!probe.client_cert_pem.empty()) UseClientCertificate(ctx.get(), probe);
+  SSL_CTX_set_client_cert_cb(ctx.get(), StopAtCertificateRequest);
   std::unique_ptr<SSL, SslFree> ssl(SSL_new(ctx.get()));
   if (ssl == nullptr || SSL_set_fd(ssl.get(), fd) != 1) return true;
   for (;;) {
     const int done = SSL_connect(ssl.get());
     if (done == 1) break;
     const int error = SSL_get_error(ssl.get(), done);
+    if (error == SSL_ERROR_WANT_X509_LOOKUP) {  // mutual TLS: the server asked for a certificate
+      ERR_clear_error();
+      return true;
+    }
     const bool more = (error == SSL_ERROR_WANT_READ && WaitFor(fd, POLLIN, deadline)) ||
                       (error == SSL_ERROR_WANT_WRITE && WaitFor(fd, POLLOUT, deadline));
     if (!more) {
@@ -152,7 +145,7 @@ bool ProbeListener(const ListenerProbe& probe) {
   // Each step gets its own timeout from here.
   const absl::Time answer_deadline = absl::Now() + probe.timeout;
   const bool answered =
-      probe.tls ? TlsAnswers(fd, probe, answer_deadline) : PlaintextAnswers(fd, answer_deadline);
+      probe.tls ? TlsAnswers(fd, answer_deadline) : PlaintextAnswers(fd, answer_deadline);
   close(fd);
   return answered;
 }

@@ -8,10 +8,12 @@
 //   TLS        a TLS handshake (OpenSSL, ALPN "h2", no certificate
 //              verification: the server's handshake messages are the answer);
 //              completed, the preface follows so that gRPC sees a normal
-//              client that leaves. With mutual TLS the server's own
-//              certificate is presented, so gRPC logs no failed handshake
-//              when it verifies under the client CA; a handshake the server
-//              ends with an alert still counts (it was accepted)
+//              client that leaves. With mutual TLS the probe stops when the
+//              server asks for its certificate (that request is the answer)
+//              and sends none: gRPC then sees a peer that left mid-handshake
+//              rather than a certificate that failed verification, which it
+//              logs as an error on every check. A handshake the server ends
+//              with an alert after sending something still counts
 // Each step waits at most `timeout`.
 //
 //   ListenerProbe probe{"127.0.0.1", 50051};
@@ -30,10 +32,6 @@ struct ListenerProbe {
   std::string host;  // numeric IPv4 or IPv6 address (a name is not probed: true)
   int port = 0;
   bool tls = false;
-  // PEM certificate chain and key presented as the client's (mutual TLS);
-  // empty = none.
-  std::string client_cert_pem;
-  std::string client_key_pem;
   absl::Duration timeout = absl::Seconds(2);
 };
 

@@ -168,8 +168,6 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
   }
 
   const bool tls = !options.tls_cert_file.empty();
-  std::string probe_cert_pem;
-  std::string probe_key_pem;
   std::shared_ptr<grpc::ServerCredentials> credentials = grpc::InsecureServerCredentials();
   if (tls) {
     absl::StatusOr<std::string> cert = ReadFile(options.tls_cert_file, "tls_cert");
@@ -184,11 +182,7 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
       ssl.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
     }
     ssl.pem_key_cert_pairs.push_back({*key, *cert});
-    if (!options.tls_client_ca_file.empty()) {
-      // The listener check presents the server's own certificate (listener_probe.h).
-      probe_cert_pem = *cert;
-      probe_key_pem = *key;
-    }
+
     credentials = grpc::SslServerCredentials(ssl);
     service_options.require_tls = !options.health_listen_address.empty();
   } else if (service_options.tokens.has_value()) {
@@ -198,8 +192,6 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
 
   std::unique_ptr<RefinerServer> server(
       new RefinerServer(options, logger, std::move(service_options)));
-  server->probe_cert_pem_ = std::move(probe_cert_pem);
-  server->probe_key_pem_ = std::move(probe_key_pem);
 
   if (!options.metrics_address.empty()) {
     try {
@@ -303,8 +295,6 @@ bool RefinerServer::ListenerAccepts() const {
   }
   probe.port = port_;
   probe.tls = !options_.tls_cert_file.empty();
-  probe.client_cert_pem = probe_cert_pem_;
-  probe.client_key_pem = probe_key_pem_;
   return ProbeListener(probe);
 }
 

@@ -158,9 +158,6 @@ class RefinerServer final {
   int port_ = 0;
   int health_port_ = 0;
   int metrics_port_ = 0;
-  // With mutual TLS, what the listener check presents as its certificate.
-  std::string probe_cert_pem_;
-  std::string probe_key_pem_;
   absl::Mutex drain_mutex_;
   std::optional<absl::Time> drain_start_ ABSL_GUARDED_BY(drain_mutex_);
   bool drained_ ABSL_GUARDED_BY(drain_mutex_) = false;

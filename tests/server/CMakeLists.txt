@@ -81,8 +81,9 @@ mocap_test(hostile_process_test
   DEPS mocap_server_process_support
   LABELS service)
 target_compile_definitions(hostile_process_test PRIVATE
-  MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>")
-add_dependencies(hostile_process_test mocap-refine-server)
+  MOCAP_SERVER_BINARY="$<TARGET_FILE:mocap-refine-server>"
+  MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
+add_dependencies(hostile_process_test mocap-refine-server mocap-refine)
 
 # The hostile tests' attacks at once against a running server, for
 # scripts/attack_mix_benchmark (not a test: build/bin/mocap_attack_mix).

@@ -13,7 +13,10 @@
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <fstream>
+#include <iterator>
 #include <limits>
+#include <sstream>
 #include <memory>
 #include <string>
 #include <thread>
@@ -35,10 +38,16 @@
 #include "server/checkpoint_state.h"
 #include "server/json_logger.h"
 #include "server/session.h"
+#include "server/session_memory_budget.h"
 #include "tests/server/grpc_probe.h"
 #include "tests/server/server_process.h"
 #include "tests/server/tcp_proxy.h"
+#include "tests/server/test_certificates.h"
 #include "tests/server/test_server.h"
+
+#ifndef MOCAP_CLI_BINARY
+#error "MOCAP_CLI_BINARY must name the mocap-refine executable"
+#endif
 
 namespace mocap::testing {
 namespace {
@@ -615,6 +624,254 @@ TEST(HostileProcess, TheLargestAdmittedSessionWithAStalledReaderIsBounded) {
     s->stream->Finish();
   }
   EXPECT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(20)));
+}
+
+// A client that sends its frames as fast as the server reads them (a
+// stalled reader's first burst, an unpaced replay) against a frame-rate
+// bound of 1 × its 30 Hz with a 1 s burst: at most 30 + 30 · t of its frames
+// are served ahead of other sessions in the first t seconds
+// (FrameRateBound's closed form), the rest after them
+// (mocap_frames_over_rate_total). Nothing is lost: every result comes, the
+// same as the in-process refiner's. A well-behaved client afterwards stays
+// within its bound (5 frames, under the 30-frame burst).
+TEST(HostileProcess, AClientSendingFasterThanItsRateIsServedAfterTheOthersAndLosesNothing) {
+  Server server("rate_bound", {"--frame_rate_factor=1", "--frame_burst_s=1"});
+  ASSERT_GT(server.port(), 0);
+  auto stub = v1::Refiner::NewStub(server.Channel());
+  const v1::RefineRequest open = Open("lower6", 30.0, 0, pipeline::Method::kKalman);
+  const std::vector<v1::Frame> frames = WalkFrames("lower6", 20.0, 30.0, 5);  // 600
+  ASSERT_EQ(frames.size(), 600u);
+  const absl::Time start = absl::Now();
+  grpc::ClientContext context;
+  context.set_deadline(In(120));
+  std::unique_ptr<Stream> stream = stub->Refine(&context);
+  std::vector<v1::RefineResponse> responses;
+  std::thread reader([&] {
+    v1::RefineResponse response;
+    while (stream->Read(&response)) responses.push_back(response);
+  });
+  bool written = stream->Write(open);
+  for (const v1::Frame& frame : frames) written = written && stream->Write(FrameRequest(frame));
+  stream->WritesDone();
+  reader.join();
+  const grpc::Status status = stream->Finish();
+  const double elapsed_s = absl::ToDoubleSeconds(absl::Now() - start);
+  ASSERT_TRUE(written);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_TRUE(MatchesReference(responses, open.open(), frames));
+  const double over = server.Metric("mocap_frames_over_rate_total").value_or(-1);
+  std::printf("600 frames as fast as possible at a bound of 30/s after 30: %.0f over the bound, "
+              "%.2f s\n", over, elapsed_s);
+  EXPECT_GE(over, 600.0 - (30.0 + 30.0 * elapsed_s) - 1.0);
+  EXPECT_LE(over, 600.0 - 30.0);
+  EXPECT_TRUE(ServesAWellBehavedClient(server));
+  EXPECT_EQ(server.Metric("mocap_frames_over_rate_total").value_or(-1), over);
+}
+
+std::vector<std::string> Words(const std::string& text) {
+  std::vector<std::string> words;
+  std::istringstream in(text);
+  for (std::string word; in >> word;) words.push_back(word);
+  return words;
+}
+
+// `mocap-refine stream --as_fast_as_possible` replays a 10 s recording at
+// 120 Hz (1200 frames) unpaced: against a tight bound (factor 1, a 0.1 s
+// burst: at most 12 + 120 · t frames within it) most of its frames are over
+// it, yet it finishes and writes the same file as against a server without
+// a bound (--frame_rate_factor=0).
+TEST(HostileProcess, AnUnpacedReplayFinishesWithTheSameOutputUnderATightRateBound) {
+  Server bounded("rate_bound_cli", {"--frame_rate_factor=1", "--frame_burst_s=0.1"});
+  Server unbounded("rate_unbounded_cli", {"--frame_rate_factor=0"});
+  ASSERT_GT(bounded.port(), 0);
+  ASSERT_GT(unbounded.port(), 0);
+  const std::string dir = ::testing::TempDir();
+  auto replay = [&](const Server& server, const std::string& name) {
+    Process client(MOCAP_CLI_BINARY,
+                   Words(absl::StrCat("stream --server ", server.address(),
+                                      " --input synthetic:10 --method default --as_fast_as_possible"
+                                      " --quiet --output ",
+                                      dir, "/", name, ".csv")),
+                   absl::StrCat(dir, "/", name, ".log"));
+    EXPECT_TRUE(client.ExitedZero(absl::Seconds(120))) << client.log();
+    return ReadFile(absl::StrCat(dir, "/", name, ".csv"));
+  };
+  const absl::Time start = absl::Now();
+  const std::string under_bound = replay(bounded, "replay_bounded");
+  const double elapsed_s = absl::ToDoubleSeconds(absl::Now() - start);
+  const std::string without = replay(unbounded, "replay_unbounded");
+  ASSERT_FALSE(without.empty());
+  EXPECT_TRUE(under_bound == without) << "the outputs differ";
+  const double over = bounded.Metric("mocap_frames_over_rate_total").value_or(-1);
+  std::printf("unpaced replay of 1200 frames at 120 Hz, bound 120/s after 12: %.0f over, %.2f s\n",
+              over, elapsed_s);
+  EXPECT_GE(over, 1200.0 - (12.0 + 120.0 * elapsed_s) - 1.0);
+  EXPECT_GT(over, 0.0);
+  EXPECT_EQ(unbounded.Metric("mocap_frames_over_rate_total").value_or(-1), 0.0);
+}
+
+// All open sessions share --session_memory_budget_bytes, each charged what it
+// can hold at worst (SessionCharge: three worst-case checkpoints, the inbox
+// and outbox bounds, two HTTP/2 windows, the overhead). With a budget of two
+// and a half of the largest sessions the defaults admit, two open, the third
+// SessionOpen is RESOURCE_EXHAUSTED naming the budget, /metrics shows the two
+// charges, and once one of them ends the third opens.
+TEST(HostileProcess, SessionsBeyondTheMemoryBudgetAreRefusedAtOpenNamingIt) {
+  int64_t charge = 0;
+  {
+    server::Session::Options options;
+    options.max_checkpoint_bytes = 512 << 10;
+    server::Session largest(options);
+    std::vector<v1::RefineResponse> out;
+    ASSERT_TRUE(largest.Handle(Open("cmu21", 30.0, 4800), 0, out).ok());
+    charge = server::SessionCharge(largest.WorstCaseCheckpointBytes(), 256 << 10, 1 << 20, 64 << 10);
+  }
+  Server server("memory_budget",
+                {absl::StrCat("--session_memory_budget_bytes=", charge * 5 / 2),
+                 "--inbox_bytes=262144", "--outbox_bytes=1048576",
+                 "--http2_stream_window_bytes=65536"});
+  ASSERT_GT(server.port(), 0);
+  struct HeldSession {
+    grpc::ClientContext context;
+    std::unique_ptr<Stream> stream;
+  };
+  auto stub = v1::Refiner::NewStub(server.Channel());
+  std::vector<std::unique_ptr<HeldSession>> open;
+  for (int k = 0; k < 2; ++k) {
+    open.push_back(std::make_unique<HeldSession>());
+    open.back()->context.set_deadline(In(60));
+    open.back()->stream = stub->Refine(&open.back()->context);
+    ASSERT_TRUE(open.back()->stream->Write(Open("cmu21", 30.0, 4800)));
+    v1::RefineResponse opened;
+    ASSERT_TRUE(open.back()->stream->Read(&opened));
+    ASSERT_TRUE(opened.has_opened());
+  }
+  EXPECT_EQ(server.Metric("mocap_session_memory_bytes").value_or(-1), 2.0 * charge);
+  const grpc::Status third = OpenOnce(*stub, Open("cmu21", 30.0, 4800));
+  EXPECT_EQ(third.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << third.error_message();
+  EXPECT_THAT(third.error_message(), HasSubstr("--session_memory_budget_bytes"));
+  EXPECT_THAT(third.error_message(), HasSubstr(absl::StrCat(charge)));
+  EXPECT_EQ(server.Metric("mocap_session_memory_bytes").value_or(-1), 2.0 * charge);
+  // One ends: its charge comes back.
+  open.front()->stream->WritesDone();
+  v1::RefineResponse response;
+  while (open.front()->stream->Read(&response)) {
+  }
+  EXPECT_TRUE(open.front()->stream->Finish().ok());
+  EXPECT_TRUE(WaitUntil(
+      [&] { return server.Metric("mocap_session_memory_bytes").value_or(-1) == 1.0 * charge; },
+      absl::Seconds(10)));
+  EXPECT_TRUE(OpenOnce(*stub, Open("cmu21", 30.0, 4800)).ok());
+  open.back()->context.TryCancel();
+  open.back()->stream->Finish();
+  EXPECT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(20)));
+  EXPECT_EQ(server.Metric("mocap_session_memory_bytes").value_or(-1), 0.0);
+}
+
+std::string FileText(const std::string& path) {
+  std::ifstream file(path);
+  return std::string(std::istreambuf_iterator<char>(file), {});
+}
+
+// A TLS channel to 127.0.0.1:port trusting ca (and presenting the client
+// certificate when given), a connection of its own.
+std::shared_ptr<grpc::Channel> TlsChannel(int port, const TestCertificates& certs,
+                                          bool client_certificate) {
+  grpc::SslCredentialsOptions ssl;
+  ssl.pem_root_certs = FileText(certs.ca_cert);
+  if (client_certificate) {
+    ssl.pem_cert_chain = FileText(certs.client_cert);
+    ssl.pem_private_key = FileText(certs.client_key);
+  }
+  grpc::ChannelArguments arguments;
+  arguments.SetSslTargetNameOverride("localhost");
+  arguments.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  return grpc::CreateCustomChannel(absl::StrCat("127.0.0.1:", port), grpc::SslCredentials(ssl),
+                                   arguments);
+}
+
+grpc::StatusCode Describe(const std::shared_ptr<grpc::Channel>& channel) {
+  grpc::ClientContext context;
+  context.set_deadline(In(5));
+  v1::DescribeSkeletonsResponse response;
+  return v1::Refiner::NewStub(channel)->DescribeSkeletons(&context, {}, &response).error_code();
+}
+
+// With TLS the listener check is a TLS handshake (listener_probe.h): on a
+// healthy TLS and a mutual-TLS server it keeps health SERVING for several
+// checks without gRPC logging a failed handshake; and the test of the plain
+// port above, on a TLS port: out of descriptors, health turns NOT_SERVING
+// (asked on the plaintext health port, connected before the flood), and
+// after the flood health is SERVING again only if a new TLS client is served.
+// (A bare connect, the check before with TLS, completes into the backlog of
+// a listener gRPC no longer accepts on.)
+TEST(HostileProcess, ATlsListenerIsCheckedByAHandshakeAndReportedNotServingWhenStuck) {
+  absl::StatusOr<TestCertificates> certs =
+      MakeTestCertificates(::testing::TempDir() + "/listener_tls");
+  ASSERT_TRUE(certs.ok()) << certs.status();
+  const std::vector<std::string> tls = {"--tls_cert=" + certs->server_cert,
+                                        "--tls_key=" + certs->server_key,
+                                        "--health_listen=127.0.0.1:0",
+                                        "--listener_check_interval_s=1"};
+  {
+    std::vector<std::string> mutual = tls;
+    mutual.push_back("--tls_client_ca=" + certs->ca_cert);
+    Server healthy("listener_tls_ok", tls);
+    Server mutual_tls("listener_mtls_ok", mutual);
+    ASSERT_GT(healthy.port(), 0);
+    ASSERT_GT(mutual_tls.port(), 0);
+    absl::SleepFor(absl::Seconds(4));  // more than three checks
+    for (Server* server : {&healthy, &mutual_tls}) {
+      const std::string log = server->process().log();
+      auto health = grpc::CreateChannel(
+          absl::StrCat("127.0.0.1:", LoggedInt(log, "server_started", "health_port")),
+          grpc::InsecureChannelCredentials());
+      EXPECT_EQ(HealthCheck(health, "").value_or(-1), kServing) << log;
+      EXPECT_FALSE(absl::StrContains(log, "listener_not_accepting")) << log;
+      EXPECT_FALSE(absl::StrContains(log, "andshake failed")) << log;
+    }
+    EXPECT_EQ(Describe(TlsChannel(healthy.port(), *certs, false)), grpc::StatusCode::OK);
+    EXPECT_EQ(Describe(TlsChannel(mutual_tls.port(), *certs, true)), grpc::StatusCode::OK);
+  }
+
+  std::vector<std::string> stuck_flags = tls;
+  stuck_flags.push_back("--handshake_timeout_s=120");
+  stuck_flags.push_back("--max_connection_idle_s=120");
+  Server server("listener_stuck_tls", stuck_flags, std::make_pair<uint64_t, uint64_t>(64, 64));
+  ASSERT_GT(server.port(), 0);
+  auto health = grpc::CreateChannel(
+      absl::StrCat("127.0.0.1:", LoggedInt(server.process().log(), "server_started", "health_port")),
+      grpc::InsecureChannelCredentials());
+  ASSERT_EQ(HealthCheck(health, "").value_or(-1), kServing);
+  std::vector<int> flood;
+  for (int k = 0; k < 100; ++k) {
+    const int fd = IdleConnection(server.port());
+    if (fd >= 0) flood.push_back(fd);
+  }
+  EXPECT_GE(flood.size(), 64u);
+  const bool not_serving = WaitUntil(
+      [&] {
+        return absl::StrContains(server.process().log(), "listener_not_accepting") &&
+               HealthCheck(health, "").value_or(-1) == kNotServing;
+      },
+      absl::Seconds(20));
+  EXPECT_TRUE(not_serving) << server.process().log();
+  const int fds_flooded = server.OpenFds();
+  for (int fd : flood) ::close(fd);
+  EXPECT_TRUE(WaitUntil([&] { return server.OpenFds() < fds_flooded - 10; }, absl::Seconds(20)));
+  const grpc::StatusCode fresh = Describe(TlsChannel(server.port(), *certs, false));
+  absl::SleepFor(absl::Seconds(4));  // more than 3 check intervals after it
+  const int reported = HealthCheck(health, "").value_or(-1);
+  std::printf("TLS listener out of descriptors: %zu connections, server fds %d flooded; a new TLS "
+              "client: status %d; health %d\n",
+              flood.size(), fds_flooded, static_cast<int>(fresh), reported);
+  if (fresh == grpc::StatusCode::OK) {
+    EXPECT_EQ(reported, kServing);
+  } else {
+    EXPECT_EQ(reported, kNotServing) << server.process().log();
+    EXPECT_EQ(LinesWith(server.process().log(), "listener_recovered", ""), 0)
+        << server.process().log();
+  }
 }
 
 // Opens a session resuming from `checkpoint`; the stream's end status (OK:
