@@ -315,5 +315,59 @@ TEST(Session, RefusesSetUpsWhoseCheckpointsWouldNotFit) {
               IsOk());
 }
 
+// A cheap method is refined inline only with a fixed-lag window of at most
+// kMaxInlineLagFrames (10) frames: at 30 Hz (SessionOpenToProto's nominal
+// rate) 333 ms is round(9.99) = 10 frames, 367 ms is 11. A DE method never
+// is. The session reports its rate for the frame-rate bound.
+TEST(Session, OnlyCheapMethodsWithShortLagWindowsAreCheap) {
+  std::vector<v1::RefineResponse> out;
+  struct Case {
+    const char* method;
+    int lag_ms;
+    bool cheap;
+  };
+  for (const Case& c : {Case{"default", 0, true}, Case{"default", 333, true},
+                        Case{"default", 367, false}, Case{"kf", 4800, false},
+                        Case{"tkf_u-de_tkf", 0, false}}) {
+    Session session = MakeSession();
+    ASSERT_THAT(session.Handle(Open("lower6", c.method, c.lag_ms), 0, out), IsOk());
+    EXPECT_EQ(session.cheap(), c.cheap) << c.method << " " << c.lag_ms;
+    EXPECT_EQ(session.nominal_rate_hz(), 30.0);
+  }
+}
+
+// The memory budget: a session reserves its SessionCharge at open and gives
+// it back when destroyed; one that would exceed it is RESOURCE_EXHAUSTED.
+TEST(Session, ReservesItsChargeFromTheMemoryBudgetAtOpen) {
+  Session::Options options;
+  options.inbox_bytes = 1000;
+  options.outbox_bytes = 2000;
+  options.http2_stream_window_bytes = 500;
+  std::vector<v1::RefineResponse> out;
+  int64_t charge = 0;
+  {
+    Session probe(options);
+    ASSERT_THAT(probe.Handle(Open("lower6", "kf"), 0, out), IsOk());
+    charge = SessionCharge(probe.WorstCaseCheckpointBytes(), 1000, 2000, 500);
+  }
+  SessionMemoryBudget budget(2 * charge + charge / 2);
+  options.memory_budget = &budget;
+  {
+    Session first(options);
+    Session second(options);
+    ASSERT_THAT(first.Handle(Open("lower6", "kf"), 0, out), IsOk());
+    ASSERT_THAT(second.Handle(Open("lower6", "kf"), 0, out), IsOk());
+    EXPECT_EQ(first.reserved_memory_bytes(), charge);
+    EXPECT_EQ(budget.reserved_bytes(), 2 * charge);
+    Session third(options);
+    EXPECT_THAT(third.Handle(Open("lower6", "kf"), 0, out),
+                StatusIs(absl::StatusCode::kResourceExhausted,
+                         HasSubstr("--session_memory_budget_bytes")));
+    EXPECT_FALSE(third.is_open());
+    EXPECT_EQ(budget.reserved_bytes(), 2 * charge);
+  }
+  EXPECT_EQ(budget.reserved_bytes(), 0);
+}
+
 }  // namespace
 }  // namespace mocap::server
