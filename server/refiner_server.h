@@ -85,8 +85,9 @@ struct ServerOptions {
   double frame_burst_s = 2.0;
   // What all open sessions may hold together (SessionMemoryBudget): a
   // SessionOpen whose charge would exceed it is RESOURCE_EXHAUSTED. 0 = none.
-  // 400 MiB: 256 sessions of 1.6 MB each, or 133 of the largest the default
-  // limits admit (3.0 MB), under 512 MB with the process's own ~40 MB.
+  // 400 MiB: 256 sessions charged up to 1.6 MB each (cmu21 without lag), or
+  // 137 of the largest the default limits admit (3.06 MB); with the
+  // process's own 20-40 MB under 512 MB (docs/reliability.md).
   int64_t session_memory_budget_bytes = int64_t{400} << 20;
   std::string default_method = "default";     // METHOD_UNSPECIFIED means this (a CLI name)
   uint32_t checkpoint_interval_frames = 300;  // periodic Checkpoint; 0 = only on drain
