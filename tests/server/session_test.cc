@@ -334,6 +334,13 @@ TEST(Session, OnlyCheapMethodsWithShortLagWindowsAreCheap) {
     EXPECT_EQ(session.cheap(), c.cheap) << c.method << " " << c.lag_ms;
     EXPECT_EQ(session.nominal_rate_hz(), 30.0);
   }
+  // An unknown rate (0) is the 30 Hz the refiner assumes, for the bound too.
+  v1::RefineRequest unknown = Open("lower6", "kf");
+  unknown.mutable_open()->set_nominal_rate_hz(0.0);
+  Session session = MakeSession();
+  ASSERT_THAT(session.Handle(unknown, 0, out), IsOk());
+  EXPECT_EQ(session.nominal_rate_hz(), 30.0);
+  EXPECT_EQ(MakeSession().nominal_rate_hz(), 0.0);  // not open: no bound
 }
 
 // The memory budget: a session reserves its SessionCharge at open and gives
