@@ -765,7 +765,10 @@ TEST(HostileProcess, SessionsBeyondTheMemoryBudgetAreRefusedAtOpenNamingIt) {
   open.back()->context.TryCancel();
   open.back()->stream->Finish();
   EXPECT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(20)));
-  EXPECT_EQ(server.Metric("mocap_session_memory_bytes").value_or(-1), 0.0);
+  // The charge comes back when the session's objects go, just after gRPC's OnDone.
+  EXPECT_TRUE(WaitUntil(
+      [&] { return server.Metric("mocap_session_memory_bytes").value_or(-1) == 0.0; },
+      absl::Seconds(10)));
 }
 
 std::string FileText(const std::string& path) {
