@@ -20,7 +20,9 @@
 ABSL_FLAG(std::string, listen, "127.0.0.1:50051", "HOST:PORT to serve on (port 0: any free port)");
 ABSL_FLAG(std::string, health_listen, "",
           "HOST:PORT of an extra plaintext port for grpc.health.v1 probes; empty = none");
-ABSL_FLAG(int, workers, 0, "refinement worker threads; 0 = one per core");
+ABSL_FLAG(int, workers, 0,
+          "refinement worker threads (and as many at low priority for frames beyond their rate "
+          "bound); 0 = one per core");
 ABSL_FLAG(bool, inline_cheap_sessions, true,
           "refine a cheap session's frames (no DE) on the gRPC thread that read them; false = "
           "every frame on the workers");

@@ -43,7 +43,7 @@ struct ServerOptions {
   // A second, plaintext port serving only grpc.health.v1 (for probes that
   // cannot do TLS); empty = none. With TLS on, Refiner calls there are refused.
   std::string health_listen_address;
-  int workers = 0;  // refinement threads; 0 = one per core
+  int workers = 0;  // refinement threads (and as many at nice 19: WorkerPool); 0 = one per core
   // Cheap sessions (no DE) run on gRPC's callback thread that read the frame
   // (session_stream.h has the rule); false: every frame goes to the workers.
   bool inline_cheap_sessions = true;

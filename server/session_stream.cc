@@ -157,9 +157,11 @@ void SessionStream::Run(WorkerPool::Priority priority) {
         MaybeReadLocked();          // the inbox may still take frames meanwhile
         return;
       }
-      if (rate_bound_.has_value() && !inbox_.empty() && inbox_.front().request.has_frame()) {
+      if (rate_bound_.has_value() && !draining_ && !inbox_.empty() &&
+          inbox_.front().request.has_frame()) {
         // The rule: a frame beyond the bound is served after the sessions
-        // within theirs; one within it takes a token.
+        // within theirs; one within it takes a token. (A drain hands every
+        // session over promptly: its last frames run at normal priority.)
         const absl::Time now = absl::Now();
         over_rate = !rate_bound_->Within(now);
         const WorkerPool::Priority wanted =
@@ -290,7 +292,8 @@ void SessionStream::SubmitLocked(WorkerPool::Priority priority) {
 }
 
 WorkerPool::Priority SessionStream::NextPriorityLocked(absl::Time now) {
-  if (!rate_bound_.has_value() || inbox_.empty() || !inbox_.front().request.has_frame()) {
+  if (!rate_bound_.has_value() || draining_ || inbox_.empty() ||
+      !inbox_.front().request.has_frame()) {
     return WorkerPool::Priority::kNormal;
   }
   return rate_bound_->Within(now) ? WorkerPool::Priority::kNormal : WorkerPool::Priority::kLow;

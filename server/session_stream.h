@@ -26,7 +26,8 @@
 // run inline and its Run goes to the pool as WorkerPool::Priority::kLow, served
 // after the sessions within their bounds, on threads at the lowest OS priority.
 // The check is made before each frame is taken from the inbox; a Run whose
-// next frame changes side re-queues itself at the other priority. Nothing is
+// next frame changes side re-queues itself at the other priority. A drain
+// runs at normal priority (the session must hand over before the deadline). Nothing is
 // refused or dropped and the order of a session's messages is kept.
 //
 // Reads and writes in an inline run: the frame's result is written first and
