@@ -12,8 +12,10 @@ set(MOCAP_FILTERS_SOURCES
   one_euro_filter.cc
   butterworth_filter.cc
   output_recording.cc)
+# filter_state_codec.cc (checkpoint bytes of the states) is not in the list
+# that the allocation test compiles again: it runs outside the frame loop.
 mocap_core_library(filters
-  SOURCES ${MOCAP_FILTERS_SOURCES}
+  SOURCES ${MOCAP_FILTERS_SOURCES} filter_state_codec.cc
   HEADERS
     constant_velocity_model.h
     kalman_filter.h
@@ -26,7 +28,8 @@ mocap_core_library(filters
     one_euro_filter.h
     butterworth_filter.h
     output_recording.h
-  DEPS mocap::motion Eigen3::Eigen absl::status absl::statusor absl::strings)
+    filter_state_codec.h
+  DEPS mocap::base mocap::motion Eigen3::Eigen absl::status absl::statusor absl::strings)
 # The allocation test compiles these sources again with EIGEN_RUNTIME_NO_MALLOC.
 list(TRANSFORM MOCAP_FILTERS_SOURCES PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/")
 set(MOCAP_FILTERS_SOURCE_FILES ${MOCAP_FILTERS_SOURCES} CACHE INTERNAL

@@ -16,6 +16,14 @@
 //              is a u32 element count and the elements, and each count must
 //              equal what Create makes for the same skeleton and options.
 //
+// The bytes are those of core/base/byte_codec.h; each state type writes and
+// checks its own (filters::BankState, FixedLagState and OneEuroFilter::State
+// in core/filters/filter_state_codec.h, BoneLengthEstimator::State in
+// core/optimise/bone_length_estimator_codec.h, FrameReport in
+// frame_report_codec.h). This file holds what is the Refiner's own: the order,
+// the envelope and binding, the random engine, the working buffers, and the
+// checks of values a session could have made.
+//
 // Restore trusts nothing: magic, checksum, version, binding, every count and
 // every index-like integer are checked before the state is used.
 #include <cmath>
@@ -30,11 +38,18 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "core/base/byte_codec.h"
+#include "core/filters/filter_state_codec.h"
+#include "core/optimise/bone_length_estimator_codec.h"
+#include "core/pipeline/frame_report_codec.h"
 #include "core/pipeline/refiner.h"
 #include "core/pipeline/refiner_state.h"
 
 namespace mocap::pipeline {
 namespace {
+
+using base::ByteReader;
+using base::ByteWriter;
 
 constexpr absl::string_view kMagic = "MRRS";
 // 2: the lag ring keeps which joints each held frame measured; the bone-length
@@ -51,119 +66,22 @@ uint64_t Fnv1a(absl::string_view bytes, uint64_t hash = kFnvOffset) {
   return hash;
 }
 
-class Writer {
- public:
-  void U8(uint8_t value) { out_.push_back(static_cast<char>(value)); }
-  void Bool(bool value) { U8(value ? 1 : 0); }
-  void U32(uint32_t value) {
-    for (int i = 0; i < 4; ++i) U8(static_cast<uint8_t>(value >> (8 * i)));
-  }
-  void U64(uint64_t value) {
-    for (int i = 0; i < 8; ++i) U8(static_cast<uint8_t>(value >> (8 * i)));
-  }
-  void I32(int32_t value) { U32(static_cast<uint32_t>(value)); }
-  void I64(int64_t value) { U64(static_cast<uint64_t>(value)); }
-  void F64(double value) {
-    uint64_t bits = 0;
-    std::memcpy(&bits, &value, sizeof bits);
-    U64(bits);
-  }
-  void Str(absl::string_view value) {
-    U32(static_cast<uint32_t>(value.size()));
-    out_.append(value.data(), value.size());
-  }
-  template <typename Derived>
-  void Dense(const Eigen::DenseBase<Derived>& m) {
-    U32(static_cast<uint32_t>(m.size()));
-    for (Eigen::Index r = 0; r < m.rows(); ++r) {
-      for (Eigen::Index c = 0; c < m.cols(); ++c) F64(m(r, c));
-    }
-  }
-  std::string& bytes() { return out_; }
-
- private:
-  std::string out_;
-};
-
-// Reads from the front; the first failure sticks, every later read fails.
-class Reader {
- public:
-  explicit Reader(absl::string_view bytes) : bytes_(bytes) {}
-  bool ok() const { return ok_; }
-  bool empty() const { return bytes_.empty(); }
-  void Fail() { ok_ = false; }
-
-  uint64_t Unsigned(int width) {
-    if (!ok_ || bytes_.size() < static_cast<size_t>(width)) {
-      ok_ = false;
-      return 0;
-    }
-    uint64_t value = 0;
-    for (int i = 0; i < width; ++i) {
-      value |= static_cast<uint64_t>(static_cast<unsigned char>(bytes_[i])) << (8 * i);
-    }
-    bytes_.remove_prefix(width);
-    return value;
-  }
-  uint32_t U32() { return static_cast<uint32_t>(Unsigned(4)); }
-  uint64_t U64() { return Unsigned(8); }
-  int32_t I32() { return static_cast<int32_t>(U32()); }
-  int64_t I64() { return static_cast<int64_t>(U64()); }
-  bool Bool() {
-    const uint64_t value = Unsigned(1);
-    if (value > 1) ok_ = false;
-    return value == 1;
-  }
-  double F64() {
-    const uint64_t bits = U64();
-    double value = 0.0;
-    std::memcpy(&value, &bits, sizeof value);
-    return value;
-  }
-  // An int in [lower, upper].
-  int Int(int64_t lower, int64_t upper) {
-    const int32_t value = I32();
-    if (value < lower || value > upper) ok_ = false;
-    return ok_ ? value : 0;
-  }
-  // A count that must equal expected.
-  bool Count(size_t expected) {
-    if (U32() != expected) ok_ = false;
-    return ok_;
-  }
-  template <typename Derived>
-  void Dense(Eigen::DenseBase<Derived>& m) {
-    if (!Count(static_cast<size_t>(m.size()))) return;
-    for (Eigen::Index r = 0; r < m.rows(); ++r) {
-      for (Eigen::Index c = 0; c < m.cols(); ++c) m(r, c) = F64();
-    }
-  }
-  template <typename Derived>
-  void Dense(Eigen::DenseBase<Derived>&& m) {
-    Dense(m);
-  }
-
- private:
-  absl::string_view bytes_;
-  bool ok_ = true;
-};
-
 // --- the binding: skeleton and options --------------------------------------
 
-void BindSkeleton(const skeleton::Skeleton& skeleton, Writer& w) {
-  w.Str(skeleton.name());
+void BindSkeleton(const skeleton::Skeleton& skeleton, ByteWriter& w) {
+  w.String(skeleton.name());
   w.U32(static_cast<uint32_t>(skeleton.joint_count()));
-  for (const std::string& joint : skeleton.joint_names()) w.Str(joint);
+  for (const std::string& joint : skeleton.joint_names()) w.String(joint);
   for (int parent : skeleton.parents()) w.I32(parent);
   w.U32(static_cast<uint32_t>(skeleton.bone_count()));
   for (const skeleton::Bone& bone : skeleton.bones()) {
     w.I32(bone.parent);
     w.I32(bone.child);
-    w.Str(bone.name);
+    w.String(bone.name);
   }
   w.U32(static_cast<uint32_t>(skeleton.angles().size()));
   for (const skeleton::AngleDefinition& angle : skeleton.angles()) {
-    w.Str(angle.name);
+    w.String(angle.name);
     w.I32(static_cast<int32_t>(angle.kind));
     w.I32(static_cast<int32_t>(angle.side));
     for (int joint : {angle.left_hip, angle.right_hip, angle.spine, angle.proximal, angle.middle,
@@ -176,7 +94,7 @@ void BindSkeleton(const skeleton::Skeleton& skeleton, Writer& w) {
 // Every field of Options, nested ones included. A field added to Options must
 // be added here, or checkpoints of sessions differing only in it would be
 // accepted by one another.
-void BindOptions(const Options& o, Writer& w) {
+void BindOptions(const Options& o, ByteWriter& w) {
   w.I32(static_cast<int32_t>(o.method));
   w.I32(static_cast<int32_t>(o.bone_lengths));
   w.U32(static_cast<uint32_t>(o.reference_bone_lengths_m.size()));
@@ -257,196 +175,13 @@ void BindOptions(const Options& o, Writer& w) {
 }
 
 uint64_t Binding(const skeleton::Skeleton& skeleton, const Options& options) {
-  Writer w;
+  ByteWriter w;
   BindSkeleton(skeleton, w);
   BindOptions(options, w);
   return Fnv1a(w.bytes());
 }
 
 // --- the payload ------------------------------------------------------------
-
-void PutAxis(const filters::AxisState& axis, Writer& w) {
-  w.F64(axis.x[0]);
-  w.F64(axis.x[1]);
-  w.F64(axis.P(0, 0));
-  w.F64(axis.P(0, 1));
-  w.F64(axis.P(1, 0));
-  w.F64(axis.P(1, 1));
-}
-
-void GetAxis(Reader& r, filters::AxisState& axis) {
-  axis.x[0] = r.F64();
-  axis.x[1] = r.F64();
-  axis.P(0, 0) = r.F64();
-  axis.P(0, 1) = r.F64();
-  axis.P(1, 0) = r.F64();
-  axis.P(1, 1) = r.F64();
-}
-
-void PutAxes(const std::vector<filters::AxisState>& axes, Writer& w) {
-  w.U32(static_cast<uint32_t>(axes.size()));
-  for (const filters::AxisState& axis : axes) PutAxis(axis, w);
-}
-
-void GetAxes(Reader& r, std::vector<filters::AxisState>& axes) {
-  if (!r.Count(axes.size())) return;
-  for (filters::AxisState& axis : axes) GetAxis(r, axis);
-}
-
-void PutMatrices2(const std::vector<Eigen::Matrix2d>& matrices, Writer& w) {
-  w.U32(static_cast<uint32_t>(matrices.size()));
-  for (const Eigen::Matrix2d& m : matrices) w.Dense(m);
-}
-
-void GetMatrices2(Reader& r, std::vector<Eigen::Matrix2d>& matrices) {
-  if (!r.Count(matrices.size())) return;
-  for (Eigen::Matrix2d& m : matrices) r.Dense(m);
-}
-
-void PutChars(const std::vector<char>& flags, Writer& w) {
-  w.U32(static_cast<uint32_t>(flags.size()));
-  for (char flag : flags) w.Bool(flag != 0);
-}
-
-void GetChars(Reader& r, std::vector<char>& flags) {
-  if (!r.Count(flags.size())) return;
-  for (char& flag : flags) flag = r.Bool() ? 1 : 0;
-}
-
-void PutI64s(const std::vector<int64_t>& values, Writer& w) {
-  w.U32(static_cast<uint32_t>(values.size()));
-  for (int64_t value : values) w.I64(value);
-}
-
-void GetI64s(Reader& r, std::vector<int64_t>& values, int64_t lower) {
-  if (!r.Count(values.size())) return;
-  for (int64_t& value : values) {
-    value = r.I64();
-    if (value < lower) r.Fail();
-  }
-}
-
-void PutCounters(const filters::JointCounters& c, Writer& w) {
-  w.I64(c.missing);
-  w.I64(c.coasting);
-  w.I64(c.reinitialised);
-  w.I64(c.censored);
-}
-
-void GetCounters(Reader& r, filters::JointCounters& c) {
-  c.missing = r.I64();
-  c.coasting = r.I64();
-  c.reinitialised = r.I64();
-  c.censored = r.I64();
-}
-
-void PutBank(const filters::BankState& bank, Writer& w) {
-  w.U32(static_cast<uint32_t>(bank.joints.size()));
-  for (const filters::JointState& joint : bank.joints) {
-    w.Bool(joint.initialized);
-    w.Bool(joint.restarted);
-    for (const filters::AxisState& axis : joint.axes) PutAxis(axis, w);
-    w.Dense(joint.band_lower_m);
-    w.Dense(joint.band_upper_m);
-    w.I32(joint.velocity_window_count);
-    w.I32(joint.velocity_window_next);
-    w.I32(joint.consecutive_coasting_frames);
-    PutCounters(joint.counters, w);
-  }
-  w.U32(static_cast<uint32_t>(bank.velocity_window_mps.size()));
-  for (const Eigen::Vector3d& v : bank.velocity_window_mps) w.Dense(v);
-  w.Bool(bank.has_previous_frame);
-  w.I64(bank.previous_capture_time_us);
-  w.I64(bank.frame_count);
-  w.F64(bank.last_dt_s);
-  w.Dense(bank.last_transition);
-  w.Dense(bank.last_process_noise);
-}
-
-void GetBank(Reader& r, filters::BankState& bank) {
-  if (!r.Count(bank.joints.size())) return;
-  const size_t joints = bank.joints.size();
-  const int window = joints == 0 ? 0 : static_cast<int>(bank.velocity_window_mps.size() / joints);
-  for (filters::JointState& joint : bank.joints) {
-    joint.initialized = r.Bool();
-    joint.restarted = r.Bool();
-    for (filters::AxisState& axis : joint.axes) GetAxis(r, axis);
-    r.Dense(joint.band_lower_m);
-    r.Dense(joint.band_upper_m);
-    joint.velocity_window_count = r.Int(0, window);
-    joint.velocity_window_next = r.Int(0, window > 0 ? window - 1 : 0);
-    joint.consecutive_coasting_frames = r.Int(0, std::numeric_limits<int32_t>::max());
-    GetCounters(r, joint.counters);
-  }
-  if (!r.Count(bank.velocity_window_mps.size())) return;
-  for (Eigen::Vector3d& v : bank.velocity_window_mps) r.Dense(v);
-  bank.has_previous_frame = r.Bool();
-  bank.previous_capture_time_us = r.I64();
-  bank.frame_count = r.I64();
-  if (bank.frame_count < 0) r.Fail();
-  bank.last_dt_s = r.F64();
-  r.Dense(bank.last_transition);
-  r.Dense(bank.last_process_noise);
-}
-
-void PutLag(const filters::FixedLagState& lag, Writer& w) {
-  PutAxes(lag.filtered, w);
-  PutMatrices2(lag.transitions, w);
-  PutMatrices2(lag.process_noises, w);
-  PutChars(lag.initialized, w);
-  PutChars(lag.restarted, w);
-  PutI64s(lag.capture_time_us, w);
-  w.I32(lag.count);
-  w.I32(lag.newest);
-  w.I64(lag.frames_pushed);
-  w.Bool(lag.has_output);
-  w.I64(lag.output_frame_index);
-  w.I64(lag.output_capture_time_us);
-  PutAxes(lag.output, w);
-  PutChars(lag.output_initialized, w);
-}
-
-void GetLag(Reader& r, filters::FixedLagState& lag) {
-  GetAxes(r, lag.filtered);
-  GetMatrices2(r, lag.transitions);
-  GetMatrices2(r, lag.process_noises);
-  GetChars(r, lag.initialized);
-  GetChars(r, lag.restarted);
-  GetI64s(r, lag.capture_time_us, std::numeric_limits<int64_t>::min());
-  const int slots = static_cast<int>(lag.capture_time_us.size());
-  lag.count = r.Int(0, slots);
-  lag.newest = r.Int(-1, slots - 1);
-  lag.frames_pushed = r.I64();
-  lag.has_output = r.Bool();
-  lag.output_frame_index = r.I64();
-  lag.output_capture_time_us = r.I64();
-  if (lag.frames_pushed < 0 || lag.output_frame_index < 0 || lag.count > lag.frames_pushed ||
-      (lag.count > 0) != (lag.newest >= 0)) {
-    r.Fail();
-  }
-  GetAxes(r, lag.output);
-  GetChars(r, lag.output_initialized);
-}
-
-void PutEstimator(const optimise::BoneLengthEstimator::State& e, Writer& w) {
-  w.Dense(e.window_m);
-  w.U32(static_cast<uint32_t>(e.count.size()));
-  for (int count : e.count) w.I32(count);
-  w.Dense(e.lengths_m);
-  w.Dense(e.sum_squared_m2);
-  PutI64s(e.sum_count, w);
-  w.Dense(e.raw_moments);
-}
-
-void GetEstimator(Reader& r, optimise::BoneLengthEstimator::State& e) {
-  r.Dense(e.window_m);
-  if (!r.Count(e.count.size())) return;
-  for (int& count : e.count) count = r.Int(0, e.window_m.rows());
-  r.Dense(e.lengths_m);
-  r.Dense(e.sum_squared_m2);
-  GetI64s(r, e.sum_count, 0);
-  r.Dense(e.raw_moments);
-}
 
 // The engine's words as its own stream form writes them, stored as binary.
 std::vector<uint64_t> EngineWords(const std::mt19937_64& rng) {
@@ -469,72 +204,49 @@ bool SetEngineWords(const std::vector<uint64_t>& words, std::mt19937_64& rng) {
   return true;
 }
 
-void PutReport(const FrameReport& report, Writer& w) {
-  w.I32(report.missing_joints);
-  w.I32(report.coasting_joints);
-  w.I32(report.censored_axes);
-  w.I32(report.optimiser_generations);
-  w.I32(report.optimiser_evaluations);
-  w.F64(report.bone_error_m);
-}
-
-void GetReport(Reader& r, FrameReport& report) {
-  report.missing_joints = r.I32();
-  report.coasting_joints = r.I32();
-  report.censored_axes = r.I32();
-  report.optimiser_generations = r.I32();
-  report.optimiser_evaluations = r.I32();
-  report.bone_error_m = r.F64();
-}
-
 }  // namespace
 
 std::string Refiner::SerializeState() const {
   const State& s = *state_;
-  Writer payload;
-  PutBank(s.bank_state, payload);
+  ByteWriter payload;
+  Encode(s.bank_state, payload);
   payload.Bool(s.lag_frames > 0);
-  if (s.lag_frames > 0) PutLag(s.lag_state, payload);
-  PutEstimator(s.estimator.ExportState(), payload);
-  payload.U32(static_cast<uint32_t>(s.one_euro_states.size()));
-  for (const filters::OneEuroFilter::State& one : s.one_euro_states) {
-    payload.Bool(one.initialized);
-    payload.F64(one.value);
-    payload.F64(one.derivative);
-    payload.I64(one.time_us);
-  }
+  if (s.lag_frames > 0) Encode(s.lag_state, payload);
+  Encode(s.estimator.ExportState(), payload);
+  payload.Count(s.one_euro_states.size());
+  for (const filters::OneEuroFilter::State& one : s.one_euro_states) Encode(one, payload);
   const std::vector<uint64_t> words = EngineWords(s.rng);
-  payload.U32(static_cast<uint32_t>(words.size()));
+  payload.Count(words.size());
   for (uint64_t word : words) payload.U64(word);
   payload.Dense(s.held_m);
   payload.Dense(s.estimate_m);
   payload.Dense(s.masked_m);
-  payload.U32(static_cast<uint32_t>(s.covariances_m2.size()));
+  payload.Count(s.covariances_m2.size());
   for (const Eigen::Matrix3d& covariance : s.covariances_m2) payload.Dense(covariance);
   payload.Bool(s.has_previous_best);
   payload.Dense(s.previous_best);
   payload.Dense(s.previous_anchor_m);
   payload.Dense(s.lower_);
   payload.Dense(s.upper_);
-  payload.U32(static_cast<uint32_t>(s.ring_sequence.size()));
+  payload.Count(s.ring_sequence.size());
   for (uint64_t sequence : s.ring_sequence) payload.U64(sequence);
-  payload.U32(static_cast<uint32_t>(s.ring_report.size()));
-  for (const FrameReport& report : s.ring_report) PutReport(report, payload);
+  payload.Count(s.ring_report.size());
+  for (const FrameReport& report : s.ring_report) Encode(report, payload);
   // One byte per joint and slot (a 5 s lag window holds 600 slots).
-  payload.U32(static_cast<uint32_t>(s.ring_observed.size()));
+  payload.Count(static_cast<size_t>(s.ring_observed.size()));
   for (Eigen::Index i = 0; i < s.ring_observed.size(); ++i) {
     payload.Bool(s.ring_observed.data()[i] != 0.0);
   }
   payload.I64(s.frames_pushed);
 
-  Writer out;
-  out.bytes().assign(kMagic.data(), kMagic.size());
+  ByteWriter out;
+  out.Raw(kMagic);
   out.U32(kStateVersion);
   out.U64(Binding(s.skeleton, s.resolved));
-  out.U32(static_cast<uint32_t>(payload.bytes().size()));
-  out.bytes() += payload.bytes();
+  out.Count(payload.bytes().size());
+  out.Raw(payload.bytes());
   out.U64(Fnv1a(out.bytes()));
-  return std::move(out.bytes());
+  return std::move(out).Release();
 }
 
 absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options options,
@@ -547,9 +259,9 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
     return refuse("not a refiner checkpoint");
   }
   const absl::string_view body = state.substr(0, state.size() - 8);
-  Reader tail(state.substr(state.size() - 8));
+  ByteReader tail(state.substr(state.size() - 8));
   if (Fnv1a(body) != tail.U64()) return refuse("checksum mismatch (corrupted)");
-  Reader header(body.substr(kMagic.size()));
+  ByteReader header(body.substr(kMagic.size()));
   const uint32_t version = header.U32();
   const uint64_t binding = header.U64();
   const uint32_t payload_size = header.U32();
@@ -565,19 +277,16 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
     return refuse("made for another skeleton, method or options");
   }
 
-  Reader r(body.substr(kHeader));
-  GetBank(r, s.bank_state);
+  // Each Decode checks its own counts and index ranges against the shapes
+  // Create made; the reader's first failure sticks.
+  ByteReader r(body.substr(kHeader));
+  Decode(r, s.bank_state);
   if (r.Bool() != (s.lag_frames > 0)) r.Fail();
-  if (r.ok() && s.lag_frames > 0) GetLag(r, s.lag_state);
+  if (r.ok() && s.lag_frames > 0) Decode(r, s.lag_state);
   optimise::BoneLengthEstimator::State estimator = s.estimator.ExportState();
-  GetEstimator(r, estimator);
+  Decode(r, estimator);
   if (r.Count(s.one_euro_states.size())) {
-    for (filters::OneEuroFilter::State& one : s.one_euro_states) {
-      one.initialized = r.Bool();
-      one.value = r.F64();
-      one.derivative = r.F64();
-      one.time_us = r.I64();
-    }
+    for (filters::OneEuroFilter::State& one : s.one_euro_states) Decode(r, one);
   }
   std::vector<uint64_t> words = EngineWords(s.rng);
   if (r.Count(words.size())) {
@@ -598,7 +307,7 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
     for (uint64_t& sequence : s.ring_sequence) sequence = r.U64();
   }
   if (r.Count(s.ring_report.size())) {
-    for (FrameReport& report : s.ring_report) GetReport(r, report);
+    for (FrameReport& report : s.ring_report) Decode(r, report);
   }
   if (r.Count(static_cast<size_t>(s.ring_observed.size()))) {
     for (Eigen::Index i = 0; i < s.ring_observed.size(); ++i) {

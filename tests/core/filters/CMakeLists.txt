@@ -24,6 +24,7 @@ mocap_test(filters_test
     fixed_lag_smoother_test.cc
     one_euro_filter_test.cc
     butterworth_filter_test.cc
+    filter_state_codec_test.cc
   DEPS mocap::filters mocap_filters_test_util mocap_filters_reference)
 
 # No heap allocation per frame: the filters' sources are compiled again here

@@ -1,6 +1,7 @@
 mocap_test(optimise_test
   SOURCES differential_evolution_test.cc bone_objective_test.cc bone_projection_test.cc
-          bone_length_estimator_test.cc simd_kernels_test.cc aligned_columns_test.cc
+          bone_length_estimator_test.cc bone_length_estimator_codec_test.cc simd_kernels_test.cc
+          aligned_columns_test.cc
   DEPS mocap::optimise mocap::motion mocap::skeleton)
 
 # The no-allocation proof. The library sources are compiled again into this

@@ -4,6 +4,7 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/motion/motion.h"
@@ -13,6 +14,7 @@
 #include "core/synth/walk.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "tests/testing/codec_round_trip.h"
 #include "tests/testing/eigen_matchers.h"
 
 namespace mocap::pipeline {
@@ -296,6 +298,27 @@ TEST(RefinerCheckpoint, TooNewAndForgedCheckpointsAreRefusedEvenWithAValidChecks
     }
     restored->Flush(out);
   }
+}
+
+// The Refiner's own checkpoint through the helper every state codec uses:
+// restored, it serialises to the same bytes, and no prefix restores (the
+// lag window and the calibrated estimator are in it: 40 frames, 200 ms lag).
+TEST(RefinerCheckpoint, RoundTripsThroughTheCodecHelper) {
+  const motion::Recording take = MakeTake("lower6");
+  const Options options = OptionsFor("default", take, 200);
+  absl::StatusOr<Refiner> refiner = Refiner::Create(take.skeleton, options);
+  ASSERT_THAT(refiner, IsOk());
+  std::vector<RefinedFrame> out;
+  for (size_t k = 0; k < 40; ++k) ASSERT_THAT(refiner->Push(k + 1, take.frames[k], out), IsOk());
+  const Refiner fresh = *Refiner::Create(take.skeleton, options);
+  EXPECT_TRUE(testing::RoundTrips(
+      *refiner, fresh, [](const Refiner& r) { return r.SerializeState(); },
+      [&](absl::string_view bytes, Refiner& r) {
+        absl::StatusOr<Refiner> back = Refiner::Restore(take.skeleton, options, bytes);
+        if (!back.ok()) return false;
+        r = *std::move(back);
+        return true;
+      }));
 }
 
 }  // namespace
