@@ -1,7 +1,10 @@
 // libFuzzer target: checkpoint decoding. The bytes go to the server's
-// envelope decoder and to Refiner::Restore twice: as they are, and
-// "resealed" (their FNV-1a-64 checksum recomputed) so mutations reach the
-// payload parser behind the checksum. A restored refiner must then run.
+// envelope decoder twice: as they are, and resealed as an unkeyed envelope
+// (their SHA-256 tag recomputed) so mutations reach the envelope's message
+// (the protobuf CheckpointState) behind the tag. They go to Refiner::Restore
+// twice too: as they are, and "resealed" (their FNV-1a-64 checksum
+// recomputed) so mutations reach the payload parser behind the checksum. A
+// restored refiner must then run.
 //
 //   MOCAP_FUZZ_WRITE_SEEDS=DIR ./checkpoint_fuzzer -runs=0   # writes real checkpoints to DIR
 #include <cstdint>
@@ -47,6 +50,13 @@ void Reseal(std::string& bytes) {
   for (int i = 0; i < 8; ++i) bytes[bytes.size() - 8 + i] = static_cast<char>(hash >> (8 * i));
 }
 
+// "MRCK" | version | length | message | tag: the tag recomputed (no key).
+void ResealEnvelope(std::string& bytes) {
+  if (bytes.size() < 4 + 4 + 4 + 32) return;
+  bytes.resize(bytes.size() - 32);
+  bytes += mocap::server::CheckpointTag(bytes, "");
+}
+
 void RunRestored(absl::StatusOr<Refiner>& refiner) {
   if (!refiner.ok()) return;
   std::vector<mocap::pipeline::RefinedFrame> out;
@@ -73,6 +83,17 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
     for (int k = 0; k < 40; ++k) (void)refiner->Push(k + 1, FrameAt(k), out);
     std::ofstream(std::string(dir) + "/seed" + std::to_string(n++), std::ios::binary)
         << refiner->SerializeState();
+    // The same state in the server's envelope, as a session would send it.
+    mocap::server::CheckpointState state;
+    state.last_sequence = 40;
+    state.frames_pushed = 40;
+    state.skeleton = "lower6";
+    state.method_name = method;
+    state.refiner_state = refiner->SerializeState();
+    state.has_last_sequence = true;
+    state.pending = {{40, ""}};
+    std::ofstream(std::string(dir) + "/seed" + std::to_string(n++), std::ios::binary)
+        << mocap::server::EncodeCheckpointState(state);
   }
   return 0;
 }
@@ -80,6 +101,9 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string bytes(reinterpret_cast<const char*>(data), size);
   (void)mocap::server::DecodeCheckpointState(bytes);
+  std::string envelope = bytes;
+  ResealEnvelope(envelope);
+  (void)mocap::server::DecodeCheckpointState(envelope);
   static const mocap::pipeline::Options kLag = SessionOptions("default", 200);
   static const mocap::pipeline::Options kTkf = SessionOptions("tkf", 0);
   for (const mocap::pipeline::Options* options : {&kLag, &kTkf}) {

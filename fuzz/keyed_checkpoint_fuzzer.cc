@@ -1,7 +1,8 @@
 // libFuzzer target: resuming from a checkpoint that carries a valid MAC.
 // The fuzzer holds the servers' key, so its mutations pass the HMAC and
 // reach what a key does not guard against (a replica's bug, a leaked key):
-// the envelope's payload parser, the session's field invariants
+// the envelope's message parser (the protobuf CheckpointState of
+// proto/mocap/refine/server/checkpoint_state.proto), the session's field invariants
 // (Session::Open) and Refiner::Restore. A session that resumes must then
 // refine frames and end without a crash or a sanitizer report.
 //
@@ -14,8 +15,10 @@
 // and the envelope is resealed with the key.
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "core/base/byte_codec.h"
 #include "mocap/refine/v1/refiner.pb.h"
 #include "proto/wire/session_config.h"
 #include "server/checkpoint_state.h"
@@ -64,7 +67,8 @@ v1::RefineRequest FrameRequest(uint64_t k) {
   return request;
 }
 
-// The real checkpoint's payload: the bytes between the 12-byte header and the tag.
+// The real checkpoint's message: the bytes between the 12-byte header
+// ("MRCK", version, message length) and the tag.
 const std::string& RealPayload() {
   static const std::string* const payload = [] {
     Session session(KeyedOptions());
@@ -85,10 +89,6 @@ const std::string& RealPayload() {
   return *payload;
 }
 
-void PutU32(uint32_t value, std::string& out) {
-  for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((value >> (8 * i)) & 0xFFu));
-}
-
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -105,11 +105,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       payload[offset % payload.size()] = static_cast<char>(data[at + 2]);
     }
   }
-  // Reseal with the key: "MRCK" | version | payload bytes | payload | tag.
-  std::string bytes = "MRCK";
-  PutU32(mocap::server::kCheckpointFormatVersion, bytes);
-  PutU32(static_cast<uint32_t>(payload.size()), bytes);
-  bytes += payload;
+  // Reseal with the key: "MRCK" | version | message bytes | message | tag.
+  mocap::base::ByteWriter envelope;
+  envelope.Raw("MRCK");
+  envelope.U32(mocap::server::kCheckpointFormatVersion);
+  envelope.Count(payload.size());
+  envelope.Raw(payload);
+  std::string bytes = std::move(envelope).Release();
   bytes += mocap::server::CheckpointTag(bytes, Key());
 
   Session session(KeyedOptions());

@@ -1,11 +1,15 @@
 # proto/: the public API (mocap/refine/v1/*.proto) compiled to C++ in two
-# targets, and proto/wire (mocap::wire), the one library that knows both the
-# proto messages and the core types:
+# targets, the server's own checkpoint message in a third, and proto/wire
+# (mocap::wire), the one library that knows both the proto messages and the
+# core types:
 #   mocap_proto_messages (mocap::proto_messages)  the messages (protobuf only, no gRPC):
 #                                                 what server_base and its tests need,
 #                                                 built in the TSan stage too
 #   mocap_proto (mocap::proto)                    the gRPC service code (grpc++), with the
 #                                                 messages
+#   mocap_server_proto (mocap::server_proto)      mocap/refine/server/checkpoint_state.proto,
+#                                                 the checkpoint envelope's fields: internal,
+#                                                 not installed, built in the TSan stage too
 # Without MOCAP_BUILD_SERVICE (the TSan configuration) only the messages are
 # built.
 find_package(Protobuf REQUIRED)
@@ -26,6 +30,20 @@ target_include_directories(mocap_proto_messages PUBLIC
   $<BUILD_INTERFACE:${mocap_proto_out}>
   $<INSTALL_INTERFACE:include/mocap>)
 target_link_libraries(mocap_proto_messages PUBLIC protobuf::libprotobuf)
+
+# The server's own checkpoint fields (mocap/refine/server/*.proto): not the
+# public API, so generated into a folder of their own and never installed.
+# Include as "mocap/refine/server/checkpoint_state.pb.h".
+set(mocap_server_proto_files mocap/refine/server/checkpoint_state.proto)
+set(mocap_server_proto_out "${CMAKE_CURRENT_BINARY_DIR}/gen-server")
+file(MAKE_DIRECTORY "${mocap_server_proto_out}")
+add_library(mocap_server_proto STATIC ${mocap_server_proto_files})
+add_library(mocap::server_proto ALIAS mocap_server_proto)
+protobuf_generate(TARGET mocap_server_proto LANGUAGE cpp
+  IMPORT_DIRS "${CMAKE_CURRENT_SOURCE_DIR}"
+  PROTOC_OUT_DIR "${mocap_server_proto_out}")
+target_include_directories(mocap_server_proto PUBLIC "${mocap_server_proto_out}")
+target_link_libraries(mocap_server_proto PUBLIC protobuf::libprotobuf)
 
 if(NOT MOCAP_BUILD_SERVICE)
   return()
@@ -53,6 +71,6 @@ install(TARGETS mocap_proto_messages mocap_proto EXPORT mocap_clientTargets
 install(DIRECTORY "${mocap_proto_out}/" DESTINATION include/mocap
   FILES_MATCHING PATTERN "*.h")
 install(DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/mocap" DESTINATION share/mocap_refine/proto
-  FILES_MATCHING PATTERN "*.proto")
+  FILES_MATCHING PATTERN "*.proto" PATTERN "server" EXCLUDE)
 
 add_subdirectory(wire)

@@ -6,7 +6,7 @@ find_package(OpenSSL REQUIRED)  # libcrypto: HMAC-SHA256 of checkpoints
 
 # The transport pieces, free of gRPC calls and of the refiner: worker pool,
 # stream flow control, the session table, tokens, logs, metrics, checkpoint bytes. Links the
-# protobuf messages only (mocap::proto_messages), not grpc++.
+# protobuf messages only (mocap::proto_messages, mocap::server_proto), not grpc++.
 add_library(mocap_server_base STATIC
   checkpoint_state.cc checkpoint_state.h
   json_logger.cc json_logger.h
@@ -19,7 +19,7 @@ add_library(mocap_server_base STATIC
 add_library(mocap::server_base ALIAS mocap_server_base)
 target_include_directories(mocap_server_base PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(mocap_server_base PUBLIC
-  mocap::proto_messages mocap::io prometheus-cpp::core OpenSSL::Crypto
+  mocap::proto_messages mocap::server_proto mocap::base mocap::io prometheus-cpp::core OpenSSL::Crypto
   absl::flat_hash_map absl::status absl::statusor absl::strings absl::str_format
   absl::synchronization absl::time)
 mocap_set_warnings(mocap_server_base)

@@ -1,10 +1,12 @@
 #include "server/checkpoint_state.h"
 
-#include <array>
 #include <cstdint>
+#include <utility>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "core/base/byte_codec.h"
+#include "mocap/refine/server/checkpoint_state.pb.h"
 #include "openssl/crypto.h"
 #include "openssl/evp.h"
 #include "openssl/hmac.h"
@@ -13,71 +15,31 @@
 namespace mocap::server {
 namespace {
 
+// The envelope's message (proto/mocap/refine/server/checkpoint_state.proto).
+using CheckpointMessage = ::mocap::refine::server::CheckpointState;
+using PendingMessage = ::mocap::refine::server::PendingInput;
+
 constexpr absl::string_view kMagic = "MRCK";
-
-std::array<uint32_t, 256> MakeCrcTable() {
-  std::array<uint32_t, 256> table{};
-  for (uint32_t n = 0; n < 256; ++n) {
-    uint32_t c = n;
-    for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-    table[n] = c;
-  }
-  return table;
-}
-
-void PutU32(uint32_t value, std::string& out) {
-  for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((value >> (8 * i)) & 0xFFu));
-}
-
-void PutU64(uint64_t value, std::string& out) {
-  for (int i = 0; i < 8; ++i) out.push_back(static_cast<char>((value >> (8 * i)) & 0xFFu));
-}
-
-void PutField(absl::string_view bytes, std::string& out) {
-  PutU32(static_cast<uint32_t>(bytes.size()), out);
-  out.append(bytes.data(), bytes.size());
-}
-
-// Reads from the front of a string_view, failing softly on truncation.
-class Reader {
- public:
-  explicit Reader(absl::string_view bytes) : bytes_(bytes) {}
-  bool U32(uint32_t& value) {
-    uint64_t wide = 0;
-    if (!Unsigned(4, wide)) return false;
-    value = static_cast<uint32_t>(wide);
-    return true;
-  }
-  bool U64(uint64_t& value) { return Unsigned(8, value); }
-  bool Field(std::string& value) {
-    uint32_t size = 0;
-    if (!U32(size) || bytes_.size() < size) return false;
-    value.assign(bytes_.data(), size);
-    bytes_.remove_prefix(size);
-    return true;
-  }
-  bool Bytes(size_t size, absl::string_view& value) {
-    if (bytes_.size() < size) return false;
-    value = bytes_.substr(0, size);
-    bytes_.remove_prefix(size);
-    return true;
-  }
-  bool empty() const { return bytes_.empty(); }
-
- private:
-  bool Unsigned(int width, uint64_t& value) {
-    if (bytes_.size() < static_cast<size_t>(width)) return false;
-    value = 0;
-    for (int i = 0; i < width; ++i) {
-      value |= static_cast<uint64_t>(static_cast<unsigned char>(bytes_[i])) << (8 * i);
-    }
-    bytes_.remove_prefix(width);
-    return true;
-  }
-  absl::string_view bytes_;
-};
-
 constexpr size_t kTagBytes = 32;  // SHA-256
+
+CheckpointMessage ToMessage(const CheckpointState& state) {
+  CheckpointMessage message;
+  message.set_last_sequence(state.last_sequence);
+  message.set_frames_pushed(state.frames_pushed);
+  message.set_skeleton(state.skeleton);
+  message.set_method_name(state.method_name);
+  message.set_refiner_state(state.refiner_state);
+  message.set_has_last_sequence(state.has_last_sequence);
+  message.set_has_last_capture_time(state.has_last_capture_time);
+  message.set_last_capture_time_us(state.last_capture_time_us);
+  message.set_summary(state.summary);
+  for (const PendingInput& input : state.pending) {
+    PendingMessage* pending = message.add_pending();
+    pending->set_sequence(input.sequence);
+    pending->set_problems(input.problems);
+  }
+  return message;
+}
 
 }  // namespace
 
@@ -95,34 +57,16 @@ std::string CheckpointTag(absl::string_view bytes, absl::string_view key) {
   return std::string(reinterpret_cast<const char*>(tag), length);
 }
 
-uint32_t Crc32(absl::string_view bytes) {
-  static const std::array<uint32_t, 256> kTable = MakeCrcTable();
-  uint32_t crc = 0xFFFFFFFFu;
-  for (char c : bytes) crc = kTable[(crc ^ static_cast<unsigned char>(c)) & 0xFFu] ^ (crc >> 8);
-  return crc ^ 0xFFFFFFFFu;
-}
-
 std::string EncodeCheckpointState(const CheckpointState& state, absl::string_view key) {
-  std::string payload;
-  PutU64(state.last_sequence, payload);
-  PutU64(static_cast<uint64_t>(state.frames_pushed), payload);
-  PutField(state.skeleton, payload);
-  PutField(state.method_name, payload);
-  PutField(state.refiner_state, payload);
-  PutU32((state.has_last_sequence ? 1u : 0u) | (state.has_last_capture_time ? 2u : 0u), payload);
-  PutU64(static_cast<uint64_t>(state.last_capture_time_us), payload);
-  PutField(state.summary, payload);
-  PutU32(static_cast<uint32_t>(state.pending.size()), payload);
-  for (const PendingInput& input : state.pending) {
-    PutU64(input.sequence, payload);
-    PutField(input.problems, payload);
-  }
-  std::string out(kMagic);
-  PutU32(state.version, out);
-  PutU32(static_cast<uint32_t>(payload.size()), out);
-  out += payload;
-  out += CheckpointTag(out, key);
-  return out;
+  const std::string message = ToMessage(state).SerializeAsString();
+  base::ByteWriter out;
+  out.Raw(kMagic);
+  out.U32(state.version);
+  out.Count(message.size());
+  out.Raw(message);
+  std::string bytes = std::move(out).Release();
+  bytes += CheckpointTag(bytes, key);
+  return bytes;
 }
 
 absl::StatusOr<CheckpointState> DecodeCheckpointState(absl::string_view bytes,
@@ -131,21 +75,19 @@ absl::StatusOr<CheckpointState> DecodeCheckpointState(absl::string_view bytes,
     return absl::InvalidArgumentError(absl::StrCat("checkpoint: ", what));
   };
   if (bytes.substr(0, kMagic.size()) != kMagic) return corrupt("not a mocap-refine checkpoint");
-  Reader reader(bytes.substr(kMagic.size()));
+  base::ByteReader reader(bytes.substr(kMagic.size()));
   CheckpointState state;
-  uint32_t payload_size = 0;
-  absl::string_view payload;
-  absl::string_view tag;
-  if (!reader.U32(state.version)) return corrupt("truncated or trailing bytes");
+  state.version = reader.U32();
+  if (!reader.ok()) return corrupt("truncated or trailing bytes");
   if (state.version != kCheckpointFormatVersion) {
     return absl::InvalidArgumentError(absl::StrCat("checkpoint: format version ", state.version,
                                                    ", this server reads only ",
                                                    kCheckpointFormatVersion));
   }
-  if (!reader.U32(payload_size) || !reader.Bytes(payload_size, payload) ||
-      !reader.Bytes(kTagBytes, tag) || !reader.empty()) {
-    return corrupt("truncated or trailing bytes");
-  }
+  const uint32_t message_size = reader.U32();
+  const absl::string_view message_bytes = reader.Raw(message_size);
+  const absl::string_view tag = reader.Raw(kTagBytes);
+  if (!reader.ok() || !reader.empty()) return corrupt("truncated or trailing bytes");
   const std::string expected = CheckpointTag(bytes.substr(0, bytes.size() - kTagBytes), key);
   if (expected.size() != kTagBytes || CRYPTO_memcmp(expected.data(), tag.data(), kTagBytes) != 0) {
     return corrupt(key.empty()
@@ -153,31 +95,32 @@ absl::StatusOr<CheckpointState> DecodeCheckpointState(absl::string_view bytes,
                        : "authentication failed: altered, or not made with this server's "
                          "--checkpoint_key_file");
   }
-  Reader fields(payload);
-  uint64_t frames_pushed = 0;
-  uint32_t flags = 0;
-  uint64_t last_time = 0;
-  uint32_t pending = 0;
-  if (!fields.U64(state.last_sequence) || !fields.U64(frames_pushed) ||
-      !fields.Field(state.skeleton) || !fields.Field(state.method_name) ||
-      !fields.Field(state.refiner_state) || !fields.U32(flags) || flags > 3u ||
-      !fields.U64(last_time) || !fields.Field(state.summary) || !fields.U32(pending) ||
-      frames_pushed > static_cast<uint64_t>(INT64_MAX)) {
+  // Parsing allocates no more than the bytes hold (each pending input takes
+  // at least 2 of them); a field this version does not know, or a negative
+  // frame count, is a malformed payload too.
+  CheckpointMessage message;
+  if (!message.ParseFromArray(message_bytes.data(), static_cast<int>(message_bytes.size())) ||
+      !message.GetReflection()->GetUnknownFields(message).empty() || message.frames_pushed() < 0) {
     return corrupt("malformed payload");
   }
-  // Each pending input takes at least 12 bytes: a count above that is a lie.
-  if (pending > payload.size() / 12) return corrupt("malformed payload");
-  state.pending.resize(pending);
-  for (PendingInput& input : state.pending) {
-    if (!fields.U64(input.sequence) || !fields.Field(input.problems)) {
+  for (const PendingMessage& pending : message.pending()) {
+    if (!pending.GetReflection()->GetUnknownFields(pending).empty()) {
       return corrupt("malformed payload");
     }
   }
-  if (!fields.empty()) return corrupt("malformed payload");
-  state.has_last_sequence = (flags & 1u) != 0;
-  state.has_last_capture_time = (flags & 2u) != 0;
-  state.last_capture_time_us = static_cast<int64_t>(last_time);
-  state.frames_pushed = static_cast<int64_t>(frames_pushed);
+  state.last_sequence = message.last_sequence();
+  state.frames_pushed = message.frames_pushed();
+  state.skeleton = std::move(*message.mutable_skeleton());
+  state.method_name = std::move(*message.mutable_method_name());
+  state.refiner_state = std::move(*message.mutable_refiner_state());
+  state.has_last_sequence = message.has_last_sequence();
+  state.has_last_capture_time = message.has_last_capture_time();
+  state.last_capture_time_us = message.last_capture_time_us();
+  state.summary = std::move(*message.mutable_summary());
+  state.pending.reserve(static_cast<size_t>(message.pending_size()));
+  for (PendingMessage& pending : *message.mutable_pending()) {
+    state.pending.push_back({pending.sequence(), std::move(*pending.mutable_problems())});
+  }
   return state;
 }
 

@@ -5,23 +5,26 @@
 // the session was opened with and holds the Refiner's own state
 // (pipeline::Refiner::SerializeState, itself versioned, checksummed and bound
 // to the skeleton and options) and the session's own counters. The bytes
-// are a small versioned, authenticated envelope:
+// are a small versioned, authenticated envelope around a protobuf message:
 //
-//   "MRCK" | u32 version | u32 payload bytes | payload | 32-byte tag
+//   "MRCK" | u32 version | u32 message bytes | message | 32-byte tag
+//   message = mocap.refine.server.CheckpointState
+//             (proto/mocap/refine/server/checkpoint_state.proto: last_sequence,
+//             frames_pushed, skeleton, method_name, refiner_state, the
+//             has_last_sequence / has_last_capture_time bools,
+//             last_capture_time_us, summary, repeated pending {sequence, problems})
 //   tag = HMAC-SHA256(key, everything before it) with the servers' shared key
 //         (--checkpoint_key_file), SHA-256(everything before it) without one
-//   payload = u64 last_sequence | u64 frames_pushed | skeleton | method_name
-//             | refiner_state | u32 flags | u64 last_capture_time_us
-//             | summary | u32 pending count | (u64 sequence | problems)*
-//   (strings and bytes as u32 length + bytes; flags bit 0 = has_last_sequence,
-//   bit 1 = has_last_capture_time)
 //
-// (integers little-endian; HMAC and SHA-256 from OpenSSL's libcrypto). A
-// client cannot forge a checkpoint for a server with a key (an unkeyed
-// checksum could be recomputed by anyone); without a key the tag only
+// (integers little-endian, in the byte codec of core/base/byte_codec.h; HMAC
+// and SHA-256 from OpenSSL's libcrypto). The message's length is kept so that
+// a truncated or extended checkpoint is named as such rather than as a tag
+// mismatch. A client cannot forge a checkpoint for a server with a key (an
+// unkeyed checksum could be recomputed by anyone); without a key the tag only
 // detects corruption. A keyed server refuses unkeyed checkpoints and those of
-// another key alike. Versions 1 (no refiner state) and 2 (CRC-32) are no
-// longer read; any version but this one is refused with INVALID_ARGUMENT.
+// another key alike. Versions 1 (no refiner state), 2 (CRC-32) and 3 (the
+// fields in a hand-written layout instead of the message) are no longer read;
+// any version but this one is refused with INVALID_ARGUMENT.
 //
 //   CheckpointState state;  state.last_sequence = 420;  state.skeleton = "cmu21";
 //   std::string bytes = EncodeCheckpointState(state);
@@ -40,7 +43,8 @@
 
 namespace mocap::server {
 
-inline constexpr uint32_t kCheckpointFormatVersion = 3;
+// 4: the session fields as a protobuf message (3 laid them out by hand).
+inline constexpr uint32_t kCheckpointFormatVersion = 4;
 // A checkpoint key shorter than this is refused (HMAC-SHA256's block is 64
 // bytes; 32 random bytes are its full strength).
 inline constexpr size_t kMinCheckpointKeyBytes = 32;
@@ -70,17 +74,17 @@ struct CheckpointState {
 std::string EncodeCheckpointState(const CheckpointState& state, absl::string_view key = {});
 
 // INVALID_ARGUMENT when the bytes are not a checkpoint (wrong magic,
-// truncated, a tag that does not verify under `key`, malformed payload) or
-// of a version this server does not read (older or newer).
+// truncated, a tag that does not verify under `key`, a message that does not
+// parse, has fields this version does not know, or a negative frames_pushed)
+// or of a version this server does not read (older or newer). The fields'
+// invariants against the session (skeleton, counts, pending order) are
+// Session::Open's to check.
 absl::StatusOr<CheckpointState> DecodeCheckpointState(absl::string_view bytes,
                                                       absl::string_view key = {});
 
 // The envelope's tag of bytes: HMAC-SHA256(key, bytes), or SHA-256(bytes)
 // for an empty key (32 bytes).
 std::string CheckpointTag(absl::string_view bytes, absl::string_view key);
-
-// CRC-32 (IEEE) of bytes; Crc32("123456789") == 0xCBF43926.
-uint32_t Crc32(absl::string_view bytes);
 
 }  // namespace mocap::server
 

@@ -246,6 +246,12 @@ int64_t Session::WorstCaseCheckpointBytes() const {
   state.pending.assign(static_cast<size_t>(refiner_->lag_frames()) + 1,
                        PendingInput{kMax64, problems.SerializeAsString()});
   state.last_sequence = kMax64;
+  // The envelope's message writes integers as varints and leaves out false
+  // bools: the longest forms are the largest count, a negative time and set flags.
+  state.frames_pushed = std::numeric_limits<int64_t>::max();
+  state.last_capture_time_us = std::numeric_limits<int64_t>::min();
+  state.has_last_sequence = true;
+  state.has_last_capture_time = true;
   v1::RefineResponse response;
   v1::Checkpoint* checkpoint = response.mutable_checkpoint();
   checkpoint->set_last_sequence(state.last_sequence);

@@ -1,9 +1,13 @@
 #include "server/checkpoint_state.h"
 
 #include <string>
+#include <utility>
 
+#include "core/base/byte_codec.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "mocap/refine/server/checkpoint_state.pb.h"
+#include "tests/testing/codec_round_trip.h"
 #include "tests/testing/eigen_matchers.h"
 
 namespace mocap::server {
@@ -12,13 +16,6 @@ namespace {
 using ::mocap::testing::IsOk;
 using ::mocap::testing::StatusIs;
 using ::testing::HasSubstr;
-
-TEST(Crc32, MatchesTheStandardCheckValue) {
-  // The CRC-32/ISO-HDLC check value of "123456789" (the catalogue value every
-  // implementation, e.g. zlib's crc32, reproduces).
-  EXPECT_EQ(Crc32("123456789"), 0xCBF43926u);
-  EXPECT_EQ(Crc32(""), 0u);
-}
 
 TEST(CheckpointState, RoundTripsEveryField) {
   CheckpointState state;
@@ -73,7 +70,7 @@ TEST(CheckpointState, EverySingleByteCorruptionIsRefused) {
 TEST(CheckpointState, StartsWithTheMagicAndVersion) {
   const std::string bytes = EncodeCheckpointState({});
   EXPECT_EQ(bytes.substr(0, 4), "MRCK");
-  EXPECT_EQ(bytes.substr(4, 4), std::string("\x03\0\0\0", 4));  // version 3, little-endian
+  EXPECT_EQ(bytes.substr(4, 4), std::string("\x04\0\0\0", 4));  // version 4, little-endian
 }
 
 TEST(CheckpointState, RejectsCorruptedTruncatedAndForeignBytes) {
@@ -91,13 +88,16 @@ TEST(CheckpointState, RejectsCorruptedTruncatedAndForeignBytes) {
   EXPECT_THAT(DecodeCheckpointState("not a checkpoint").status(),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("not a mocap-refine")));
   std::string future = bytes;
-  future[4] = 4;  // too new
+  future[4] = 5;  // too new
   EXPECT_THAT(DecodeCheckpointState(future).status(),
-              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("version 4")));
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("version 5")));
   std::string old = bytes;
   old[4] = 2;  // version 2 had an unkeyed CRC-32
   EXPECT_THAT(DecodeCheckpointState(old).status(),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("version 2")));
+  old[4] = 3;  // version 3 laid the fields out by hand
+  EXPECT_THAT(DecodeCheckpointState(old).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("version 3")));
 }
 
 // With a key, a checkpoint verifies only under that key: an unkeyed one, one
@@ -125,6 +125,93 @@ TEST(CheckpointState, AKeyedCheckpointVerifiesOnlyUnderItsKey) {
     changed[at] = static_cast<char>(changed[at] ^ 0x01);
     EXPECT_FALSE(DecodeCheckpointState(changed, key).ok()) << "byte " << at;
   }
+}
+
+// The helper every checkpoint codec is checked with: decoded, the state
+// encodes to the same bytes, and no prefix of them decodes, with and without
+// a key (a lag-window session's fields, pending inputs included).
+TEST(CheckpointState, RoundTripsThroughTheCodecHelper) {
+  CheckpointState state;
+  state.last_sequence = 41;
+  state.frames_pushed = 41;
+  state.skeleton = "lower6";
+  state.method_name = "default";
+  state.refiner_state = std::string("MRRS\0\x02", 6);
+  state.has_last_sequence = true;
+  state.has_last_capture_time = true;
+  state.last_capture_time_us = 1366653;
+  state.summary = "summary";
+  state.pending = {{40, "p40"}, {41, ""}};
+  for (const std::string& key : {std::string(), std::string(32, 'k')}) {
+    EXPECT_TRUE(::mocap::testing::RoundTrips(
+        state, CheckpointState{},
+        [&](const CheckpointState& s) { return EncodeCheckpointState(s, key); },
+        [&](absl::string_view bytes, CheckpointState& s) {
+          absl::StatusOr<CheckpointState> back = DecodeCheckpointState(bytes, key);
+          if (!back.ok()) return false;
+          s = *std::move(back);
+          return true;
+        }))
+        << (key.empty() ? "unkeyed" : "keyed");
+  }
+}
+
+// "MRCK" | version 4 | u32 length | message | SHA-256: an envelope around any
+// message bytes, with a valid (unkeyed) tag.
+std::string Sealed(const std::string& message) {
+  base::ByteWriter out;
+  out.Raw("MRCK");
+  out.U32(kCheckpointFormatVersion);
+  out.Count(message.size());
+  out.Raw(message);
+  std::string bytes = std::move(out).Release();
+  return bytes + CheckpointTag(bytes, "");
+}
+
+TEST(CheckpointState, TheFieldsAreTheServerCheckpointMessage) {
+  CheckpointState state;
+  state.last_sequence = 7;
+  state.skeleton = "cmu21";
+  state.pending = {{7, "x"}};
+  const std::string bytes = EncodeCheckpointState(state);
+  // After "MRCK", the version and the message length (12 bytes), before the tag.
+  ::mocap::refine::server::CheckpointState message;
+  ASSERT_TRUE(message.ParseFromString(bytes.substr(12, bytes.size() - 12 - 32)));
+  EXPECT_EQ(message.last_sequence(), 7u);
+  EXPECT_EQ(message.skeleton(), "cmu21");
+  ASSERT_EQ(message.pending_size(), 1);
+  EXPECT_EQ(message.pending(0).problems(), "x");
+  EXPECT_EQ(Sealed(message.SerializeAsString()), bytes);
+}
+
+// Under a valid tag (what a server with a leaked key, or any client of an
+// unkeyed server, can make), a message that does not parse, carries a field
+// this version does not know, or counts frames below 0 is refused.
+TEST(CheckpointState, AMalformedMessageUnderAValidTagIsRefused) {
+  ::mocap::refine::server::CheckpointState message;
+  message.set_skeleton("lower6");
+  ASSERT_THAT(DecodeCheckpointState(Sealed(message.SerializeAsString())).status(), IsOk());
+  const std::string malformed = "malformed payload";
+  // A length-delimited field 3 whose length runs past the end.
+  EXPECT_THAT(DecodeCheckpointState(Sealed("\x1a\x7f")).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr(malformed)));
+  // Field 99 (varint 1): tag (99 << 3) | 0 = 792 = 0x98 0x06.
+  EXPECT_THAT(DecodeCheckpointState(Sealed(message.SerializeAsString() + "\x98\x06\x01")).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr(malformed)));
+  ::mocap::refine::server::CheckpointState unknown_in_pending = message;
+  unknown_in_pending.add_pending()->set_sequence(1);
+  std::string pending_bytes = unknown_in_pending.SerializeAsString();
+  // The pending entry is the last field: 0x52 (field 10, length-delimited),
+  // its length, then its body; one more varint field 9 inside it.
+  ASSERT_EQ(pending_bytes[pending_bytes.size() - 4], '\x52');
+  pending_bytes[pending_bytes.size() - 3] = 4;
+  pending_bytes += "\x48\x01";
+  EXPECT_THAT(DecodeCheckpointState(Sealed(pending_bytes)).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr(malformed)));
+  ::mocap::refine::server::CheckpointState negative = message;
+  negative.set_frames_pushed(-1);
+  EXPECT_THAT(DecodeCheckpointState(Sealed(negative.SerializeAsString())).status(),
+              StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr(malformed)));
 }
 
 }  // namespace
