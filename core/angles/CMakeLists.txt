@@ -1,4 +1,5 @@
 mocap_core_library(angles
   SOURCES joint_angles.cc
   HEADERS joint_angles.h
-  DEPS mocap::motion mocap::skeleton Eigen3::Eigen absl::status absl::statusor absl::strings)
+  DEPS mocap::base mocap::motion mocap::skeleton Eigen3::Eigen absl::status absl::statusor
+       absl::strings)

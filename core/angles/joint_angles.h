@@ -52,6 +52,7 @@
 #include "Eigen/Core"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/base/field_visitor.h"
 #include "core/motion/motion.h"
 #include "core/skeleton/skeleton.h"
 
@@ -72,6 +73,13 @@ class JointAngles final {
     Eigen::Vector3d up = Eigen::Vector3d::UnitY();
     // Hip abduction (A6) and trunk lateral flexion (A10).
     AbductionConvention abduction = AbductionConvention::kJointCoordinateSystem;
+
+    // Every field once, in the checkpoint binding's order (core/base/field_visitor.h).
+    template <class V>
+    void VisitFields(V& v) {
+      v("up", up);
+      v("abduction", abduction);
+    }
 
     // INVALID_ARGUMENT when up is not finite or has zero length.
     absl::Status Validate() const;

@@ -36,6 +36,7 @@
 
 #include "Eigen/Core"
 #include "absl/status/status.h"
+#include "core/base/field_visitor.h"
 
 namespace mocap::filters {
 
@@ -56,6 +57,12 @@ struct MeasurementNoise {
   static MeasurementNoise FromSigma(double sigma_m);
 
   Eigen::Vector3d sigmas_m() const { return variances_m2.cwiseSqrt(); }
+  // Every field once, in the checkpoint binding's order (core/base/field_visitor.h).
+  template <class V>
+  void VisitFields(V& v) {
+    v("variances_m2", variances_m2);
+  }
+
   // Every variance finite and > 0 (INVALID_ARGUMENT otherwise).
   absl::Status Validate() const;
 };
@@ -73,6 +80,15 @@ class ConstantVelocityModel final {
     double nominal_rate_hz = 30.0;
     // Standard deviation of the initial velocity (v0 = 0), m/s: P0 = diag(σ², this²).
     double initial_velocity_sigma_mps = 2.0;
+
+    // Every field once, in the checkpoint binding's order (core/base/field_visitor.h).
+    template <class V>
+    void VisitFields(V& v) {
+      v("process_noise", process_noise);
+      v("process_noise_form", process_noise_form);
+      v("nominal_rate_hz", nominal_rate_hz);
+      v("initial_velocity_sigma_mps", initial_velocity_sigma_mps);
+    }
 
     absl::Status Validate() const;
   };

@@ -49,6 +49,7 @@
 #include "Eigen/Core"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/base/field_visitor.h"
 #include "core/filters/constant_velocity_model.h"
 #include "core/filters/kalman_filter.h"
 #include "core/filters/tobit_kalman_filter.h"
@@ -130,6 +131,24 @@ class FilterBank final {
     // instead of flying off along its last velocity. 0: constant velocity
     // through the gap (the paper's model, which says nothing of missing data).
     double missing_velocity_decay_s = 0.0;
+
+    // Every field once, in the checkpoint binding's order (core/base/field_visitor.h).
+    template <class V>
+    void VisitFields(V& v) {
+      v("method", method);
+      v("model", model);
+      v("measurement_noise", measurement_noise);
+      v("velocity_window_frames", velocity_window_frames);
+      v("band_margin_sigmas", band_margin_sigmas);
+      v("unscented", unscented);
+      v("tobit", tobit);
+      v("reinitialise_after_coasting_frames", reinitialise_after_coasting_frames);
+      v("missing_confidence_threshold", missing_confidence_threshold);
+      v("max_abs_coordinate_m", max_abs_coordinate_m);
+      // Not bound: the binding of checkpoint format 2 (MRRS) predates it, and
+      // binding it changes every binding hash (the next format version may).
+      v("missing_velocity_decay_s", missing_velocity_decay_s, base::FieldRole::kUnbound);
+    }
 
     absl::Status Validate() const;
   };

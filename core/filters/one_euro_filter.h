@@ -22,6 +22,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/base/field_visitor.h"
 #include "core/motion/motion.h"
 
 namespace mocap::filters {
@@ -34,6 +35,15 @@ class OneEuroFilter final {
     double beta = 0.0;                  // speed coefficient: Hz per (unit/s), 1/m for metres
     double derivative_cutoff_hz = 1.0;  // cutoff of the speed estimate, Hz
     double nominal_rate_hz = 30.0;      // rate assumed when timestamps give no Δt, Hz
+
+    // Every field once, in the checkpoint binding's order (core/base/field_visitor.h).
+    template <class V>
+    void VisitFields(V& v) {
+      v("min_cutoff_hz", min_cutoff_hz);
+      v("beta", beta);
+      v("derivative_cutoff_hz", derivative_cutoff_hz);
+      v("nominal_rate_hz", nominal_rate_hz);
+    }
 
     absl::Status Validate() const;
   };

@@ -32,6 +32,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/base/field_visitor.h"
 #include "core/filters/kalman_filter.h"
 
 namespace mocap::filters {
@@ -70,6 +71,13 @@ class TobitKalmanFilter final {
     double min_uncensored_probability = 1e-9;
     // Clamp of the standardised thresholds α, β before φ and Φ.
     double max_abs_z = kTobitMaxAbsZ;
+
+    // Every field once, in the checkpoint binding's order (core/base/field_visitor.h).
+    template <class V>
+    void VisitFields(V& v) {
+      v("min_uncensored_probability", min_uncensored_probability);
+      v("max_abs_z", max_abs_z);
+    }
 
     absl::Status Validate() const;
   };

@@ -32,6 +32,7 @@
 #include "Eigen/Core"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/base/field_visitor.h"
 #include "core/filters/kalman_filter.h"
 
 namespace mocap::filters {
@@ -46,6 +47,14 @@ class UnscentedKalmanFilter final {
     double alpha = 1.0;  // α ∈ (0, 1]: spread of the sigma points around the mean
     double beta = 2.0;   // β ≥ 0: prior knowledge of the distribution (2 = Gaussian)
     double kappa = 1.0;  // κ: secondary scaling, 3 − n for n = 2; n + κ must be > 0
+
+    // Every field once, in the checkpoint binding's order (core/base/field_visitor.h).
+    template <class V>
+    void VisitFields(V& v) {
+      v("alpha", alpha);
+      v("beta", beta);
+      v("kappa", kappa);
+    }
 
     absl::Status Validate() const;
   };

@@ -87,6 +87,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "core/base/field_visitor.h"
 #include "core/motion/motion.h"
 #include "core/skeleton/skeleton.h"
 
@@ -120,6 +121,24 @@ class BoneLengthEstimator final {
     // L̄_m as a fraction of the raw RMS length.
     bool range_guard = true;
     double range_guard_floor = 0.1;
+
+    // Every field once, in the checkpoint binding's order (core/base/field_visitor.h).
+    template <class V>
+    void VisitFields(V& v) {
+      v("window_frames", window_frames);
+      v("window_s", window_s);
+      v("after_calibration", after_calibration);
+      v("tracking_step_m", tracking_step_m);
+      v("gate_m", gate_m);
+      v("prior_weight", prior_weight);
+      v("symmetry_weight", symmetry_weight);
+      v("prior_sample_sigma_m", prior_sample_sigma_m);
+      // Not bound: the binding of checkpoint format 2 (MRRS) predates it, and
+      // binding it changes every binding hash (the next format version may).
+      v("range_guard", range_guard, base::FieldRole::kUnbound);
+      // Likewise.
+      v("range_guard_floor", range_guard_floor, base::FieldRole::kUnbound);
+    }
 
     // INVALID_ARGUMENT naming the first bad field.
     absl::Status Validate() const;

@@ -31,6 +31,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "core/base/field_visitor.h"
 #include "core/motion/motion.h"
 #include "core/skeleton/skeleton.h"
 
@@ -42,6 +43,12 @@ class BoneObjective final {
     // μ ≥ 0, metres per unit of squared Mahalanobis distance: the weight of the
     // data term in S'. 0 gives the paper's S (eq. 23).
     double data_weight_m = 0.0;
+
+    // Every field once, in the checkpoint binding's order (core/base/field_visitor.h).
+    template <class V>
+    void VisitFields(V& v) {
+      v("data_weight_m", data_weight_m);
+    }
 
     // INVALID_ARGUMENT when data_weight_m is negative or not finite.
     absl::Status Validate() const;

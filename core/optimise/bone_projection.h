@@ -74,6 +74,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "core/base/field_visitor.h"
 #include "core/motion/motion.h"
 #include "core/skeleton/skeleton.h"
 
@@ -106,6 +107,19 @@ class BoneProjection final {
     bool fast_restoration = false;
     // Also compute P̃ (P5); needs kCovariance (W = I has no covariance to constrain).
     bool compute_constrained_covariance = false;
+
+    // Every field once, in the checkpoint binding's order (core/base/field_visitor.h).
+    template <class V>
+    void VisitFields(V& v) {
+      v("weighting", weighting);
+      v("tolerance_m", tolerance_m);
+      v("max_iterations", max_iterations);
+      v("fast_iterations", fast_iterations);
+      v("accept_fast_result", accept_fast_result);
+      v("accept_violation_m", accept_violation_m);
+      v("fast_restoration", fast_restoration);
+      v("compute_constrained_covariance", compute_constrained_covariance);
+    }
 
     // INVALID_ARGUMENT naming the first bad field.
     absl::Status Validate() const;

@@ -52,6 +52,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/types/span.h"
+#include "core/base/field_visitor.h"
 #include "core/optimise/aligned_columns.h"
 
 namespace mocap::optimise {
@@ -86,6 +87,19 @@ class DifferentialEvolution final {
     // Stop as soon as the best objective is ≤ this value; −∞ disables the test.
     double objective_target = -std::numeric_limits<double>::infinity();
     BoundsHandling bounds_handling = BoundsHandling::kNone;  // see SetBounds
+
+    // Every field once, in the checkpoint binding's order (core/base/field_visitor.h).
+    template <class V>
+    void VisitFields(V& v) {
+      v("population_size", population_size);
+      v("scale_factor", scale_factor);
+      v("crossover_rate", crossover_rate);
+      v("max_generations", max_generations);
+      v("stall_tolerance", stall_tolerance);
+      v("stall_generations", stall_generations);
+      v("objective_target", objective_target);
+      v("bounds_handling", bounds_handling);
+    }
 
     // INVALID_ARGUMENT naming the first field out of its range.
     absl::Status Validate() const;

@@ -34,6 +34,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "core/angles/joint_angles.h"
+#include "core/base/field_visitor.h"
 #include "core/filters/filter_bank.h"
 #include "core/filters/one_euro_filter.h"
 #include "core/motion/motion.h"
@@ -118,6 +119,38 @@ struct Options {
   double process_noise_rate_hz = 0.0;
   // The filter `default` (and `offline`) runs; the paper's rows fix theirs.
   filters::FilterMethod default_filter = filters::FilterMethod::kTobit;
+
+  // Every field once, in the checkpoint binding's order (core/base/field_visitor.h).
+  template <class V>
+  void VisitFields(V& v) {
+    v("method", method);
+    v("bone_lengths", bone_lengths);
+    v("reference_bone_lengths_m", reference_bone_lengths_m);
+    v("seed", seed);
+    v("nominal_rate_hz", nominal_rate_hz);
+    v("lag_ms", lag_ms);
+    v("filter", filter);
+    v("bone_estimator", bone_estimator);
+    v("evolution", evolution);
+    v("projection", projection);
+    v("angles", angles);
+    v("one_euro", one_euro);
+    v("plus_de_reference_speed_mps", plus_de_reference_speed_mps);
+    v("plus_de_min_weight", plus_de_min_weight);
+    v("plus_de_max_weight", plus_de_max_weight);
+    v("uniform_box_sigmas", uniform_box_sigmas);
+    v("objective", objective);
+    v("projection_feedback", projection_feedback);
+    v("debias_bone_lengths", debias_bone_lengths);
+    v("bone_debias_fraction", bone_debias_fraction);
+    v("smoothing_process_noise", smoothing_process_noise);
+    // Bound through the q it gives: the checkpoint binds the resolved options,
+    // whose filter.model.process_noise is already scaled, so sessions that run
+    // the same filter (at the tuning rate, with or without it) accept each
+    // other's checkpoints.
+    v("process_noise_rate_hz", process_noise_rate_hz, base::FieldRole::kUnbound);
+    v("default_filter", default_filter);
+  }
 
   // INVALID_ARGUMENT naming the field that does not fit the skeleton or its range.
   absl::Status Validate(const skeleton::Skeleton& skeleton) const;

@@ -5,10 +5,12 @@
 //   "MRRS" | u32 version | u64 binding | u32 payload bytes | payload | u64 checksum
 //
 //   binding  = FNV-1a-64 of the skeleton (name, joints, parents, bones, angle
-//              definitions) and every field of the Options the Refiner runs
-//              with (Refiner::State::resolved: as passed, with the filter
-//              bank's method, rate, smoothing q and rate-scaled q resolved): a checkpoint
-//              restores only into the same session set-up.
+//              definitions) and every bound field of the Options the Refiner
+//              runs with (Refiner::State::resolved: as passed, with the filter
+//              bank's method, rate, smoothing q and rate-scaled q resolved),
+//              in the order of Options::VisitFields and the nested structs'
+//              own (FieldRole::kUnbound marks the few left out, each saying
+//              why): a checkpoint restores only into the same session set-up.
 //   checksum = FNV-1a-64 of every byte before it. One FNV-1a step,
 //              h ← (h ⊕ b)·p mod 2⁶⁴ with p odd, is a bijection of h for each
 //              byte b, so changing any single byte changes the checksum.
@@ -33,12 +35,14 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "core/base/byte_codec.h"
+#include "core/base/field_visitor.h"
 #include "core/filters/filter_state_codec.h"
 #include "core/optimise/bone_length_estimator_codec.h"
 #include "core/pipeline/frame_report_codec.h"
@@ -91,87 +95,52 @@ void BindSkeleton(const skeleton::Skeleton& skeleton, ByteWriter& w) {
   }
 }
 
-// Every field of Options, nested ones included. A field added to Options must
-// be added here, or checkpoints of sessions differing only in it would be
-// accepted by one another.
-void BindOptions(const Options& o, ByteWriter& w) {
-  w.I32(static_cast<int32_t>(o.method));
-  w.I32(static_cast<int32_t>(o.bone_lengths));
-  w.U32(static_cast<uint32_t>(o.reference_bone_lengths_m.size()));
-  for (double length : o.reference_bone_lengths_m) w.F64(length);
-  w.U64(o.seed);
-  w.F64(o.nominal_rate_hz);
-  w.I32(o.lag_ms);
+// Writes every bound field of an Options struct as it comes from its
+// VisitFields (core/base/field_visitor.h), nested structs in place: ints and
+// enums as i32, doubles as f64, bools as one byte, u64 as itself, vectors and
+// Eigen vectors as a count and their elements. A field added to an Options
+// struct is added to its VisitFields beside it, and so to the binding.
+class BindingWriter {
+ public:
+  explicit BindingWriter(ByteWriter& out) : out_(out) {}
 
-  const filters::FilterBank::Options& f = o.filter;
-  w.I32(static_cast<int32_t>(f.method));
-  w.F64(f.model.process_noise);
-  w.I32(static_cast<int32_t>(f.model.process_noise_form));
-  w.F64(f.model.nominal_rate_hz);
-  w.F64(f.model.initial_velocity_sigma_mps);
-  w.Dense(f.measurement_noise.variances_m2);
-  w.I32(f.velocity_window_frames);
-  w.F64(f.band_margin_sigmas);
-  w.F64(f.unscented.alpha);
-  w.F64(f.unscented.beta);
-  w.F64(f.unscented.kappa);
-  w.F64(f.tobit.min_uncensored_probability);
-  w.F64(f.tobit.max_abs_z);
-  w.I32(f.reinitialise_after_coasting_frames);
-  w.F64(f.missing_confidence_threshold);
-  w.F64(f.max_abs_coordinate_m);
+  template <typename T>
+  void operator()(const char* /*name*/, T& field, base::FieldRole role = base::FieldRole::kBound) {
+    if (role == base::FieldRole::kBound) Put(field);
+  }
 
-  const optimise::BoneLengthEstimator::Options& b = o.bone_estimator;
-  w.I32(b.window_frames);
-  w.F64(b.window_s);
-  w.I32(static_cast<int32_t>(b.after_calibration));
-  w.F64(b.tracking_step_m);
-  w.F64(b.gate_m);
-  w.F64(b.prior_weight);
-  w.F64(b.symmetry_weight);
-  w.F64(b.prior_sample_sigma_m);
+ private:
+  template <typename T>
+  void Put(T& field) {
+    if constexpr (base::HasVisitFields<T>::value) {
+      field.VisitFields(*this);
+    } else if constexpr (std::is_enum_v<T>) {
+      out_.I32(static_cast<int32_t>(field));
+    } else if constexpr (std::is_same_v<T, bool>) {
+      out_.Bool(field);
+    } else if constexpr (std::is_same_v<T, int>) {
+      out_.I32(field);
+    } else if constexpr (std::is_same_v<T, uint64_t>) {
+      out_.U64(field);
+    } else if constexpr (std::is_same_v<T, double>) {
+      out_.F64(field);
+    } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+      out_.Count(field.size());
+      for (double value : field) out_.F64(value);
+    } else {
+      static_assert(std::is_base_of_v<Eigen::DenseBase<T>, T>, "a field type the binding lacks");
+      out_.Dense(field);
+    }
+  }
 
-  const optimise::DifferentialEvolution::Options& e = o.evolution;
-  w.I32(e.population_size);
-  w.F64(e.scale_factor);
-  w.F64(e.crossover_rate);
-  w.I32(e.max_generations);
-  w.F64(e.stall_tolerance);
-  w.I32(e.stall_generations);
-  w.F64(e.objective_target);
-  w.I32(static_cast<int32_t>(e.bounds_handling));
+  ByteWriter& out_;
+};
 
-  const optimise::BoneProjection::Options& p = o.projection;
-  w.I32(static_cast<int32_t>(p.weighting));
-  w.F64(p.tolerance_m);
-  w.I32(p.max_iterations);
-  w.I32(p.fast_iterations);
-  w.Bool(p.accept_fast_result);
-  w.F64(p.accept_violation_m);
-  w.Bool(p.fast_restoration);
-  w.Bool(p.compute_constrained_covariance);
-
-  w.Dense(o.angles.up);
-  w.I32(static_cast<int32_t>(o.angles.abduction));
-  w.F64(o.one_euro.min_cutoff_hz);
-  w.F64(o.one_euro.beta);
-  w.F64(o.one_euro.derivative_cutoff_hz);
-  w.F64(o.one_euro.nominal_rate_hz);
-
-  w.F64(o.plus_de_reference_speed_mps);
-  w.F64(o.plus_de_min_weight);
-  w.F64(o.plus_de_max_weight);
-  w.F64(o.uniform_box_sigmas);
-  w.F64(o.objective.data_weight_m);
-  w.Bool(o.projection_feedback);
-  w.Bool(o.debias_bone_lengths);
-  w.F64(o.bone_debias_fraction);
-  w.F64(o.smoothing_process_noise);
-  // process_noise_rate_hz is bound through the q it gives: the resolved
-  // options bound here hold the scaled filter.model.process_noise, so sessions
-  // that run the same filter (at the tuning rate, with or without it) accept
-  // each other's checkpoints.
-  w.I32(static_cast<int32_t>(o.default_filter));
+// Every bound field of Options, nested ones included (Options::VisitFields).
+void BindOptions(const Options& options, ByteWriter& w) {
+  Options copy = options;  // VisitFields is not const
+  BindingWriter binder(w);
+  copy.VisitFields(binder);
 }
 
 uint64_t Binding(const skeleton::Skeleton& skeleton, const Options& options) {

@@ -321,5 +321,171 @@ TEST(RefinerCheckpoint, RoundTripsThroughTheCodecHelper) {
       }));
 }
 
+// The binding of checkpoint format 2 as it was written by hand before the
+// Options field visitors (the list of refiner_checkpoint.cc at the codec
+// split), frozen here: the visitors must give the same bytes, so the binding
+// hash of a set-up never changes under a checkpoint of this format. A field
+// made bound in a VisitFields changes it: that is a new format version.
+class FormatTwoBinding {
+ public:
+  static uint64_t Of(const skeleton::Skeleton& skeleton, const Options& o) {
+    FormatTwoBinding w;
+    w.Str(skeleton.name());
+    w.U32(static_cast<uint32_t>(skeleton.joint_count()));
+    for (const std::string& joint : skeleton.joint_names()) w.Str(joint);
+    for (int parent : skeleton.parents()) w.I32(parent);
+    w.U32(static_cast<uint32_t>(skeleton.bone_count()));
+    for (const skeleton::Bone& bone : skeleton.bones()) {
+      w.I32(bone.parent);
+      w.I32(bone.child);
+      w.Str(bone.name);
+    }
+    w.U32(static_cast<uint32_t>(skeleton.angles().size()));
+    for (const skeleton::AngleDefinition& angle : skeleton.angles()) {
+      w.Str(angle.name);
+      w.I32(static_cast<int32_t>(angle.kind));
+      w.I32(static_cast<int32_t>(angle.side));
+      for (int joint : {angle.left_hip, angle.right_hip, angle.spine, angle.proximal, angle.middle,
+                        angle.distal}) {
+        w.I32(joint);
+      }
+    }
+    w.I32(static_cast<int32_t>(o.method));
+    w.I32(static_cast<int32_t>(o.bone_lengths));
+    w.U32(static_cast<uint32_t>(o.reference_bone_lengths_m.size()));
+    for (double length : o.reference_bone_lengths_m) w.F64(length);
+    w.U64(o.seed);
+    w.F64(o.nominal_rate_hz);
+    w.I32(o.lag_ms);
+    const filters::FilterBank::Options& f = o.filter;
+    w.I32(static_cast<int32_t>(f.method));
+    w.F64(f.model.process_noise);
+    w.I32(static_cast<int32_t>(f.model.process_noise_form));
+    w.F64(f.model.nominal_rate_hz);
+    w.F64(f.model.initial_velocity_sigma_mps);
+    w.Vector3(f.measurement_noise.variances_m2);
+    w.I32(f.velocity_window_frames);
+    w.F64(f.band_margin_sigmas);
+    w.F64(f.unscented.alpha);
+    w.F64(f.unscented.beta);
+    w.F64(f.unscented.kappa);
+    w.F64(f.tobit.min_uncensored_probability);
+    w.F64(f.tobit.max_abs_z);
+    w.I32(f.reinitialise_after_coasting_frames);
+    w.F64(f.missing_confidence_threshold);
+    w.F64(f.max_abs_coordinate_m);
+    const optimise::BoneLengthEstimator::Options& b = o.bone_estimator;
+    w.I32(b.window_frames);
+    w.F64(b.window_s);
+    w.I32(static_cast<int32_t>(b.after_calibration));
+    w.F64(b.tracking_step_m);
+    w.F64(b.gate_m);
+    w.F64(b.prior_weight);
+    w.F64(b.symmetry_weight);
+    w.F64(b.prior_sample_sigma_m);
+    const optimise::DifferentialEvolution::Options& e = o.evolution;
+    w.I32(e.population_size);
+    w.F64(e.scale_factor);
+    w.F64(e.crossover_rate);
+    w.I32(e.max_generations);
+    w.F64(e.stall_tolerance);
+    w.I32(e.stall_generations);
+    w.F64(e.objective_target);
+    w.I32(static_cast<int32_t>(e.bounds_handling));
+    const optimise::BoneProjection::Options& p = o.projection;
+    w.I32(static_cast<int32_t>(p.weighting));
+    w.F64(p.tolerance_m);
+    w.I32(p.max_iterations);
+    w.I32(p.fast_iterations);
+    w.U8(p.accept_fast_result);
+    w.F64(p.accept_violation_m);
+    w.U8(p.fast_restoration);
+    w.U8(p.compute_constrained_covariance);
+    w.Vector3(o.angles.up);
+    w.I32(static_cast<int32_t>(o.angles.abduction));
+    w.F64(o.one_euro.min_cutoff_hz);
+    w.F64(o.one_euro.beta);
+    w.F64(o.one_euro.derivative_cutoff_hz);
+    w.F64(o.one_euro.nominal_rate_hz);
+    w.F64(o.plus_de_reference_speed_mps);
+    w.F64(o.plus_de_min_weight);
+    w.F64(o.plus_de_max_weight);
+    w.F64(o.uniform_box_sigmas);
+    w.F64(o.objective.data_weight_m);
+    w.U8(o.projection_feedback);
+    w.U8(o.debias_bone_lengths);
+    w.F64(o.bone_debias_fraction);
+    w.F64(o.smoothing_process_noise);
+    w.I32(static_cast<int32_t>(o.default_filter));
+    return Fnv1a(w.bytes_);
+  }
+
+ private:
+  void U8(uint8_t value) { bytes_.push_back(static_cast<char>(value)); }
+  void U32(uint32_t value) {
+    for (int i = 0; i < 4; ++i) U8(static_cast<uint8_t>(value >> (8 * i)));
+  }
+  void U64(uint64_t value) {
+    for (int i = 0; i < 8; ++i) U8(static_cast<uint8_t>(value >> (8 * i)));
+  }
+  void I32(int32_t value) { U32(static_cast<uint32_t>(value)); }
+  void F64(double value) {
+    uint64_t bits = 0;
+    std::memcpy(&bits, &value, sizeof bits);
+    U64(bits);
+  }
+  void Str(const std::string& value) {
+    U32(static_cast<uint32_t>(value.size()));
+    bytes_ += value;
+  }
+  void Vector3(const Eigen::Vector3d& v) {
+    U32(3);
+    for (int i = 0; i < 3; ++i) F64(v[i]);
+  }
+  std::string bytes_;
+};
+
+// The u64 binding of a checkpoint (after "MRRS" and the u32 version).
+uint64_t BindingOf(const std::string& checkpoint) {
+  uint64_t binding = 0;
+  for (int i = 0; i < 8; ++i) {
+    binding |= static_cast<uint64_t>(static_cast<unsigned char>(checkpoint[8 + i])) << (8 * i);
+  }
+  return binding;
+}
+
+TEST(RefinerCheckpoint, TheBindingIsFormatTwosForEveryMethodAndChangedField) {
+  const motion::Recording take = MakeTake("lower6");
+  std::vector<Options> set_ups;
+  for (const std::string& name : MethodNames()) set_ups.push_back(OptionsFor(name, take, 0));
+  // One field of each nested struct and of each kind changed.
+  Options changed = OptionsFor("default", take, 200);
+  changed.seed = 0xFFFFFFFF00000002ull;
+  changed.filter.tobit.max_abs_z = 7.5;
+  changed.filter.measurement_noise = filters::MeasurementNoise::FromSigma(0.03);
+  changed.bone_estimator.after_calibration =
+      optimise::BoneLengthEstimator::AfterCalibration::kRunningMean;
+  changed.evolution.stall_generations = 9;
+  changed.projection.fast_restoration = !changed.projection.fast_restoration;
+  changed.angles.up = Eigen::Vector3d::UnitZ();
+  changed.one_euro.beta = 0.25;
+  changed.objective.data_weight_m = 0.02;
+  changed.debias_bone_lengths = !changed.debias_bone_lengths;
+  changed.process_noise_rate_hz = 60.0;  // bound through the q it scales
+  set_ups.push_back(changed);
+  set_ups.push_back(OptionsFor("tkf+de_ref", take, 0));  // given lengths
+  for (const Options& options : set_ups) {
+    absl::StatusOr<Refiner> refiner = Refiner::Create(take.skeleton, options);
+    ASSERT_THAT(refiner, IsOk());
+    // The options the Refiner binds: as passed, with the filter's and the One
+    // Euro filter's resolved (Refiner::State::resolved).
+    Options resolved = refiner->options();
+    resolved.filter = refiner->filter_options();
+    resolved.one_euro.nominal_rate_hz = resolved.nominal_rate_hz;
+    EXPECT_EQ(BindingOf(refiner->SerializeState()), FormatTwoBinding::Of(take.skeleton, resolved))
+        << MethodName({options.method, options.bone_lengths}) << " lag " << options.lag_ms;
+  }
+}
+
 }  // namespace
 }  // namespace mocap::pipeline
