@@ -1,6 +1,7 @@
 #include "server/checkpoint_state.h"
 
 #include <cstdint>
+#include <limits>
 #include <utility>
 
 #include "absl/status/status.h"
@@ -99,7 +100,8 @@ absl::StatusOr<CheckpointState> DecodeCheckpointState(absl::string_view bytes,
   // at least 2 of them); a field this version does not know, or a negative
   // frame count, is a malformed payload too.
   CheckpointMessage message;
-  if (!message.ParseFromArray(message_bytes.data(), static_cast<int>(message_bytes.size())) ||
+  if (message_bytes.size() > static_cast<size_t>(std::numeric_limits<int>::max()) ||
+      !message.ParseFromArray(message_bytes.data(), static_cast<int>(message_bytes.size())) ||
       !message.GetReflection()->GetUnknownFields(message).empty() || message.frames_pushed() < 0) {
     return corrupt("malformed payload");
   }
