@@ -82,7 +82,10 @@ const std::vector<std::string>& Params::Keys() {
                                                                 "bone_range_guard",
                                                                 "bone_range_guard_floor",
                                                                 "smoothing_process_noise",
-                                                                "process_noise_rate_hz"};
+                                                                "process_noise_rate_hz",
+                                                                "adaptive_measurement_noise",
+                                                                "adaptive_noise_window_s",
+                                                                "smoothing_adaptive_noise"};
   return *kKeys;
 }
 
@@ -94,6 +97,12 @@ absl::Status ApplyParam(const std::string& key, double value, pipeline::Options&
     options.smoothing_process_noise = value;
   } else if (key == "process_noise_rate_hz") {
     options.process_noise_rate_hz = value;
+  } else if (key == "adaptive_measurement_noise") {
+    options.filter.adaptive_noise.measurement = value != 0.0;
+  } else if (key == "adaptive_noise_window_s") {
+    options.filter.adaptive_noise.window_s = value;
+  } else if (key == "smoothing_adaptive_noise") {
+    options.smoothing_adaptive_noise = value != 0.0;
   } else if (key == "measurement_sigma_m") {
     options.filter.measurement_noise = filters::MeasurementNoise::FromSigma(value);
   } else if (key == "velocity_window_frames") {

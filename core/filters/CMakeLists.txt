@@ -6,6 +6,7 @@ set(MOCAP_FILTERS_SOURCES
   extended_kalman_filter.cc
   unscented_kalman_filter.cc
   tobit_kalman_filter.cc
+  noise_estimator.cc
   filter_bank.cc
   rts_smoother.cc
   fixed_lag_smoother.cc
@@ -20,6 +21,7 @@ mocap_core_library(filters
     extended_kalman_filter.h
     unscented_kalman_filter.h
     tobit_kalman_filter.h
+    noise_estimator.h
     filter_bank.h
     rts_smoother.h
     fixed_lag_smoother.h

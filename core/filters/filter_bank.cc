@@ -53,6 +53,7 @@ absl::Status FilterBank::Options::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat(
         "missing_velocity_decay_s must be finite and >= 0, got ", missing_velocity_decay_s));
   }
+  if (absl::Status s = adaptive_noise.Validate(); !s.ok()) return s;
   if (!(max_abs_coordinate_m > 0.0)) {
     return absl::InvalidArgumentError(
         absl::StrCat("max_abs_coordinate_m must be > 0, got ", max_abs_coordinate_m));
@@ -84,6 +85,9 @@ FilterBank::FilterBank(int joint_count, const Options& options,
 BankState FilterBank::InitialState() const {
   BankState state;
   state.joints.resize(joint_count_);
+  for (JointState& joint : state.joints) {
+    joint.noise = InitialNoiseEstimate(options_.measurement_noise.variances_m2);
+  }
   state.velocity_window_mps.assign(
       static_cast<size_t>(joint_count_) * options_.velocity_window_frames, Eigen::Vector3d::Zero());
   return state;
@@ -106,7 +110,9 @@ void FilterBank::InitializeJoint(const Eigen::Vector3d& measurement_m, JointStat
   // p0 = the measurement, v0 = 0, P0 = diag(σ², σ_v²) per axis (algorithms.md §1.5 item 5).
   for (int i = 0; i < 3; ++i) {
     joint.axes[i].x = Eigen::Vector2d(measurement_m[i], 0.0);
-    joint.axes[i].P = model_.InitialCovariance(options_.measurement_noise.variances_m2[i]);
+    joint.axes[i].P = model_.InitialCovariance(options_.adaptive_noise.measurement
+                                                   ? joint.noise.variance_m2[i]
+                                                   : options_.measurement_noise.variances_m2[i]);
   }
   joint.initialized = true;
   joint.restarted = true;
@@ -152,8 +158,9 @@ absl::Status FilterBank::Step(const motion::Frame& frame, BankState& state) cons
                                          frame.capture_time_us);
   const Eigen::Matrix2d F = model_.Transition(dt_s);    // (3)
   const Eigen::Matrix2d Q = model_.ProcessNoise(dt_s);  // (1)
-  const Eigen::Vector3d& variances = options_.measurement_noise.variances_m2;
-  const Eigen::Vector3d sigmas = variances.cwiseSqrt();
+  const bool adaptive = options_.adaptive_noise.measurement;
+  const Eigen::Vector3d& shared_variances = options_.measurement_noise.variances_m2;
+  const Eigen::Vector3d shared_sigmas = shared_variances.cwiseSqrt();
   const FilterMethod method = options_.method;
   const double decay = MissingVelocityDecay(options_, dt_s);
 
@@ -163,6 +170,10 @@ absl::Status FilterBank::Step(const motion::Frame& frame, BankState& state) cons
     joint.restarted = false;
     const bool missing = IsMissing(frame, j);
     const Eigen::Vector3d measurement = frame.positions_m.col(j);
+    // This frame's R is the estimate before its measurement is seen.
+    const Eigen::Vector3d variances = adaptive ? joint.noise.variance_m2 : shared_variances;
+    const Eigen::Vector3d sigmas = adaptive ? variances.cwiseSqrt() : shared_sigmas;
+    if (adaptive) ObserveNoise(options_.adaptive_noise, measurement, dt_s, !missing, joint.noise);
     if (!joint.initialized) {
       if (missing) {
         ++joint.counters.missing;

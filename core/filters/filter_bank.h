@@ -51,6 +51,7 @@
 #include "absl/status/statusor.h"
 #include "core/filters/constant_velocity_model.h"
 #include "core/filters/kalman_filter.h"
+#include "core/filters/noise_estimator.h"
 #include "core/filters/tobit_kalman_filter.h"
 #include "core/filters/unscented_kalman_filter.h"
 #include "core/motion/coordinate_limits.h"
@@ -86,6 +87,9 @@ struct JointState {
   int velocity_window_next = 0;   // slot the next velocity goes to
   int consecutive_coasting_frames = 0;
   JointCounters counters;
+  // R learned from this joint's data (Options::adaptive_noise.measurement);
+  // starts at Options::measurement_noise, unused when off.
+  NoiseEstimate noise;
 
   Eigen::Vector3d position_m() const;              // p̂ (meaningful when initialized)
   Eigen::Vector3d velocity_mps() const;            // v̂
@@ -130,6 +134,10 @@ class FilterBank final {
     // instead of flying off along its last velocity. 0: constant velocity
     // through the gap (the paper's model, which says nothing of missing data).
     double missing_velocity_decay_s = 0.0;
+    // measurement: each joint's R per axis learned from its data
+    // (noise_estimator.h), starting at measurement_noise; the band's κσ
+    // uses the joint's σ̂. Off: measurement_noise for every joint.
+    AdaptiveNoiseOptions adaptive_noise;
 
     absl::Status Validate() const;
   };

@@ -113,10 +113,7 @@ absl::StatusOr<std::vector<RefinedFrame>> Offline(const motion::Recording& recor
   const skeleton::Skeleton& skeleton = recording.skeleton;
   const int J = skeleton.joint_count();
   const size_t K = recording.frames.size();
-  Options forward = streaming;
-  if (forward.smoothing_process_noise > 0.0) {
-    forward.filter.model.process_noise = forward.smoothing_process_noise;
-  }
+  const Options forward = SmoothingOptions(streaming);
   absl::StatusOr<OfflineSmoother> smoother = OfflineSmoother::Create(recording, forward);
   if (!smoother.ok()) return smoother.status();
   const Options& options = smoother->options();

@@ -32,12 +32,9 @@ int LagFrames(const Options& options) {
 // Euro, and under a lag the smoothing q as the filter's (the smoother shares
 // its model).
 Options Resolve(const Options& options, const MethodSpec& spec, int lag_frames) {
-  Options resolved = options;
+  Options resolved = lag_frames > 0 ? SmoothingOptions(options) : options;
   resolved.filter.method = spec.FilterMethodOf(options.default_filter);
   resolved.filter.model.nominal_rate_hz = options.nominal_rate_hz;
-  if (lag_frames > 0 && options.smoothing_process_noise > 0.0) {
-    resolved.filter.model.process_noise = options.smoothing_process_noise;
-  }
   if (options.process_noise_rate_hz > 0.0) {
     // Options::process_noise_rate_hz; the factor is exactly 1 at the tuning rate.
     resolved.filter.model.process_noise *= options.nominal_rate_hz / options.process_noise_rate_hz;
@@ -57,6 +54,15 @@ void CopyFilteredPositions(const filters::BankState& state, motion::Positions& p
 }
 
 }  // namespace
+
+Options SmoothingOptions(const Options& options) {
+  Options smoothing = options;
+  if (options.smoothing_process_noise > 0.0) {
+    smoothing.filter.model.process_noise = options.smoothing_process_noise;
+  }
+  if (!options.smoothing_adaptive_noise) smoothing.filter.adaptive_noise.measurement = false;
+  return smoothing;
+}
 
 void FillRefinedFrame(const skeleton::Skeleton& skeleton, const angles::JointAngles& angles,
                       const motion::Positions& positions_m,
@@ -319,6 +325,11 @@ absl::Status FilterStage::Run(Refiner::State& s, StagePass& pass) {
   }
   CopyFilteredPositions(s.bank_state, s.estimate_m);
   s.CollectCovariances();
+  if (s.resolved.filter.adaptive_noise.measurement) {  // R per joint as the bank learns it
+    for (int j = 0; j < s.joint_count(); ++j) {
+      s.measurement_covariances_m2[j] = s.bank_state.joints[j].noise.variance_m2.asDiagonal();
+    }
+  }
   pass.pose = &s.estimate_m;
   return absl::OkStatus();
 }
@@ -404,7 +415,7 @@ absl::Status EvolutionStage::Run(Refiner::State& s, StagePass& pass) {
       for (int j = 0; j < J; ++j) {
         if (!s.bank.IsMissing(frame, j)) {
           s.masked_m.col(j) = frame.positions_m.col(j);
-          covariances_m2[j] = options.filter.measurement_noise.variances_m2.asDiagonal();
+          covariances_m2[j] = s.measurement_covariances_m2[j];
         } else {
           s.masked_m.col(j) = estimate_m.col(j);
         }

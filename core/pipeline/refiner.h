@@ -107,6 +107,13 @@ struct Options {
   // smoother model a causal filter cannot (it would lag); 0 = the filter's
   // own q (filter.model.process_noise). Sensor profiles set it.
   double smoothing_process_noise = 0.0;
+  // Whether the measurement noise learned from the data
+  // (filter.adaptive_noise.measurement) is kept when the output is smoothed
+  // (lag_ms > 0, offline). Off: a smoother runs with filter.measurement_noise,
+  // which on the UI-PRMD tuning trials smoothed better than the learned one
+  // (a centimetre-class prior σ against the sensor's millimetre jitter:
+  // docs/methods.md, "Noise from the data").
+  bool smoothing_adaptive_noise = false;
   // The rate, Hz, at which the q above were tuned; > 0: Create multiplies the
   // filter's q by nominal_rate_hz / this. The piecewise white-acceleration q
   // (constant_velocity_model.h) is a variance per step, so the same q at a
@@ -148,6 +155,11 @@ struct RefinedFrame {
   FrameReport report;
 };
 
+// The options of a filter whose output is smoothed (lag_ms > 0 and
+// `offline`'s forward pass): smoothing_process_noise as the q when set, and
+// the learned measurement noise off unless smoothing_adaptive_noise.
+Options SmoothingOptions(const Options& options);
+
 class Refiner final {
  public:
   // Copyable and movable: a copy is an independent session with the same state.
@@ -180,7 +192,7 @@ class Refiner final {
   const Options& options() const;
   // The filter bank's options as the Refiner runs it: options().filter with
   // the method's filter (MethodSpec::filter, or default_filter), the nominal
-  // rate, and with lag_ms > 0 the smoothing_process_noise (when set).
+  // rate, and with lag_ms > 0 SmoothingOptions' q and R.
   const filters::FilterBank::Options& filter_options() const;
   // Frames pushed so far.
   int64_t frames_pushed() const;

@@ -254,6 +254,16 @@ void BindOptions(const Options& o, Writer& w) {
   // that run the same filter (at the tuning rate, with or without it) accept
   // each other's checkpoints.
   w.I32(static_cast<int32_t>(o.default_filter));
+  // The learned measurement noise, bound only when on, so the bindings of
+  // sessions without it are what they were before it existed.
+  if (f.adaptive_noise.measurement) {
+    w.Bool(true);
+    w.F64(f.adaptive_noise.window_s);
+    w.F64(f.adaptive_noise.prior_samples);
+    w.F64(f.adaptive_noise.min_sigma_m);
+    w.F64(f.adaptive_noise.max_sigma_m);
+  }
+  if (o.smoothing_adaptive_noise) w.Bool(true);
 }
 
 uint64_t Binding(const skeleton::Skeleton& skeleton, const Options& options) {
@@ -389,6 +399,30 @@ void GetBank(Reader& r, filters::BankState& bank) {
   r.Dense(bank.last_process_noise);
 }
 
+// Each joint's learned measurement noise (only when the bank learns it).
+void PutNoise(const filters::BankState& bank, Writer& w) {
+  w.U32(static_cast<uint32_t>(bank.joints.size()));
+  for (const filters::JointState& joint : bank.joints) {
+    w.Dense(joint.noise.variance_m2);
+    w.Dense(joint.noise.recent_m);
+    w.Dense(joint.noise.recent_dt_s);
+    w.I32(joint.noise.recent_count);
+    w.I64(joint.noise.samples);
+  }
+}
+
+void GetNoise(Reader& r, filters::BankState& bank) {
+  if (!r.Count(bank.joints.size())) return;
+  for (filters::JointState& joint : bank.joints) {
+    r.Dense(joint.noise.variance_m2);
+    r.Dense(joint.noise.recent_m);
+    r.Dense(joint.noise.recent_dt_s);
+    joint.noise.recent_count = r.Int(0, 3);
+    joint.noise.samples = r.I64();
+    if (joint.noise.samples < 0) r.Fail();
+  }
+}
+
 void PutLag(const filters::FixedLagState& lag, Writer& w) {
   PutAxes(lag.filtered, w);
   PutMatrices2(lag.transitions, w);
@@ -493,6 +527,7 @@ std::string Refiner::SerializeState() const {
   const State& s = *state_;
   Writer payload;
   PutBank(s.bank_state, payload);
+  if (s.resolved.filter.adaptive_noise.measurement) PutNoise(s.bank_state, payload);
   payload.Bool(s.lag_frames > 0);
   if (s.lag_frames > 0) PutLag(s.lag_state, payload);
   PutEstimator(s.estimator.ExportState(), payload);
@@ -567,6 +602,8 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
 
   Reader r(body.substr(kHeader));
   GetBank(r, s.bank_state);
+  const filters::AdaptiveNoiseOptions& adaptive = s.resolved.filter.adaptive_noise;
+  if (adaptive.measurement) GetNoise(r, s.bank_state);
   if (r.Bool() != (s.lag_frames > 0)) r.Fail();
   if (r.ok() && s.lag_frames > 0) GetLag(r, s.lag_state);
   optimise::BoneLengthEstimator::State estimator = s.estimator.ExportState();
@@ -620,6 +657,20 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
       if (!axis.x.allFinite() || !axis.P.allFinite() || std::abs(axis.x[0]) > limit_m ||
           !(axis.P(0, 0) >= 0.0) || !(axis.P(1, 1) >= 0.0)) {
         return refuse("a filter state is not finite or out of range");
+      }
+    }
+  }
+  if (adaptive.measurement) {
+    // σ̂ within the estimator's bounds (a tolerance for rounding), its recent
+    // measurements and steps as a session could have made them.
+    const double low = adaptive.min_sigma_m * adaptive.min_sigma_m * (1.0 - 1e-9);
+    const double high = adaptive.max_sigma_m * adaptive.max_sigma_m * (1.0 + 1e-9);
+    for (const filters::JointState& joint : s.bank_state.joints) {
+      const filters::NoiseEstimate& noise = joint.noise;
+      if (!(noise.variance_m2.minCoeff() >= low) || !(noise.variance_m2.maxCoeff() <= high) ||
+          !noise.recent_m.allFinite() || !(noise.recent_m.cwiseAbs().maxCoeff() <= limit_m) ||
+          !noise.recent_dt_s.allFinite() || !(noise.recent_dt_s.minCoeff() >= 0.0)) {
+        return refuse("a learned measurement noise is not finite or out of range");
       }
     }
   }

@@ -15,6 +15,8 @@
 //   smoothing q              the process noise when the output is smoothed
 //                            (lag_ms > 0, offline): lower than the causal q,
 //                            since a smoother does not lag
+//   adaptive noise           whether each joint's R is learned from the data
+//                            (noise_estimator.h), the σ above its start
 //
 // and, for `offline` (the OfflineOptions overload), bone lengths from the
 // raw input's medians: a depth sensor's short bones (feet, shoulders) vary
@@ -54,7 +56,10 @@ struct SensorProfile {
   // say more than a population table.
   double bone_prior_weight = 1000.0;
   double smoothing_process_noise = 0.0;  // Options::smoothing_process_noise; 0 = the causal q
-  std::string source;                    // where the values come from (one line)
+  // Learn each joint's measurement noise from the data, starting at
+  // measurement_sigma_m (filters::AdaptiveNoiseOptions; causal output only).
+  bool adaptive_measurement_noise = false;
+  std::string source;  // where the values come from (one line)
 };
 
 // The built-in profiles, and one by name (INVALID_ARGUMENT listing them).

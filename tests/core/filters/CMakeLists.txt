@@ -20,6 +20,7 @@ mocap_test(filters_test
     unscented_kalman_filter_test.cc
     tobit_kalman_filter_test.cc
     filter_bank_test.cc
+    noise_estimator_test.cc
     rts_smoother_test.cc
     fixed_lag_smoother_test.cc
     one_euro_filter_test.cc

@@ -124,6 +124,37 @@ TEST(RefinerCheckpoint, ResumedRefinerContinuesBitIdenticallyForEveryMethod) {
   }
 }
 
+TEST(RefinerCheckpoint, ALearnedMeasurementNoiseResumesBitIdentically) {
+  const motion::Recording take = MakeTake("lower6");
+  for (const char* name : {"kf", "default", "tkf+de_raw"}) {
+    for (int lag_ms : {0, 200}) {
+      Options options = OptionsFor(name, take, lag_ms);
+      options.filter.adaptive_noise.measurement = true;
+      options.smoothing_adaptive_noise = true;
+      if (lag_ms > 0 && !SupportsLag(options.method)) continue;
+      for (size_t cut : {size_t{2}, size_t{17}, size_t{41}}) {
+        ExpectResumeIsSeamless(take, options, cut,
+                               std::string(name) + " learned noise lag " + std::to_string(lag_ms) +
+                                   " cut " + std::to_string(cut));
+      }
+    }
+  }
+  // The learned noise is part of the set-up: a checkpoint of a session
+  // without it is refused by one with it, and the other way round.
+  Options fixed = OptionsFor("default", take, 0);
+  Options learned = fixed;
+  learned.filter.adaptive_noise.measurement = true;
+  std::vector<RefinedFrame> out;
+  for (const Options* from : {&fixed, &learned}) {
+    absl::StatusOr<Refiner> refiner = Refiner::Create(take.skeleton, *from);
+    ASSERT_THAT(refiner, IsOk());
+    for (size_t k = 0; k < 20; ++k) ASSERT_THAT(refiner->Push(k + 1, take.frames[k], out), IsOk());
+    const Options& other = from == &fixed ? learned : fixed;
+    EXPECT_THAT(Refiner::Restore(take.skeleton, other, refiner->SerializeState()),
+                StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("another")));
+  }
+}
+
 TEST(RefinerCheckpoint, ResumesAFreshRefinerAndOneOnTheFullSkeleton) {
   const motion::Recording take = MakeTake("cmu21");
   ExpectResumeIsSeamless(take, OptionsFor("default", take, 0), 0, "cmu21 default cut 0");
@@ -279,6 +310,35 @@ TEST(RefinerCheckpoint, TooNewAndForgedCheckpointsAreRefusedEvenWithAValidChecks
     std::memcpy(&forged[20 + 4 + 2], &value, sizeof value);
     EXPECT_THAT(Refiner::Restore(sample.take.skeleton, sample.options, Reseal(forged)),
                 StatusIs(absl::StatusCode::kInvalidArgument, ::testing::HasSubstr("filter state")));
+  }
+  // A learned measurement noise forged to NaN or to 1e3 m² (beyond
+  // max_sigma_m): refused. Its bytes are found by value (joint 2's x-axis σ̂²,
+  // read from the refiner that wrote them).
+  {
+    Options learned = sample.options;
+    learned.filter.adaptive_noise.measurement = true;
+    learned.smoothing_adaptive_noise = true;  // the sample runs a lag window
+    absl::StatusOr<Refiner> refiner = Refiner::Create(sample.take.skeleton, learned);
+    ASSERT_THAT(refiner, IsOk());
+    std::vector<RefinedFrame> out;
+    for (size_t k = 0; k < 40; ++k) {
+      ASSERT_THAT(refiner->Push(k + 1, sample.take.frames[k], out), IsOk());
+    }
+    const std::string bytes = refiner->SerializeState();
+    const double variance = refiner->filter_state()->joints[2].noise.variance_m2[0];
+    ASSERT_GT(refiner->filter_state()->joints[2].noise.samples, 0);
+    const std::string pattern(reinterpret_cast<const char*>(&variance), sizeof variance);
+    const size_t at = bytes.find(pattern);
+    ASSERT_NE(at, std::string::npos);
+    ASSERT_EQ(bytes.find(pattern, at + 1), std::string::npos);
+    ASSERT_THAT(Refiner::Restore(sample.take.skeleton, learned, Reseal(bytes)), IsOk());
+    for (const double value : {std::numeric_limits<double>::quiet_NaN(), 1e3}) {
+      std::string noise = bytes;
+      std::memcpy(&noise[at], &value, sizeof value);
+      EXPECT_THAT(Refiner::Restore(sample.take.skeleton, learned, Reseal(noise)),
+                  StatusIs(absl::StatusCode::kInvalidArgument,
+                           ::testing::HasSubstr("learned measurement noise")));
+    }
   }
   // Each byte anywhere replaced by random garbage, resealed: refused or, if
   // accepted, still runs (no crash, no out-of-range access under ASan).

@@ -66,6 +66,27 @@ TEST(SensorProfile, SmoothersGetTheirOwnProcessNoise) {
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("smoothing_process_noise")));
 }
 
+TEST(SensorProfile, DepthSensorsLearnTheirNoiseForCausalOutputOnly) {
+  // docs/methods.md, "Noise from the data": learned on the UI-PRMD tuning
+  // trials, it helped the causal rows and not the smoothed ones.
+  const skeleton::Skeleton skeleton = *skeleton::BuiltIn("kinect_v2");
+  for (const char* name : {"kinect_v2", "azure_kinect", "orbbec"}) {
+    Options options = DefaultOptions({Method::kDefault, BoneLengthSource::kFromFilter});
+    ASSERT_TRUE(ApplySensorProfile(name, options).ok());
+    EXPECT_TRUE(options.filter.adaptive_noise.measurement) << name;
+    EXPECT_TRUE(Refiner::Create(skeleton, options)->filter_options().adaptive_noise.measurement);
+    options.lag_ms = 100;
+    EXPECT_FALSE(Refiner::Create(skeleton, options)->filter_options().adaptive_noise.measurement);
+    options.smoothing_adaptive_noise = true;
+    EXPECT_TRUE(Refiner::Create(skeleton, options)->filter_options().adaptive_noise.measurement);
+  }
+  for (const char* name : {"awgn", "optical"}) {
+    Options options = DefaultOptions({Method::kDefault, BoneLengthSource::kFromFilter});
+    ASSERT_TRUE(ApplySensorProfile(name, options).ok());
+    EXPECT_FALSE(options.filter.adaptive_noise.measurement) << name;
+  }
+}
+
 TEST(SensorProfile, OfflineTakesTheProfileAndTheRawMedianLengths) {
   OfflineOptions offline = DefaultOfflineOptions(OfflineMethod::kOffline);
   ASSERT_TRUE(ApplySensorProfile("kinect_v2", offline).ok());
