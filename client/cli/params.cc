@@ -85,7 +85,10 @@ const std::vector<std::string>& Params::Keys() {
                                                                 "process_noise_rate_hz",
                                                                 "adaptive_measurement_noise",
                                                                 "adaptive_noise_window_s",
-                                                                "smoothing_adaptive_noise"};
+                                                                "smoothing_adaptive_noise",
+                                                                "adaptive_noise_min_sigma_m",
+                                                                "adaptive_noise_max_sigma_m",
+                                                                "adaptive_noise_prior_samples"};
   return *kKeys;
 }
 
@@ -101,6 +104,12 @@ absl::Status ApplyParam(const std::string& key, double value, pipeline::Options&
     options.filter.adaptive_noise.measurement = value != 0.0;
   } else if (key == "adaptive_noise_window_s") {
     options.filter.adaptive_noise.window_s = value;
+  } else if (key == "adaptive_noise_min_sigma_m") {
+    options.filter.adaptive_noise.min_sigma_m = value;
+  } else if (key == "adaptive_noise_prior_samples") {
+    options.filter.adaptive_noise.prior_samples = value;
+  } else if (key == "adaptive_noise_max_sigma_m") {
+    options.filter.adaptive_noise.max_sigma_m = value;
   } else if (key == "smoothing_adaptive_noise") {
     options.smoothing_adaptive_noise = value != 0.0;
   } else if (key == "measurement_sigma_m") {
