@@ -84,13 +84,15 @@ void ReportAllocations(benchmark::State& state, const HeapCounts& before) {
                          static_cast<double>(std::max<int64_t>(1, state.iterations())));
 }
 
-// The filter bank alone (TKF and KF), by joint count.
+// The filter bank alone (TKF, KF, TKF with the measurement noise learned
+// from the data), by joint count.
 void BM_FilterBank(benchmark::State& state) {
   const std::string skeleton = kSkeletons[state.range(0)];
   const motion::Recording noisy = NoisyWalk(skeleton, 30.0, 10.0);
   filters::FilterBank::Options options;
   options.method =
-      state.range(1) == 0 ? filters::FilterMethod::kTobit : filters::FilterMethod::kKalman;
+      state.range(1) == 1 ? filters::FilterMethod::kKalman : filters::FilterMethod::kTobit;
+  options.adaptive_noise.measurement = state.range(1) == 2;
   const filters::FilterBank bank =
       OrDie(filters::FilterBank::Create(noisy.skeleton.joint_count(), options));
   filters::BankState bank_state = bank.InitialState();
@@ -102,10 +104,11 @@ void BM_FilterBank(benchmark::State& state) {
     benchmark::DoNotOptimize(bank_state.joints.data());
   }
   ReportAllocations(state, before);
-  state.SetLabel(skeleton + (state.range(1) == 0 ? " tkf" : " kf") +
+  const char* const kFilters[] = {" tkf", " kf", " tkf learned R"};
+  state.SetLabel(skeleton + kFilters[state.range(1)] +
                  " J=" + std::to_string(noisy.skeleton.joint_count()));
 }
-BENCHMARK(BM_FilterBank)->ArgsProduct({{0, 1, 2, 3}, {0, 1}});
+BENCHMARK(BM_FilterBank)->ArgsProduct({{0, 1, 2, 3}, {0, 1, 2}});
 
 // A whole Refiner::Push per method on cmu21, at the method's DefaultOptions:
 // into a vector (BM_Refiner, a fresh RefinedFrame per frame), or refilling
