@@ -7,8 +7,8 @@ mocap_set_warnings(mocap_cli_flags)
 
 # The offline subcommands: evaluation, parameters, reports (no gRPC).
 add_library(mocap_cli_offline STATIC
-  evaluation.cc evaluation.h params.cc params.h json_writer.cc json_writer.h
-  latency_stats.cc latency_stats.h report_html.cc report_html.h recording_flags.cc
+  evaluation.cc evaluation.h params.cc params.h
+  report_html.cc report_html.h recording_flags.cc
   recording_flags.h refine_quality.cc refine_quality.h)
 add_library(mocap::cli_offline ALIAS mocap_cli_offline)
 target_include_directories(mocap_cli_offline PUBLIC "${PROJECT_SOURCE_DIR}")

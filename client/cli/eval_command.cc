@@ -15,9 +15,9 @@
 #include "client/cli/commands.h"
 #include "client/cli/evaluation.h"
 #include "client/cli/flags.h"
-#include "client/cli/json_writer.h"
 #include "client/cli/params.h"
 #include "client/cli/report_html.h"
+#include "core/io/json_writer.h"
 
 namespace mocap::cli {
 namespace {
@@ -84,7 +84,7 @@ void PrintPairedTable(const std::vector<MethodResult>& results) {
 std::string ResultsJson(const FlagSet& flags, const EvalSetup& setup,
                         const std::vector<EvalCase>& cases,
                         const std::vector<MethodResult>& results) {
-  JsonWriter json;
+  io::JsonWriter json;
   json.BeginObject();
   json.Key("options");
   json.BeginObject();

@@ -20,7 +20,6 @@
 #include "client/cli/commands.h"
 #include "client/cli/evaluation.h"
 #include "client/cli/flags.h"
-#include "client/cli/json_writer.h"
 #include "client/cli/recording_flags.h"
 #include "client/cli/streaming_flags.h"
 #include "client/lib/refiner_client.h"
@@ -29,6 +28,7 @@
 #include "client/loadtest/load_generator.h"
 #include "client/loadtest/load_result.h"
 #include "client/loadtest/servers.h"
+#include "core/io/json_writer.h"
 #include "core/io/text_file.h"
 #include "core/skeleton/builtin.h"
 
@@ -169,7 +169,7 @@ int RunLoadtest(int argc, char** argv) {
               recording.frame_count(), recording.nominal_rate_hz,
               pipeline::MethodName(*method).c_str());
 
-  JsonWriter json;
+  io::JsonWriter json;
   json.BeginObject();
   json.Key("input").String(input.spec);
   json.Key("skeleton").String(recording.skeleton.name());

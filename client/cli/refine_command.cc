@@ -30,12 +30,12 @@
 #include "client/cli/commands.h"
 #include "client/cli/evaluation.h"
 #include "client/cli/flags.h"
-#include "client/cli/json_writer.h"
 #include "client/cli/params.h"
 #include "client/cli/recording_flags.h"
 #include "client/cli/refine_quality.h"
 #include "client/cli/report_html.h"
 #include "core/io/csv.h"
+#include "core/io/json_writer.h"
 #include "core/io/mot_writer.h"
 #include "core/io/recording_spec.h"
 #include "core/io/text_file.h"
@@ -195,7 +195,7 @@ std::string SummaryHtml(const std::string& method, const Quality& q,
   return html;
 }
 
-void QualityJson(JsonWriter& json, const Quality& q, const skeleton::Skeleton& skeleton) {
+void QualityJson(io::JsonWriter& json, const Quality& q, const skeleton::Skeleton& skeleton) {
   json.Key("frames").Number(static_cast<double>(q.frames));
   json.Key("joints").Number(skeleton.joint_count());
   json.Key("missing_joint_frames").Number(static_cast<double>(q.missing_joint_frames));
@@ -466,7 +466,7 @@ int RunRefine(int argc, char** argv) {
   }
 
   Progress progress(total_frames);
-  JsonWriter json;
+  io::JsonWriter json;
   json.BeginObject();
   json.Key("method").String(method->name);
   json.Key("lag_ms").Number(static_cast<double>(lag->value_or(0)));

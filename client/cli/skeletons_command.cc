@@ -12,7 +12,7 @@
 #include "absl/strings/str_join.h"
 #include "client/cli/commands.h"
 #include "client/cli/flags.h"
-#include "client/cli/json_writer.h"
+#include "core/io/json_writer.h"
 #include "core/skeleton/builtin.h"
 
 namespace mocap::cli {
@@ -35,7 +35,7 @@ std::string ParentName(const skeleton::Skeleton& s, int joint) {
   return parent == skeleton::kNoParent ? "" : s.joint_names()[parent];
 }
 
-void Describe(JsonWriter& json, const skeleton::Skeleton& s) {
+void Describe(io::JsonWriter& json, const skeleton::Skeleton& s) {
   json.BeginObject();
   json.Key("name").String(s.name());
   json.Key("root").String(s.joint_names()[s.root()]);
@@ -106,7 +106,7 @@ int RunSkeletons(int argc, char** argv) {
     skeletons.push_back(*std::move(s));
   }
   if (flags.Switch("json")) {
-    JsonWriter json;
+    io::JsonWriter json;
     json.BeginObject();
     json.Key("skeletons");
     json.BeginArray();

@@ -31,13 +31,13 @@
 #include "client/cli/commands.h"
 #include "client/cli/evaluation.h"
 #include "client/cli/flags.h"
-#include "client/cli/json_writer.h"
 #include "client/cli/recording_flags.h"
 #include "client/cli/streaming_flags.h"
 #include "client/lib/refiner_client.h"
 #include "client/lib/resuming_session.h"
 #include "core/angles/joint_angles.h"
 #include "core/io/csv.h"
+#include "core/io/json_writer.h"
 #include "core/io/mot_writer.h"
 #include "core/io/text_file.h"
 #include "core/io/trc_writer.h"
@@ -135,7 +135,7 @@ absl::Status WriteAngles(const std::string& path, const v1::SessionOpened& opene
       absl::StrCat("--angles_output ", path, ": expected .csv or .mot"));
 }
 
-void ErrorsJson(JsonWriter& json, const Errors& errors) {
+void ErrorsJson(io::JsonWriter& json, const Errors& errors) {
   json.BeginObject();
   json.Key("joint_rmse_m").Number(errors.joint_rmse_m);
   json.Key("mpjpe_m").Number(errors.mpjpe_m);
@@ -385,7 +385,8 @@ int RunStream(int argc, char** argv) {
                   collected.summary ? collected.summary->missing_joint_frames() : 0));
   std::printf("  %s, %.1f frames/s\n", paced ? "paced by the capture times" : "as fast as possible",
               elapsed_s > 0 ? frame_count / elapsed_s : 0.0);
-  std::printf("  latency (intended send -> result) ms: %s\n", LatencyLine(latency_ms).c_str());
+  std::printf("  latency (intended send -> result) ms: %s\n",
+              loadtest::LatencyLine(latency_ms).c_str());
   if (truth_known) {
     std::printf("\n  %-24s %10s %10s\n", "against the truth", "raw", "refined");
     auto row = [](const char* name, double raw, double refined, double scale) {
@@ -399,7 +400,7 @@ int RunStream(int argc, char** argv) {
   }
 
   if (flags.Has("json")) {
-    JsonWriter json;
+    io::JsonWriter json;
     json.BeginObject();
     json.Key("input").String(input.spec);
     json.Key("skeleton").String(noisy.skeleton.name());

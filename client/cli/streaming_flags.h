@@ -1,7 +1,7 @@
 // What the subcommands that talk to mocap-refine-server (stream, loadtest)
 // share: the connection flags (server, token, TLS, timeout) and how they
 // become client::ConnectionOptions, the SessionOptions for a recording and a
-// method (the latency statistics they print: latency_stats.h).
+// method (the latency statistics they print: client/loadtest/latency_stats.h).
 //
 //   FlagSet flags("stream", "...");
 //   AddConnectionFlags(flags);
@@ -17,8 +17,8 @@
 #include "absl/status/statusor.h"
 #include "client/cli/evaluation.h"
 #include "client/cli/flags.h"
-#include "client/cli/latency_stats.h"
 #include "client/lib/refiner_client.h"
+#include "client/loadtest/latency_stats.h"
 #include "core/pipeline/refiner.h"
 
 namespace mocap::cli {

@@ -206,7 +206,7 @@ absl::StatusOr<FindMaxResult> FindMax(
   return out;
 }
 
-void FindMaxJson(cli::JsonWriter& json, const FindMaxOptions& find_max,
+void FindMaxJson(io::JsonWriter& json, const FindMaxOptions& find_max,
                  const FindMaxResult& result) {
   json.Key("find_max").BeginObject();
   json.Key("p99_ms").Number(find_max.p99_ms);

@@ -25,11 +25,11 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "client/cli/json_writer.h"
 #include "client/lib/refiner_client.h"
 #include "client/loadtest/load_config.h"
 #include "client/loadtest/load_result.h"
 #include "client/loadtest/servers.h"
+#include "core/io/json_writer.h"
 #include "core/motion/motion.h"
 
 namespace mocap::loadtest {
@@ -64,8 +64,7 @@ absl::StatusOr<FindMaxResult> FindMax(
 
 // The "find_max" object of the JSON report: p99_ms, max_sustainable_sessions,
 // steps [{sessions, sustained}].
-void FindMaxJson(cli::JsonWriter& json, const FindMaxOptions& find_max,
-                 const FindMaxResult& result);
+void FindMaxJson(io::JsonWriter& json, const FindMaxOptions& find_max, const FindMaxResult& result);
 
 }  // namespace mocap::loadtest
 

@@ -4,11 +4,11 @@
 #include <cstdio>
 
 #include "absl/strings/str_cat.h"
-#include "client/cli/latency_stats.h"
+#include "client/loadtest/latency_stats.h"
 
 namespace mocap::loadtest {
 
-double LoadResult::LatencyP(double p) const { return cli::Percentile(latency_ms, p); }
+double LoadResult::LatencyP(double p) const { return Percentile(latency_ms, p); }
 
 void PrintResult(const LoadResult& r) {
   std::printf("  %-26s %d admitted, %d rejected\n", "sessions", r.admitted, r.rejected);
@@ -16,9 +16,9 @@ void PrintResult(const LoadResult& r) {
               static_cast<long long>(r.sent), static_cast<long long>(r.received),
               static_cast<long long>(r.lost));
   if (r.reconnects > 0) std::printf("  %-26s %d\n", "resumed after a break", r.reconnects);
-  std::printf("  %-26s %s\n", "latency (ms)", cli::LatencyLine(r.latency_ms).c_str());
+  std::printf("  %-26s %s\n", "latency (ms)", LatencyLine(r.latency_ms).c_str());
   std::printf("  %-26s p50 %.0f  p99 %.0f\n", "server processing (us)",
-              cli::Percentile(r.processing_us, 50), cli::Percentile(r.processing_us, 99));
+              Percentile(r.processing_us, 50), Percentile(r.processing_us, 99));
   std::printf("  %-26s %.1f frames/s\n", "throughput", r.throughput_fps);
   std::string codes;
   for (const auto& [code, count] : r.status_codes) absl::StrAppend(&codes, code, " ", count, "  ");
@@ -35,7 +35,7 @@ void PrintResult(const LoadResult& r) {
   }
 }
 
-void ResultJson(cli::JsonWriter& json, const LoadResult& r) {
+void ResultJson(io::JsonWriter& json, const LoadResult& r) {
   auto optional_number = [&json](const std::optional<double>& value) {
     json.Number(value.value_or(std::nan("")));  // NaN is written as null
   };
@@ -48,12 +48,12 @@ void ResultJson(cli::JsonWriter& json, const LoadResult& r) {
   json.Key("frames_unexpected").Number(static_cast<double>(r.unexpected));
   json.Key("reconnects").Number(r.reconnects);
   json.Key("latency_ms");
-  cli::LatencyJson(json, r.latency_ms);
+  LatencyJson(json, r.latency_ms);
   json.Key("throughput_fps").Number(r.throughput_fps);
   json.Key("offered_fps").Number(r.offered_fps);
   json.Key("server_processing_us").BeginObject();
-  json.Key("p50").Number(cli::Percentile(r.processing_us, 50));
-  json.Key("p99").Number(cli::Percentile(r.processing_us, 99));
+  json.Key("p50").Number(Percentile(r.processing_us, 50));
+  json.Key("p99").Number(Percentile(r.processing_us, 99));
   json.EndObject();
   json.Key("status_codes").BeginObject();
   for (const auto& [code, count] : r.status_codes) json.Key(code).Number(count);

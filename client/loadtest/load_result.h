@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "client/cli/json_writer.h"
+#include "core/io/json_writer.h"
 
 namespace mocap::loadtest {
 
@@ -60,7 +60,7 @@ void PrintResult(const LoadResult& result);
 // client_cpu_percent (null when not measured), then
 // server_cpu_us_per_frame, which is left out when not measured (no
 // server_pid): a missing key, not a null.
-void ResultJson(cli::JsonWriter& json, const LoadResult& result);
+void ResultJson(io::JsonWriter& json, const LoadResult& result);
 
 // A step of --find_max passes when every session was admitted and ended OK,
 // no frame was lost or unexpected, and the p99 latency is within p99_ms.

@@ -8,6 +8,7 @@ mocap_core_library(io
     csv.cc
     fixed_format.cc
     json_string.cc
+    json_writer.cc
     json_value.cc
     kinect_tsv_reader.cc
     median_rate.cc
@@ -25,6 +26,7 @@ mocap_core_library(io
     csv.h
     fixed_format.h
     json_string.h
+    json_writer.h
     json_value.h
     kinect_tsv_reader.h
     median_rate.h

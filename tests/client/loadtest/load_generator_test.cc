@@ -108,7 +108,7 @@ TEST(LoadtestGenerator, FewSessionsAreAdmittedAndEveryFrameSentIsAnswered) {
 
   // The JSON report: every key `mocap-refine loadtest --json` writes, with
   // the counts above.
-  cli::JsonWriter json;
+  io::JsonWriter json;
   json.BeginObject();
   ResultJson(json, *result);
   json.EndObject();
@@ -202,7 +202,7 @@ TEST(LoadtestGenerator, FindMaxStepsUpToTheCapWhenEveryStepIsSustained) {
   EXPECT_EQ(found->max_sustainable_sessions, 3);
   ASSERT_TRUE(found->best.has_value());
   EXPECT_EQ(found->best->admitted, 3);
-  cli::JsonWriter json;
+  io::JsonWriter json;
   json.BeginObject();
   FindMaxJson(json, find_max, *found);
   json.EndObject();
@@ -276,7 +276,7 @@ TEST(LoadtestProcessSample, CpuPerFrameIsTheWindowsCpuTimeOverTheFramesAnswered)
 
 TEST(LoadtestResult, CpuPerFrameIsAKeyOnlyWhenMeasured) {
   auto report_of = [](const LoadResult& result) {
-    cli::JsonWriter json;
+    io::JsonWriter json;
     json.BeginObject();
     ResultJson(json, result);
     json.EndObject();

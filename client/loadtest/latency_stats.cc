@@ -1,11 +1,11 @@
-#include "client/cli/latency_stats.h"
+#include "client/loadtest/latency_stats.h"
 
 #include <algorithm>
 #include <cmath>
 
 #include "absl/strings/str_format.h"
 
-namespace mocap::cli {
+namespace mocap::loadtest {
 
 double Percentile(const std::vector<double>& sorted, double p) {
   if (sorted.empty()) return std::nan("");
@@ -21,7 +21,7 @@ std::string LatencyLine(const std::vector<double>& sorted_ms) {
                          Percentile(sorted_ms, 100));
 }
 
-void LatencyJson(JsonWriter& json, const std::vector<double>& sorted_ms) {
+void LatencyJson(io::JsonWriter& json, const std::vector<double>& sorted_ms) {
   json.BeginObject();
   json.Key("p50").Number(Percentile(sorted_ms, 50));
   json.Key("p90").Number(Percentile(sorted_ms, 90));
@@ -31,4 +31,4 @@ void LatencyJson(JsonWriter& json, const std::vector<double>& sorted_ms) {
   json.EndObject();
 }
 
-}  // namespace mocap::cli
+}  // namespace mocap::loadtest

@@ -5,15 +5,15 @@
 //   std::sort(latency_ms.begin(), latency_ms.end());
 //   double p99 = Percentile(latency_ms, 99.0);     // nearest rank: ⌈p/100 · n⌉-th value
 //   std::printf("%s\n", LatencyLine(latency_ms).c_str());
-#ifndef MOCAP_CLIENT_CLI_LATENCY_STATS_H_
-#define MOCAP_CLIENT_CLI_LATENCY_STATS_H_
+#ifndef MOCAP_CLIENT_LOADTEST_LATENCY_STATS_H_
+#define MOCAP_CLIENT_LOADTEST_LATENCY_STATS_H_
 
 #include <string>
 #include <vector>
 
-#include "client/cli/json_writer.h"
+#include "core/io/json_writer.h"
 
-namespace mocap::cli {
+namespace mocap::loadtest {
 
 // Nearest-rank percentile (p in [0, 100]) of an ascending sample; NaN if empty.
 double Percentile(const std::vector<double>& sorted, double p);
@@ -22,8 +22,8 @@ double Percentile(const std::vector<double>& sorted, double p);
 // "p50 1.23  p90 ...  p99 ...  p99.9 ...  max ...".
 std::string LatencyLine(const std::vector<double>& sorted_ms);
 // The same as a JSON object {"p50", "p90", "p99", "p999", "max"} (NaN -> null).
-void LatencyJson(JsonWriter& json, const std::vector<double>& sorted_ms);
+void LatencyJson(io::JsonWriter& json, const std::vector<double>& sorted_ms);
 
-}  // namespace mocap::cli
+}  // namespace mocap::loadtest
 
-#endif  // MOCAP_CLIENT_CLI_LATENCY_STATS_H_
+#endif  // MOCAP_CLIENT_LOADTEST_LATENCY_STATS_H_

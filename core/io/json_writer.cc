@@ -1,11 +1,11 @@
-#include "client/cli/json_writer.h"
+#include "core/io/json_writer.h"
 
 #include <cmath>
 
 #include "absl/strings/str_format.h"
 #include "core/io/json_string.h"
 
-namespace mocap::cli {
+namespace mocap::io {
 
 void JsonWriter::Separate() {
   if (after_key_) {
@@ -76,4 +76,4 @@ JsonWriter& JsonWriter::Bool(bool value) {
   return *this;
 }
 
-}  // namespace mocap::cli
+}  // namespace mocap::io

@@ -1,4 +1,4 @@
-// A small streaming JSON writer for the CLI's reports: objects, arrays,
+// A small streaming JSON writer for reports (the command line's, the load test's): objects, arrays,
 // strings (escaped), numbers (NaN and infinities as null), in insertion order.
 //
 //   JsonWriter json;
@@ -6,13 +6,13 @@
 //   json.Key("frames").Number(300);
 //   json.EndObject();
 //   std::string text = json.Take();   // {"frames": 300}
-#ifndef MOCAP_CLIENT_CLI_JSON_WRITER_H_
-#define MOCAP_CLIENT_CLI_JSON_WRITER_H_
+#ifndef MOCAP_CORE_IO_JSON_WRITER_H_
+#define MOCAP_CORE_IO_JSON_WRITER_H_
 
 #include <string>
 #include <vector>
 
-namespace mocap::cli {
+namespace mocap::io {
 
 class JsonWriter final {
  public:
@@ -33,6 +33,6 @@ class JsonWriter final {
   bool after_key_ = false;
 };
 
-}  // namespace mocap::cli
+}  // namespace mocap::io
 
-#endif  // MOCAP_CLIENT_CLI_JSON_WRITER_H_
+#endif  // MOCAP_CORE_IO_JSON_WRITER_H_
