@@ -88,7 +88,8 @@ const std::vector<std::string>& Params::Keys() {
                                                                 "smoothing_adaptive_noise",
                                                                 "adaptive_noise_min_sigma_m",
                                                                 "adaptive_noise_max_sigma_m",
-                                                                "adaptive_noise_prior_samples"};
+                                                                "adaptive_noise_prior_samples",
+                                                                "adaptive_noise_start_sigma_m"};
   return *kKeys;
 }
 
@@ -106,6 +107,8 @@ absl::Status ApplyParam(const std::string& key, double value, pipeline::Options&
     options.filter.adaptive_noise.window_s = value;
   } else if (key == "adaptive_noise_min_sigma_m") {
     options.filter.adaptive_noise.min_sigma_m = value;
+  } else if (key == "adaptive_noise_start_sigma_m") {
+    options.filter.adaptive_noise.start_sigma_m = value;
   } else if (key == "adaptive_noise_prior_samples") {
     options.filter.adaptive_noise.prior_samples = value;
   } else if (key == "adaptive_noise_max_sigma_m") {

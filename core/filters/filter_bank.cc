@@ -86,7 +86,9 @@ BankState FilterBank::InitialState() const {
   BankState state;
   state.joints.resize(joint_count_);
   for (JointState& joint : state.joints) {
-    joint.noise = InitialNoiseEstimate(options_.measurement_noise.variances_m2);
+    const double start = options_.adaptive_noise.start_sigma_m;
+    joint.noise = InitialNoiseEstimate(start > 0.0 ? Eigen::Vector3d::Constant(start * start)
+                                                   : options_.measurement_noise.variances_m2);
   }
   state.velocity_window_mps.assign(
       static_cast<size_t>(joint_count_) * options_.velocity_window_frames, Eigen::Vector3d::Zero());

@@ -23,6 +23,10 @@ absl::Status AdaptiveNoiseOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("adaptive noise prior_samples must be finite and >= 0, got ", prior_samples));
   }
+  if (!(start_sigma_m >= 0.0) || !std::isfinite(start_sigma_m)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("adaptive noise start_sigma_m must be finite and >= 0, got ", start_sigma_m));
+  }
   if (!(min_sigma_m > 0.0) || !(max_sigma_m >= min_sigma_m) || !std::isfinite(max_sigma_m)) {
     return absl::InvalidArgumentError(
         absl::StrCat("adaptive noise sigma bounds must satisfy 0 < min <= max < inf, got [",

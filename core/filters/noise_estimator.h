@@ -46,6 +46,7 @@ struct AdaptiveNoiseOptions {
   bool measurement = false;    // learn each joint's R per axis from its data
   double window_s = 2.0;       // N = window_s · rate samples, > 0
   double prior_samples = 5.0;  // n₀: weight of the starting σ, in samples, ≥ 0
+  double start_sigma_m = 0.0;  // the starting σ; 0: the bank's measurement_noise
   double min_sigma_m = 0.001;  // bounds of σ̂, 0 < min ≤ max
   double max_sigma_m = 0.5;
 

@@ -262,6 +262,7 @@ void BindOptions(const Options& o, Writer& w) {
     w.F64(f.adaptive_noise.prior_samples);
     w.F64(f.adaptive_noise.min_sigma_m);
     w.F64(f.adaptive_noise.max_sigma_m);
+    w.F64(f.adaptive_noise.start_sigma_m);
   }
   if (o.smoothing_adaptive_noise) w.Bool(true);
 }

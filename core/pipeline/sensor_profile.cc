@@ -8,15 +8,15 @@ namespace mocap::pipeline {
 
 const std::vector<SensorProfile>& SensorProfiles() {
   static const auto* const kProfiles = new std::vector<SensorProfile>{
-      {"awgn", false, 0.07, 71.0, 119.0, 0.7, 1000.0, 0.0, false,
+      {"awgn", false, 0.07, 71.0, 119.0, 0.7, 1000.0, 0.0, false, 0.0,
        "the paper's evaluation noise: white, 7 cm per axis (the tuned defaults)"},
-      {"kinect_v2", true, 0.02, 100.0, 100.0, 0.3, 0.0, 5.0, true,
+      {"kinect_v2", true, 0.02, 100.0, 100.0, 0.3, 0.0, 5.0, true, 0.006,
        "learned on UI-PRMD subject 1 episode 2 (Kinect v2 against Vicon), docs/methods.md"},
-      {"azure_kinect", true, 0.015, 100.0, 100.0, 0.3, 0.0, 5.0, true,
+      {"azure_kinect", true, 0.015, 100.0, 100.0, 0.3, 0.0, 5.0, true, 0.0045,
        "stated: about half the Kinect v2's joint jitter (Azure Kinect Body Tracking); not learned"},
-      {"orbbec", true, 0.02, 100.0, 100.0, 0.3, 0.0, 5.0, true,
+      {"orbbec", true, 0.02, 100.0, 100.0, 0.3, 0.0, 5.0, true, 0.006,
        "stated: as kinect_v2 (structured-light and ToF skeletons of the same class); not learned"},
-      {"optical", true, 0.003, 3000.0, 3000.0, 1.0, 0.0, 0.0, false,
+      {"optical", true, 0.003, 3000.0, 3000.0, 1.0, 0.0, 0.0, false, 0.0,
        "stated: marker-based joint centres, millimetre jitter; not learned"},
   };
   return *kProfiles;
@@ -56,6 +56,7 @@ absl::Status ApplySensorProfile(absl::string_view name, Options& options) {
   options.bone_debias_fraction = profile->bone_debias_fraction;
   options.smoothing_process_noise = profile->smoothing_process_noise;
   options.filter.adaptive_noise.measurement = profile->adaptive_measurement_noise;
+  options.filter.adaptive_noise.start_sigma_m = profile->adaptive_start_sigma_m;
   if (spec != nullptr && spec->bone_prior) {
     options.bone_estimator.prior_weight = profile->bone_prior_weight;
   }

@@ -59,6 +59,8 @@ struct SensorProfile {
   // Learn each joint's measurement noise from the data, starting at
   // measurement_sigma_m (filters::AdaptiveNoiseOptions; causal output only).
   bool adaptive_measurement_noise = false;
+  // Where the learned σ starts (AdaptiveNoiseOptions::start_sigma_m; 0: the σ above).
+  double adaptive_start_sigma_m = 0.0;
   std::string source;  // where the values come from (one line)
 };
 
