@@ -1,6 +1,7 @@
 #include "core/pipeline/sensor_profile.h"
 
 #include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "core/noise/noise_model.h"
@@ -74,6 +75,11 @@ TEST(SensorProfile, DepthSensorsLearnTheirNoiseForCausalOutputOnly) {
     Options options = DefaultOptions({Method::kDefault, BoneLengthSource::kFromFilter});
     ASSERT_TRUE(ApplySensorProfile(name, options).ok());
     EXPECT_TRUE(options.filter.adaptive_noise.measurement) << name;
+    // It starts below the fixed σ (the exports' jitter is millimetres: docs/methods.md).
+    EXPECT_GT(options.filter.adaptive_noise.start_sigma_m, 0.0) << name;
+    EXPECT_LT(options.filter.adaptive_noise.start_sigma_m,
+              std::sqrt(options.filter.measurement_noise.variances_m2[0]))
+        << name;
     EXPECT_TRUE(Refiner::Create(skeleton, options)->filter_options().adaptive_noise.measurement);
     options.lag_ms = 100;
     EXPECT_FALSE(Refiner::Create(skeleton, options)->filter_options().adaptive_noise.measurement);
