@@ -52,6 +52,7 @@
 #include "core/base/field_visitor.h"
 #include "core/filters/constant_velocity_model.h"
 #include "core/filters/kalman_filter.h"
+#include "core/filters/noise_estimator.h"
 #include "core/filters/tobit_kalman_filter.h"
 #include "core/filters/unscented_kalman_filter.h"
 #include "core/motion/coordinate_limits.h"
@@ -87,6 +88,9 @@ struct JointState {
   int velocity_window_next = 0;   // slot the next velocity goes to
   int consecutive_coasting_frames = 0;
   JointCounters counters;
+  // R learned from this joint's data (Options::adaptive_noise.measurement);
+  // starts at Options::measurement_noise, unused when off.
+  NoiseEstimate noise;
 
   Eigen::Vector3d position_m() const;              // p̂ (meaningful when initialized)
   Eigen::Vector3d velocity_mps() const;            // v̂
@@ -131,6 +135,10 @@ class FilterBank final {
     // instead of flying off along its last velocity. 0: constant velocity
     // through the gap (the paper's model, which says nothing of missing data).
     double missing_velocity_decay_s = 0.0;
+    // measurement: each joint's R per axis learned from its data
+    // (noise_estimator.h), starting at measurement_noise; the band's κσ
+    // uses the joint's σ̂. Off: measurement_noise for every joint.
+    AdaptiveNoiseOptions adaptive_noise;
 
     // Every field once, in the checkpoint binding's order (core/base/field_visitor.h).
     template <class V>
@@ -148,6 +156,10 @@ class FilterBank final {
       // Not bound: the binding of checkpoint format 2 (MRRS) predates it, and
       // binding it changes every binding hash (the next format version may).
       v("missing_velocity_decay_s", missing_velocity_decay_s, base::FieldRole::kUnbound);
+      // Bound after every other field of the session's options and only when
+      // on (refiner_checkpoint.cc), so the bindings of sessions without it are
+      // what they were before it.
+      v("adaptive_noise", adaptive_noise, base::FieldRole::kUnbound);
     }
 
     absl::Status Validate() const;

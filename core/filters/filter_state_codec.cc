@@ -185,4 +185,22 @@ bool Decode(ByteReader& in, OneEuroFilter::State& state) {
   return in.ok();
 }
 
+void Encode(const NoiseEstimate& estimate, ByteWriter& out) {
+  out.Dense(estimate.variance_m2);
+  out.Dense(estimate.recent_m);
+  out.Dense(estimate.recent_dt_s);
+  out.I32(estimate.recent_count);
+  out.I64(estimate.samples);
+}
+
+bool Decode(ByteReader& in, NoiseEstimate& estimate) {
+  in.Dense(estimate.variance_m2);
+  in.Dense(estimate.recent_m);
+  in.Dense(estimate.recent_dt_s);
+  estimate.recent_count = in.Int(0, 3);
+  estimate.samples = in.I64();
+  if (estimate.samples < 0) in.Fail();
+  return in.ok();
+}
+
 }  // namespace mocap::filters

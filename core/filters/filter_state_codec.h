@@ -46,6 +46,11 @@ bool Decode(base::ByteReader& in, FixedLagState& state);
 void Encode(const OneEuroFilter::State& state, base::ByteWriter& out);
 bool Decode(base::ByteReader& in, OneEuroFilter::State& state);
 
+// One joint's learned measurement noise (noise_estimator.h): variance_m2,
+// recent_m, recent_dt_s, recent_count (0–3), samples (≥ 0).
+void Encode(const NoiseEstimate& estimate, base::ByteWriter& out);
+bool Decode(base::ByteReader& in, NoiseEstimate& estimate);
+
 }  // namespace mocap::filters
 
 #endif  // MOCAP_CORE_FILTERS_FILTER_STATE_CODEC_H_

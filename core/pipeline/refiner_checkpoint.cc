@@ -141,6 +141,11 @@ void BindOptions(const Options& options, ByteWriter& w) {
   Options copy = options;  // VisitFields is not const
   BindingWriter binder(w);
   copy.VisitFields(binder);
+  // The learned measurement noise and its use when smoothing, bound only
+  // when on (after every other field), so the bindings of sessions without
+  // them are what they were before they existed.
+  if (copy.filter.adaptive_noise.measurement) copy.filter.adaptive_noise.VisitFields(binder);
+  if (copy.smoothing_adaptive_noise) w.Bool(true);
 }
 
 uint64_t Binding(const skeleton::Skeleton& skeleton, const Options& options) {
@@ -179,6 +184,10 @@ std::string Refiner::SerializeState() const {
   const State& s = *state_;
   ByteWriter payload;
   Encode(s.bank_state, payload);
+  if (s.resolved.filter.adaptive_noise.measurement) {  // only then: bytes as before without it
+    payload.Count(s.bank_state.joints.size());
+    for (const filters::JointState& joint : s.bank_state.joints) Encode(joint.noise, payload);
+  }
   payload.Bool(s.lag_frames > 0);
   if (s.lag_frames > 0) Encode(s.lag_state, payload);
   Encode(s.estimator.ExportState(), payload);
@@ -250,6 +259,10 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
   // Create made; the reader's first failure sticks.
   ByteReader r(body.substr(kHeader));
   Decode(r, s.bank_state);
+  const filters::AdaptiveNoiseOptions& adaptive = s.resolved.filter.adaptive_noise;
+  if (adaptive.measurement && r.Count(s.bank_state.joints.size())) {
+    for (filters::JointState& joint : s.bank_state.joints) Decode(r, joint.noise);
+  }
   if (r.Bool() != (s.lag_frames > 0)) r.Fail();
   if (r.ok() && s.lag_frames > 0) Decode(r, s.lag_state);
   optimise::BoneLengthEstimator::State estimator = s.estimator.ExportState();
@@ -298,6 +311,20 @@ absl::StatusOr<Refiner> Refiner::Restore(skeleton::Skeleton skeleton, Options op
       if (!axis.x.allFinite() || !axis.P.allFinite() || std::abs(axis.x[0]) > limit_m ||
           !(axis.P(0, 0) >= 0.0) || !(axis.P(1, 1) >= 0.0)) {
         return refuse("a filter state is not finite or out of range");
+      }
+    }
+  }
+  if (adaptive.measurement) {
+    // σ̂ within the estimator's bounds (a tolerance for rounding), its recent
+    // measurements and steps as a session could have made them.
+    const double low = adaptive.min_sigma_m * adaptive.min_sigma_m * (1.0 - 1e-9);
+    const double high = adaptive.max_sigma_m * adaptive.max_sigma_m * (1.0 + 1e-9);
+    for (const filters::JointState& joint : s.bank_state.joints) {
+      const filters::NoiseEstimate& noise = joint.noise;
+      if (!(noise.variance_m2.minCoeff() >= low) || !(noise.variance_m2.maxCoeff() <= high) ||
+          !noise.recent_m.allFinite() || !(noise.recent_m.cwiseAbs().maxCoeff() <= limit_m) ||
+          !noise.recent_dt_s.allFinite() || !(noise.recent_dt_s.minCoeff() >= 0.0)) {
+        return refuse("a learned measurement noise is not finite or out of range");
       }
     }
   }

@@ -1,6 +1,7 @@
 #include "core/pipeline/sensor_profile.h"
 
 #include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "core/noise/noise_model.h"
@@ -64,6 +65,32 @@ TEST(SensorProfile, SmoothersGetTheirOwnProcessNoise) {
   options.smoothing_process_noise = -1.0;
   EXPECT_THAT(options.Validate(skeleton),
               StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("smoothing_process_noise")));
+}
+
+TEST(SensorProfile, DepthSensorsLearnTheirNoiseForCausalOutputOnly) {
+  // docs/methods.md, "Noise from the data": learned on the UI-PRMD tuning
+  // trials, it helped the causal rows and not the smoothed ones.
+  const skeleton::Skeleton skeleton = *skeleton::BuiltIn("kinect_v2");
+  for (const char* name : {"kinect_v2", "azure_kinect", "orbbec"}) {
+    Options options = DefaultOptions({Method::kDefault, BoneLengthSource::kFromFilter});
+    ASSERT_TRUE(ApplySensorProfile(name, options).ok());
+    EXPECT_TRUE(options.filter.adaptive_noise.measurement) << name;
+    // It starts below the fixed σ (the exports' jitter is millimetres: docs/methods.md).
+    EXPECT_GT(options.filter.adaptive_noise.start_sigma_m, 0.0) << name;
+    EXPECT_LT(options.filter.adaptive_noise.start_sigma_m,
+              std::sqrt(options.filter.measurement_noise.variances_m2[0]))
+        << name;
+    EXPECT_TRUE(Refiner::Create(skeleton, options)->filter_options().adaptive_noise.measurement);
+    options.lag_ms = 100;
+    EXPECT_FALSE(Refiner::Create(skeleton, options)->filter_options().adaptive_noise.measurement);
+    options.smoothing_adaptive_noise = true;
+    EXPECT_TRUE(Refiner::Create(skeleton, options)->filter_options().adaptive_noise.measurement);
+  }
+  for (const char* name : {"awgn", "optical"}) {
+    Options options = DefaultOptions({Method::kDefault, BoneLengthSource::kFromFilter});
+    ASSERT_TRUE(ApplySensorProfile(name, options).ok());
+    EXPECT_FALSE(options.filter.adaptive_noise.measurement) << name;
+  }
 }
 
 TEST(SensorProfile, OfflineTakesTheProfileAndTheRawMedianLengths) {
