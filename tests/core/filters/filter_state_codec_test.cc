@@ -103,6 +103,34 @@ TEST(FilterStateCodec, OneEuroStatesRoundTrip) {
   EXPECT_TRUE(CodecRoundTrips(state, OneEuroFilter::State{}));
 }
 
+TEST(FilterStateCodec, LearnedNoiseEstimatesRoundTripAndRefuseBadCounts) {
+  // Fresh, after a few measurements (the run not yet four long) and after samples.
+  NoiseEstimate estimate = InitialNoiseEstimate(Eigen::Vector3d(1e-4, 2e-4, 3e-4));
+  EXPECT_TRUE(CodecRoundTrips(estimate, NoiseEstimate{}));
+  AdaptiveNoiseOptions options;
+  options.measurement = true;
+  for (int k = 0; k < 2; ++k) {
+    ObserveNoise(options, Eigen::Vector3d(0.01 * k, 1.0, -2.0), 1.0 / 30, true, estimate);
+  }
+  EXPECT_TRUE(CodecRoundTrips(estimate, NoiseEstimate{}));
+  for (int k = 2; k < 9; ++k) {
+    ObserveNoise(options, Eigen::Vector3d(0.01 * k * k, 1.0, -2.0), 1.0 / 30, true, estimate);
+  }
+  ASSERT_GT(estimate.samples, 0);
+  EXPECT_TRUE(CodecRoundTrips(estimate, NoiseEstimate{}));
+  // recent_count beyond the three measurements it can hold, samples < 0: refused.
+  for (auto change :
+       {+[](NoiseEstimate& e) { e.recent_count = 4; }, +[](NoiseEstimate& e) { e.samples = -1; }}) {
+    NoiseEstimate bad = estimate;
+    change(bad);
+    base::ByteWriter out;
+    Encode(bad, out);
+    base::ByteReader in(out.bytes());
+    NoiseEstimate back;
+    EXPECT_FALSE(Decode(in, back));
+  }
+}
+
 TEST(FilterStateCodec, ABankStateOfAnotherShapeIsRefused) {
   const std::string bytes = Bytes(RunStates(10).first);
   EXPECT_TRUE(Decodes(bytes, MakeBank().InitialState()));
