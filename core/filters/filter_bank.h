@@ -153,9 +153,7 @@ class FilterBank final {
       v("reinitialise_after_coasting_frames", reinitialise_after_coasting_frames);
       v("missing_confidence_threshold", missing_confidence_threshold);
       v("max_abs_coordinate_m", max_abs_coordinate_m);
-      // Not bound: the binding of checkpoint format 2 (MRRS) predates it, and
-      // binding it changes every binding hash (the next format version may).
-      v("missing_velocity_decay_s", missing_velocity_decay_s, base::FieldRole::kUnbound);
+      v("missing_velocity_decay_s", missing_velocity_decay_s);
       // Bound after every other field of the session's options and only when
       // on (refiner_checkpoint.cc), so the bindings of sessions without it are
       // what they were before it.

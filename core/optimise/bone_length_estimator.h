@@ -133,11 +133,8 @@ class BoneLengthEstimator final {
       v("prior_weight", prior_weight);
       v("symmetry_weight", symmetry_weight);
       v("prior_sample_sigma_m", prior_sample_sigma_m);
-      // Not bound: the binding of checkpoint format 2 (MRRS) predates it, and
-      // binding it changes every binding hash (the next format version may).
-      v("range_guard", range_guard, base::FieldRole::kUnbound);
-      // Likewise.
-      v("range_guard_floor", range_guard_floor, base::FieldRole::kUnbound);
+      v("range_guard", range_guard);
+      v("range_guard_floor", range_guard_floor);
     }
 
     // INVALID_ARGUMENT naming the first bad field.

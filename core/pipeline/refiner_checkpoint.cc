@@ -57,8 +57,10 @@ using base::ByteWriter;
 
 constexpr absl::string_view kMagic = "MRRS";
 // 2: the lag ring keeps which joints each held frame measured; the bone-length
-// estimator its raw moments (range guard).
-constexpr uint32_t kStateVersion = 2;
+// estimator its raw moments (range guard). 3: the binding covers
+// filter.missing_velocity_decay_s and the bone estimator's range guard (its
+// floor too), which format 2 left out; the bytes are format 2's.
+constexpr uint32_t kStateVersion = 3;
 constexpr uint64_t kFnvOffset = 0xcbf29ce484222325ULL;
 constexpr uint64_t kFnvPrime = 0x100000001b3ULL;
 

@@ -381,15 +381,17 @@ TEST(RefinerCheckpoint, RoundTripsThroughTheCodecHelper) {
       }));
 }
 
-// The binding of checkpoint format 2 as it was written by hand before the
-// Options field visitors (the list of refiner_checkpoint.cc at the codec
-// split), frozen here: the visitors must give the same bytes, so the binding
-// hash of a set-up never changes under a checkpoint of this format. A field
-// made bound in a VisitFields changes it: that is a new format version.
-class FormatTwoBinding {
+// The binding of checkpoint format 3, written out by hand: format 2's list
+// (refiner_checkpoint.cc before the Options field visitors) with the three
+// fields it missed in their visitors' places, and the learned measurement
+// noise after everything, only when on. Frozen here: the visitors must give
+// the same bytes, so the binding hash of a set-up never changes under a
+// checkpoint of this format. A field made bound or unbound in a VisitFields
+// changes it: that is a new format version.
+class FormatThreeBinding {
  public:
   static uint64_t Of(const skeleton::Skeleton& skeleton, const Options& o) {
-    FormatTwoBinding w;
+    FormatThreeBinding w;
     w.Str(skeleton.name());
     w.U32(static_cast<uint32_t>(skeleton.joint_count()));
     for (const std::string& joint : skeleton.joint_names()) w.Str(joint);
@@ -434,6 +436,7 @@ class FormatTwoBinding {
     w.I32(f.reinitialise_after_coasting_frames);
     w.F64(f.missing_confidence_threshold);
     w.F64(f.max_abs_coordinate_m);
+    w.F64(f.missing_velocity_decay_s);
     const optimise::BoneLengthEstimator::Options& b = o.bone_estimator;
     w.I32(b.window_frames);
     w.F64(b.window_s);
@@ -443,6 +446,8 @@ class FormatTwoBinding {
     w.F64(b.prior_weight);
     w.F64(b.symmetry_weight);
     w.F64(b.prior_sample_sigma_m);
+    w.U8(b.range_guard);
+    w.F64(b.range_guard_floor);
     const optimise::DifferentialEvolution::Options& e = o.evolution;
     w.I32(e.population_size);
     w.F64(e.scale_factor);
@@ -477,6 +482,15 @@ class FormatTwoBinding {
     w.F64(o.bone_debias_fraction);
     w.F64(o.smoothing_process_noise);
     w.I32(static_cast<int32_t>(o.default_filter));
+    if (f.adaptive_noise.measurement) {
+      w.U8(1);
+      w.F64(f.adaptive_noise.window_s);
+      w.F64(f.adaptive_noise.prior_samples);
+      w.F64(f.adaptive_noise.start_sigma_m);
+      w.F64(f.adaptive_noise.min_sigma_m);
+      w.F64(f.adaptive_noise.max_sigma_m);
+    }
+    if (o.smoothing_adaptive_noise) w.U8(1);
     return Fnv1a(w.bytes_);
   }
 
@@ -514,7 +528,7 @@ uint64_t BindingOf(const std::string& checkpoint) {
   return binding;
 }
 
-TEST(RefinerCheckpoint, TheBindingIsFormatTwosForEveryMethodAndChangedField) {
+TEST(RefinerCheckpoint, TheBindingIsFormatThreesForEveryMethodAndChangedField) {
   const motion::Recording take = MakeTake("lower6");
   std::vector<Options> set_ups;
   for (const std::string& name : MethodNames()) set_ups.push_back(OptionsFor(name, take, 0));
@@ -532,7 +546,14 @@ TEST(RefinerCheckpoint, TheBindingIsFormatTwosForEveryMethodAndChangedField) {
   changed.objective.data_weight_m = 0.02;
   changed.debias_bone_lengths = !changed.debias_bone_lengths;
   changed.process_noise_rate_hz = 60.0;  // bound through the q it scales
+  changed.filter.missing_velocity_decay_s = 0.25;
+  changed.bone_estimator.range_guard = !changed.bone_estimator.range_guard;
   set_ups.push_back(changed);
+  Options learned = OptionsFor("default", take, 200);  // the learned noise, also when smoothed
+  learned.filter.adaptive_noise.measurement = true;
+  learned.filter.adaptive_noise.start_sigma_m = 0.006;
+  learned.smoothing_adaptive_noise = true;
+  set_ups.push_back(learned);
   set_ups.push_back(OptionsFor("tkf+de_ref", take, 0));  // given lengths
   for (const Options& options : set_ups) {
     absl::StatusOr<Refiner> refiner = Refiner::Create(take.skeleton, options);
@@ -542,7 +563,7 @@ TEST(RefinerCheckpoint, TheBindingIsFormatTwosForEveryMethodAndChangedField) {
     Options resolved = refiner->options();
     resolved.filter = refiner->filter_options();
     resolved.one_euro.nominal_rate_hz = resolved.nominal_rate_hz;
-    EXPECT_EQ(BindingOf(refiner->SerializeState()), FormatTwoBinding::Of(take.skeleton, resolved))
+    EXPECT_EQ(BindingOf(refiner->SerializeState()), FormatThreeBinding::Of(take.skeleton, resolved))
         << MethodName({options.method, options.bone_lengths}) << " lag " << options.lag_ms;
   }
 }
