@@ -1,6 +1,5 @@
 #include "server/refiner_server.h"
 
-
 #include <algorithm>
 #include <cmath>
 #include <exception>

@@ -134,10 +134,9 @@ absl::Status Session::Open(const v1::SessionOpen& open, std::vector<v1::RefineRe
                      minimum, " frames"));
   }
   if (fits.ok() && options_.memory_budget != nullptr) {
-    absl::StatusOr<SessionMemoryBudget::Reservation> reserved =
-        options_.memory_budget->Reserve(SessionCharge(checkpoint_bytes, options_.inbox_bytes,
-                                                      options_.outbox_bytes,
-                                                      options_.http2_stream_window_bytes));
+    absl::StatusOr<SessionMemoryBudget::Reservation> reserved = options_.memory_budget->Reserve(
+        SessionCharge(checkpoint_bytes, options_.inbox_bytes, options_.outbox_bytes,
+                      options_.http2_stream_window_bytes));
     if (reserved.ok()) {
       memory_ = *std::move(reserved);
     } else {

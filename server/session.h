@@ -62,7 +62,7 @@ class Session final : public SessionHandler {
     // at open, until the Session is destroyed; a SessionOpen beyond it is
     // RESOURCE_EXHAUSTED. Null = no budget. Must outlive the Session.
     SessionMemoryBudget* memory_budget = nullptr;
-    int64_t inbox_bytes = 0;                // SessionStream's bounds, bytes
+    int64_t inbox_bytes = 0;  // SessionStream's bounds, bytes
     int64_t outbox_bytes = 0;
     int64_t http2_stream_window_bytes = 0;  // the server's per-stream window
   };

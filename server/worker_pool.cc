@@ -49,8 +49,7 @@ void WorkerPool::WorkLoop(Priority priority) {
     // process's; the queue order still holds.
     setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), kLowPriorityNice);
   }
-  std::deque<std::function<void()>>& queue =
-      priority == Priority::kNormal ? tasks_ : low_tasks_;
+  std::deque<std::function<void()>>& queue = priority == Priority::kNormal ? tasks_ : low_tasks_;
   while (true) {
     std::function<void()> task;
     {

@@ -101,7 +101,8 @@ TEST(FrameRateBound, ValidateNamesTheFlag) {
   EXPECT_EQ(slow.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(slow.message().find("frame_rate_factor"), absl::string_view::npos);
   EXPECT_FALSE((FrameRateBound::Options{1.5, -1.0}.Validate().ok()));
-  EXPECT_FALSE((FrameRateBound::Options{1.5, std::numeric_limits<double>::infinity()}.Validate().ok()));
+  EXPECT_FALSE(
+      (FrameRateBound::Options{1.5, std::numeric_limits<double>::infinity()}.Validate().ok()));
 }
 
 }  // namespace

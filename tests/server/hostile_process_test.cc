@@ -16,8 +16,8 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
-#include <sstream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -660,8 +660,10 @@ TEST(HostileProcess, AClientSendingFasterThanItsRateIsServedAfterTheOthersAndLos
   ASSERT_TRUE(status.ok()) << status.error_message();
   EXPECT_TRUE(MatchesReference(responses, open.open(), frames));
   const double over = server.Metric("mocap_frames_over_rate_total").value_or(-1);
-  std::printf("600 frames as fast as possible at a bound of 30/s after 30: %.0f over the bound, "
-              "%.2f s\n", over, elapsed_s);
+  std::printf(
+      "600 frames as fast as possible at a bound of 30/s after 30: %.0f over the bound, "
+      "%.2f s\n",
+      over, elapsed_s);
   EXPECT_GE(over, 600.0 - (30.0 + 30.0 * elapsed_s) - 1.0);
   EXPECT_LE(over, 600.0 - 30.0);
   EXPECT_TRUE(ServesAWellBehavedClient(server));
@@ -724,12 +726,12 @@ TEST(HostileProcess, SessionsBeyondTheMemoryBudgetAreRefusedAtOpenNamingIt) {
     server::Session largest(options);
     std::vector<v1::RefineResponse> out;
     ASSERT_TRUE(largest.Handle(Open("cmu21", 30.0, 4800), 0, out).ok());
-    charge = server::SessionCharge(largest.WorstCaseCheckpointBytes(), 256 << 10, 1 << 20, 64 << 10);
+    charge =
+        server::SessionCharge(largest.WorstCaseCheckpointBytes(), 256 << 10, 1 << 20, 64 << 10);
   }
-  Server server("memory_budget",
-                {absl::StrCat("--session_memory_budget_bytes=", charge * 5 / 2),
-                 "--inbox_bytes=262144", "--outbox_bytes=1048576",
-                 "--http2_stream_window_bytes=65536"});
+  Server server("memory_budget", {absl::StrCat("--session_memory_budget_bytes=", charge * 5 / 2),
+                                  "--inbox_bytes=262144", "--outbox_bytes=1048576",
+                                  "--http2_stream_window_bytes=65536"});
   ASSERT_GT(server.port(), 0);
   struct HeldSession {
     grpc::ClientContext context;
@@ -766,9 +768,9 @@ TEST(HostileProcess, SessionsBeyondTheMemoryBudgetAreRefusedAtOpenNamingIt) {
   open.back()->stream->Finish();
   EXPECT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(20)));
   // The charge comes back when the session's objects go, just after gRPC's OnDone.
-  EXPECT_TRUE(WaitUntil(
-      [&] { return server.Metric("mocap_session_memory_bytes").value_or(-1) == 0.0; },
-      absl::Seconds(10)));
+  EXPECT_TRUE(
+      WaitUntil([&] { return server.Metric("mocap_session_memory_bytes").value_or(-1) == 0.0; },
+                absl::Seconds(10)));
 }
 
 std::string FileText(const std::string& path) {
@@ -812,10 +814,9 @@ TEST(HostileProcess, ATlsListenerIsCheckedByAHandshakeAndReportedNotServingWhenS
   absl::StatusOr<TestCertificates> certs =
       MakeTestCertificates(::testing::TempDir() + "/listener_tls");
   ASSERT_TRUE(certs.ok()) << certs.status();
-  const std::vector<std::string> tls = {"--tls_cert=" + certs->server_cert,
-                                        "--tls_key=" + certs->server_key,
-                                        "--health_listen=127.0.0.1:0",
-                                        "--listener_check_interval_s=1"};
+  const std::vector<std::string> tls = {
+      "--tls_cert=" + certs->server_cert, "--tls_key=" + certs->server_key,
+      "--health_listen=127.0.0.1:0", "--listener_check_interval_s=1"};
   {
     std::vector<std::string> mutual = tls;
     mutual.push_back("--tls_client_ca=" + certs->ca_cert);
@@ -843,7 +844,8 @@ TEST(HostileProcess, ATlsListenerIsCheckedByAHandshakeAndReportedNotServingWhenS
   Server server("listener_stuck_tls", stuck_flags, std::make_pair<uint64_t, uint64_t>(64, 64));
   ASSERT_GT(server.port(), 0);
   auto health = grpc::CreateChannel(
-      absl::StrCat("127.0.0.1:", LoggedInt(server.process().log(), "server_started", "health_port")),
+      absl::StrCat("127.0.0.1:",
+                   LoggedInt(server.process().log(), "server_started", "health_port")),
       grpc::InsecureChannelCredentials());
   ASSERT_EQ(HealthCheck(health, "").value_or(-1), kServing);
   std::vector<int> flood;
@@ -865,9 +867,10 @@ TEST(HostileProcess, ATlsListenerIsCheckedByAHandshakeAndReportedNotServingWhenS
   const grpc::StatusCode fresh = Describe(TlsChannel(server.port(), *certs, false));
   absl::SleepFor(absl::Seconds(4));  // more than 3 check intervals after it
   const int reported = HealthCheck(health, "").value_or(-1);
-  std::printf("TLS listener out of descriptors: %zu connections, server fds %d flooded; a new TLS "
-              "client: status %d; health %d\n",
-              flood.size(), fds_flooded, static_cast<int>(fresh), reported);
+  std::printf(
+      "TLS listener out of descriptors: %zu connections, server fds %d flooded; a new TLS "
+      "client: status %d; health %d\n",
+      flood.size(), fds_flooded, static_cast<int>(fresh), reported);
   if (fresh == grpc::StatusCode::OK) {
     EXPECT_EQ(reported, kServing);
   } else {

@@ -137,14 +137,14 @@ class EchoHandler final : public SessionHandler {
   struct Control {
     absl::Mutex mutex;
     std::vector<uint64_t> handled ABSL_GUARDED_BY(mutex);
-    absl::Notification entered_gate;  // the worker reached gate_sequence
-    absl::Notification open_gate;     // lets it go on
-    uint64_t gate_sequence = 0;       // 0: no gate
-    uint64_t fail_sequence = 0;       // 0: never fails
-    uint64_t bad_alloc_sequence = 0;  // throws std::bad_alloc there; 0: never
-    size_t checkpoint_bytes = 0;      // Checkpoint.state of this many bytes
-    bool cheap = false;               // what SessionHandler::cheap says
-    double nominal_rate_hz = 0.0;     // what SessionHandler::nominal_rate_hz says
+    absl::Notification entered_gate;                // the worker reached gate_sequence
+    absl::Notification open_gate;                   // lets it go on
+    uint64_t gate_sequence = 0;                     // 0: no gate
+    uint64_t fail_sequence = 0;                     // 0: never fails
+    uint64_t bad_alloc_sequence = 0;                // throws std::bad_alloc there; 0: never
+    size_t checkpoint_bytes = 0;                    // Checkpoint.state of this many bytes
+    bool cheap = false;                             // what SessionHandler::cheap says
+    double nominal_rate_hz = 0.0;                   // what SessionHandler::nominal_rate_hz says
     std::vector<int> nices ABSL_GUARDED_BY(mutex);  // the handling thread's nice, per frame
     std::vector<std::thread::id> threads ABSL_GUARDED_BY(mutex);  // of each handled frame
     int handled_count() {

@@ -326,9 +326,9 @@ TEST(Session, OnlyCheapMethodsWithShortLagWindowsAreCheap) {
     int lag_ms;
     bool cheap;
   };
-  for (const Case& c : {Case{"default", 0, true}, Case{"default", 333, true},
-                        Case{"default", 367, false}, Case{"kf", 4800, false},
-                        Case{"tkf_u-de_tkf", 0, false}}) {
+  for (const Case& c :
+       {Case{"default", 0, true}, Case{"default", 333, true}, Case{"default", 367, false},
+        Case{"kf", 4800, false}, Case{"tkf_u-de_tkf", 0, false}}) {
     Session session = MakeSession();
     ASSERT_THAT(session.Handle(Open("lower6", c.method, c.lag_ms), 0, out), IsOk());
     EXPECT_EQ(session.cheap(), c.cheap) << c.method << " " << c.lag_ms;
@@ -367,9 +367,9 @@ TEST(Session, ReservesItsChargeFromTheMemoryBudgetAtOpen) {
     EXPECT_EQ(first.reserved_memory_bytes(), charge);
     EXPECT_EQ(budget.reserved_bytes(), 2 * charge);
     Session third(options);
-    EXPECT_THAT(third.Handle(Open("lower6", "kf"), 0, out),
-                StatusIs(absl::StatusCode::kResourceExhausted,
-                         HasSubstr("--session_memory_budget_bytes")));
+    EXPECT_THAT(
+        third.Handle(Open("lower6", "kf"), 0, out),
+        StatusIs(absl::StatusCode::kResourceExhausted, HasSubstr("--session_memory_budget_bytes")));
     EXPECT_FALSE(third.is_open());
     EXPECT_EQ(budget.reserved_bytes(), 2 * charge);
   }

@@ -78,9 +78,7 @@ TEST(WorkerPool, TasksSubmittedByTasksDuringStopStillRun) {
   EXPECT_EQ(done.load(), 20);
 }
 
-int ThisThreadsNice() {
-  return getpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)));
-}
+int ThisThreadsNice() { return getpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid))); }
 
 // A session over its frame-rate bound is queued kLow: its steps run on
 // threads of their own at nice 19, so a kNormal task runs while every kLow
