@@ -66,6 +66,9 @@ class ByteWriter {
 class ByteReader {
  public:
   explicit ByteReader(absl::string_view bytes) : bytes_(bytes) {}
+  // The reader views the bytes: a temporary string would be gone before the
+  // first read.
+  explicit ByteReader(std::string&&) = delete;
 
   bool ok() const { return ok_; }
   bool empty() const { return bytes_.empty(); }

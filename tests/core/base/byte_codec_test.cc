@@ -94,7 +94,8 @@ TEST(ByteReader, TheFirstFailureSticks) {
 
 TEST(ByteReader, RefusesBadBoolsIntsCountsAndLengths) {
   {
-    ByteReader in(std::string("\x02", 1));
+    const std::string two("\x02", 1);  // the reader views its bytes: they must outlive it
+    ByteReader in(two);
     EXPECT_FALSE(in.Bool());  // only 0 and 1 are bools
     EXPECT_FALSE(in.ok());
   }
@@ -126,7 +127,8 @@ TEST(ByteReader, RefusesBadBoolsIntsCountsAndLengths) {
   }
   {
     // A string length of 2³² − 1 with 1 byte behind it.
-    ByteReader in(std::string("\xFF\xFF\xFF\xFFx", 5));
+    const std::string huge("\xFF\xFF\xFF\xFFx", 5);
+    ByteReader in(huge);
     EXPECT_EQ(in.String(), "");
     EXPECT_FALSE(in.ok());
   }
