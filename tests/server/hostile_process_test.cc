@@ -460,6 +460,36 @@ TEST(HostileProcess, TheSoftDescriptorLimitIsRaisedAndManyIdleConnectionsDoNotSt
   EXPECT_FALSE(absl::StrContains(server.process().log(), "listener_not_accepting"));
 }
 
+// More connections than a server of 64 descriptors has: the kernel
+// completes the handshakes into the listen backlog, gRPC accepts until
+// EMFILE, and health (asked on `health`, made before) must turn NOT_SERVING.
+// Then the connections close and the descriptors come back (the accepted
+// idle connections see EOF).
+struct Flood {
+  size_t connections = 0;
+  int fds_flooded = 0;  // the server's open descriptors at the height of the flood
+};
+Flood FloodUntilNotServingThenClose(Server& server, const std::shared_ptr<grpc::Channel>& health) {
+  std::vector<int> fds;
+  for (int k = 0; k < 100; ++k) {
+    const int fd = IdleConnection(server.port());
+    if (fd >= 0) fds.push_back(fd);
+  }
+  EXPECT_GE(fds.size(), 64u);
+  const bool not_serving = WaitUntil(
+      [&] {
+        return absl::StrContains(server.process().log(), "listener_not_accepting") &&
+               HealthCheck(health, "").value_or(-1) == kNotServing;
+      },
+      absl::Seconds(20));
+  EXPECT_TRUE(not_serving) << server.process().log();
+  const Flood flood{fds.size(), server.OpenFds()};
+  for (int fd : fds) ::close(fd);
+  EXPECT_TRUE(
+      WaitUntil([&] { return server.OpenFds() < flood.fds_flooded - 10; }, absl::Seconds(20)));
+  return flood;
+}
+
 // A server out of descriptors (RLIMIT_NOFILE 64/64: nothing to raise the
 // soft limit to) with its gRPC port flooded by idle TCP connections that
 // never finish the handshake (held for --handshake_timeout_s=120): gRPC's
@@ -483,26 +513,7 @@ TEST(HostileProcess, AListenerOutOfDescriptorsIsReportedNotServingWhileNewClient
   auto health = server.Channel();
   ASSERT_EQ(HealthCheck(health, "").value_or(-1), kServing);
 
-  // More connections than the server has descriptors: the kernel completes
-  // the handshakes into the listen backlog, gRPC accepts until EMFILE.
-  std::vector<int> flood;
-  for (int k = 0; k < 100; ++k) {
-    const int fd = IdleConnection(server.port());
-    if (fd >= 0) flood.push_back(fd);
-  }
-  EXPECT_GE(flood.size(), 64u);
-  const bool not_serving = WaitUntil(
-      [&] {
-        return absl::StrContains(server.process().log(), "listener_not_accepting") &&
-               HealthCheck(health, "").value_or(-1) == kNotServing;
-      },
-      absl::Seconds(20));
-  EXPECT_TRUE(not_serving) << server.process().log();
-  const int fds_flooded = server.OpenFds();
-  for (int fd : flood) ::close(fd);
-
-  // The descriptors come back (the accepted idle connections see EOF).
-  EXPECT_TRUE(WaitUntil([&] { return server.OpenFds() < fds_flooded - 10; }, absl::Seconds(20)));
+  const Flood flood = FloodUntilNotServingThenClose(server, health);
   // Does a new connection get served? (A fresh channel: its own TCP connection.)
   const absl::StatusOr<int> fresh = HealthCheck(server.Channel(), "");
   absl::SleepFor(absl::Seconds(4));  // more than 3 check intervals after it
@@ -510,7 +521,7 @@ TEST(HostileProcess, AListenerOutOfDescriptorsIsReportedNotServingWhileNewClient
   std::printf(
       "listener out of descriptors: %zu connections, server fds %d of 64 flooded, %d after; a new "
       "connection %s; health %d\n",
-      flood.size(), fds_flooded, server.OpenFds(),
+      flood.connections, flood.fds_flooded, server.OpenFds(),
       fresh.ok() ? "is served" : std::string(fresh.status().message()).c_str(), reported);
   if (fresh.ok()) {
     EXPECT_EQ(reported, kServing);
@@ -848,29 +859,14 @@ TEST(HostileProcess, ATlsListenerIsCheckedByAHandshakeAndReportedNotServingWhenS
                    LoggedInt(server.process().log(), "server_started", "health_port")),
       grpc::InsecureChannelCredentials());
   ASSERT_EQ(HealthCheck(health, "").value_or(-1), kServing);
-  std::vector<int> flood;
-  for (int k = 0; k < 100; ++k) {
-    const int fd = IdleConnection(server.port());
-    if (fd >= 0) flood.push_back(fd);
-  }
-  EXPECT_GE(flood.size(), 64u);
-  const bool not_serving = WaitUntil(
-      [&] {
-        return absl::StrContains(server.process().log(), "listener_not_accepting") &&
-               HealthCheck(health, "").value_or(-1) == kNotServing;
-      },
-      absl::Seconds(20));
-  EXPECT_TRUE(not_serving) << server.process().log();
-  const int fds_flooded = server.OpenFds();
-  for (int fd : flood) ::close(fd);
-  EXPECT_TRUE(WaitUntil([&] { return server.OpenFds() < fds_flooded - 10; }, absl::Seconds(20)));
+  const Flood flood = FloodUntilNotServingThenClose(server, health);
   const grpc::StatusCode fresh = Describe(TlsChannel(server.port(), *certs, false));
   absl::SleepFor(absl::Seconds(4));  // more than 3 check intervals after it
   const int reported = HealthCheck(health, "").value_or(-1);
   std::printf(
       "TLS listener out of descriptors: %zu connections, server fds %d flooded; a new TLS "
       "client: status %d; health %d\n",
-      flood.size(), fds_flooded, static_cast<int>(fresh), reported);
+      flood.connections, flood.fds_flooded, static_cast<int>(fresh), reported);
   if (fresh == grpc::StatusCode::OK) {
     EXPECT_EQ(reported, kServing);
   } else {
