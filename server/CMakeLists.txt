@@ -33,6 +33,7 @@ endif()
 find_package(gRPC CONFIG REQUIRED)
 
 add_library(mocap_server STATIC
+  completion_queue_server.cc completion_queue_server.h
   listener_probe.cc listener_probe.h
   refiner_server.cc refiner_server.h
   refiner_service.cc refiner_service.h

@@ -44,6 +44,11 @@ absl::Status ServerOptions::Validate() const {
   if (listen_address.empty()) return absl::InvalidArgumentError("listen: an address is needed");
   if (workers < 0)
     return absl::InvalidArgumentError(absl::StrCat("workers: must be >= 0, got ", workers));
+  if (completion_queue_threads < 0 || completion_queue_threads > 64) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("completion_queue_threads: must be in [0, 64] (0 = callback API), got ",
+                     completion_queue_threads));
+  }
   for (const auto& [value, name] :
        {std::pair<int, absl::string_view>{max_sessions, "max_sessions"},
         {inbox_capacity, "inbox_capacity"},
@@ -218,7 +223,13 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
     builder.AddListeningPort(options.health_listen_address, grpc::InsecureServerCredentials(),
                              &server->health_port_);
   }
-  builder.RegisterService(server->service_.get());
+  if (options.completion_queue_threads > 0) {
+    server->completion_queues_ = std::make_unique<CompletionQueueServer>(
+        server->service_.get(), options.completion_queue_threads, logger);
+    server->completion_queues_->AddTo(builder);
+  } else {
+    builder.RegisterService(server->service_.get());
+  }
   builder.SetMaxReceiveMessageSize(options.max_message_bytes);
   builder.SetMaxSendMessageSize(options.max_message_bytes);
   // Silent peers: pings find half-open connections (gRPC's default waits
@@ -251,6 +262,7 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
                          ? ""
                          : absl::StrCat(" and '", options.health_listen_address, "'")));
   }
+  if (server->completion_queues_ != nullptr) server->completion_queues_->Start();
   server->server_->GetHealthCheckService()->SetServingStatus(kServiceName, true);
   if (options.listener_check_interval_s > 0.0) {
     absl::MutexLock lock(&server->listener_check_mutex_);
@@ -264,6 +276,7 @@ absl::StatusOr<std::unique_ptr<RefinerServer>> RefinerServer::Start(const Server
                 {"metrics_port", server->metrics_port_},
                 {"workers", server->pool_.thread_count()},
                 {"inline_cheap_sessions", options.inline_cheap_sessions},
+                {"completion_queue_threads", options.completion_queue_threads},
                 {"max_sessions", options.max_sessions},
                 {"max_message_bytes", options.max_message_bytes},
                 {"max_checkpoint_bytes", options.max_checkpoint_bytes},
@@ -361,6 +374,8 @@ void RefinerServer::Drain() {
         clean ? std::min(deadline, absl::Now() + kShutdownGrace) : deadline;
     server_->Shutdown(absl::ToChronoTime(shutdown_deadline));  // cancels what is still open
   }
+  // The calls end through the queues and may still need the workers.
+  if (completion_queues_ != nullptr) completion_queues_->Stop();
   pool_.Stop();
   exposer_.reset();
   if (server_ != nullptr) {

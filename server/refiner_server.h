@@ -31,6 +31,7 @@
 #include "core/motion/coordinate_limits.h"
 #include "grpcpp/server.h"
 #include "prometheus/exposer.h"
+#include "server/completion_queue_server.h"
 #include "server/json_logger.h"
 #include "server/refiner_service.h"
 #include "server/server_metrics.h"
@@ -47,6 +48,9 @@ struct ServerOptions {
   // Cheap sessions (no DE) run on gRPC's callback thread that read the frame
   // (session_stream.h has the rule); false: every frame goes to the workers.
   bool inline_cheap_sessions = true;
+  // Refine on gRPC's completion-queue API with this many polling threads
+  // (completion_queue_server.h); 0 = gRPC's callback API.
+  int completion_queue_threads = 0;
   int max_sessions = 256;           // open sessions; beyond -> RESOURCE_EXHAUSTED
   int inbox_capacity = 64;          // frames buffered per session before reading stops
   int outbox_capacity = 64;         // responses buffered per session
@@ -154,6 +158,7 @@ class RefinerServer final {
   ServerMetrics metrics_;
   WorkerPool pool_;
   std::unique_ptr<RefinerService> service_;
+  std::unique_ptr<CompletionQueueServer> completion_queues_;  // when completion_queue_threads > 0
   std::unique_ptr<grpc::Server> server_;
   std::unique_ptr<prometheus::Exposer> exposer_;
   int port_ = 0;

@@ -31,51 +31,23 @@ class RefinerService::RejectReactor final
   void OnDone() override { delete this; }
 };
 
-// One admitted stream: forwards reactions to its SessionStream.
+// One admitted stream on the callback API: forwards reactions to its
+// SessionStream.
 class RefinerService::SessionReactor final
     : public grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse> {
  public:
   SessionReactor(RefinerService* service, grpc::CallbackServerContext* context,
-                 SessionStream::Options options, Session::Options session_options, std::string peer)
-      : service_(service), context_(context), session_id_(options.session_id), transport_(this) {
-    SessionStreamHooks hooks;
-    ServerMetrics* metrics = service->metrics_;
-    JsonLogger* logger = service->logger_;
-    const std::string id = session_id_;
-    hooks.on_opened = [logger, id, peer](const v1::SessionOpened& opened) {
-      logger->Info("session_opened", id,
-                   {{"peer", peer},
-                    {"skeleton", opened.skeleton().name()},
-                    {"method", opened.method_name()},
-                    {"lag_ms", opened.lag_ms()},
-                    {"checkpoint_interval_frames", opened.checkpoint_interval_frames()}});
-    };
-    hooks.on_frame = [metrics](FrameOutcome outcome, absl::Duration processing) {
-      metrics->FrameHandled(outcome, processing);
-    };
-    hooks.on_result_written = [metrics](absl::Duration end_to_end) {
-      metrics->ResultWritten(end_to_end);
-    };
-    hooks.on_inbox_change = [metrics](int delta) { metrics->InboxChanged(delta); };
-    hooks.on_over_rate_frame = [metrics] { metrics->FrameOverRate(); };
-    hooks.on_finish = [this](const absl::Status& status, const v1::SessionSummary& summary) {
-      absl::MutexLock lock(&end_mutex_);
-      end_status_ = status;
-      end_summary_ = summary;
-    };
-    stream_ = std::make_shared<SessionStream>(std::move(options),
-                                              std::make_unique<Session>(std::move(session_options)),
-                                              &transport_, service->pool_, std::move(hooks));
-    service->sessions_.Attach(session_id_, stream_);
-    stream_->Start();
+                 std::string session_id)
+      : service_(service), context_(context), session_id_(std::move(session_id)), transport_(this) {
+    stream_ = service->OpenStream(session_id_, context->peer(), &transport_, &end_);
   }
 
   void OnReadDone(bool ok) override { stream_->OnReadDone(ok); }
   void OnWriteDone(bool ok) override { stream_->OnWriteDone(ok); }
   void OnCancel() override { stream_->OnCancel(); }
+  // IsCancelled is valid in OnDone for the callback API.
   void OnDone() override {
-    ReportEnd();
-    service_->sessions_.Remove(session_id_);
+    service_->CloseStream(session_id_, end_, context_->IsCancelled());
     delete this;
   }
 
@@ -94,53 +66,24 @@ class RefinerService::SessionReactor final
     SessionReactor* const reactor_;
   };
 
-  // Logs and counts how the session really ended, once gRPC is done with
-  // the call: a stream the server finished with OK whose client cancelled or
-  // whose connection broke before the status got through (IsCancelled, valid
-  // in OnDone for the callback API) ended CANCELLED, not OK.
-  void ReportEnd() {
-    absl::Status status;
-    v1::SessionSummary summary;
-    {
-      absl::MutexLock lock(&end_mutex_);
-      status = end_status_.value_or(absl::CancelledError("the stream ended before it finished"));
-      summary = end_summary_;
-    }
-    if (status.ok() && context_->IsCancelled()) {
-      status = absl::CancelledError(
-          "the client cancelled or the connection broke before the stream's status was delivered");
-    }
-    ServerMetrics* metrics = service_->metrics_;
-    JsonLogger* logger = service_->logger_;
-    metrics->SessionFinished(status);
-    const std::string code = absl::StatusCodeToString(status.code());
-    const std::string message(status.message());
-    if (status.ok() || absl::IsUnavailable(status) || absl::IsCancelled(status)) {
-      logger->Info("session_finished", session_id_,
-                   {{"status", code},
-                    {"message", message},
-                    {"frames_received", summary.frames_received()},
-                    {"frames_refined", summary.frames_refined()},
-                    {"duplicates_ignored", summary.duplicates_ignored()},
-                    {"missing_joint_frames", summary.missing_joint_frames()}});
-    } else {
-      logger->Warning("session_failed", session_id_,
-                      {{"status", code},
-                       {"message", message},
-                       {"frames_received", summary.frames_received()},
-                       {"frames_refined", summary.frames_refined()}});
-    }
-  }
-
   RefinerService* const service_;
   grpc::CallbackServerContext* const context_;  // gRPC's, valid until OnDone
   const std::string session_id_;
   Transport transport_;
+  StreamEnd end_;
   std::shared_ptr<SessionStream> stream_;
-  absl::Mutex end_mutex_;
-  std::optional<absl::Status> end_status_ ABSL_GUARDED_BY(end_mutex_);  // what Finish was given
-  v1::SessionSummary end_summary_ ABSL_GUARDED_BY(end_mutex_);
 };
+
+void RefinerService::StreamEnd::Set(const absl::Status& status, const v1::SessionSummary& summary) {
+  absl::MutexLock lock(&mutex_);
+  status_ = status;
+  summary_ = summary;
+}
+
+std::pair<absl::Status, v1::SessionSummary> RefinerService::StreamEnd::Get() const {
+  absl::MutexLock lock(&mutex_);
+  return {status_.value_or(absl::CancelledError("the stream ended before it finished")), summary_};
+}
 
 RefinerService::RefinerService(ServiceOptions options, WorkerPool* pool, ServerMetrics* metrics,
                                JsonLogger* logger)
@@ -184,12 +127,12 @@ void RefinerService::ReapLoop() {
   }
 }
 
-absl::Status RefinerService::Authorize(grpc::CallbackServerContext* context,
+absl::Status RefinerService::Authorize(const grpc::ServerContextBase& context,
                                        Rejection* reason) const {
   *reason = Rejection::kUnauthenticated;
   if (options_.tokens.has_value()) {
     std::optional<absl::string_view> header;
-    const auto& metadata = context->client_metadata();
+    const auto& metadata = context.client_metadata();
     auto found = metadata.find("authorization");
     if (found != metadata.end())
       header = absl::string_view(found->second.data(), found->second.size());
@@ -197,7 +140,7 @@ absl::Status RefinerService::Authorize(grpc::CallbackServerContext* context,
   }
   if (options_.require_tls) {
     const std::vector<grpc::string_ref> security =
-        context->auth_context()->FindPropertyValues("transport_security_type");
+        context.auth_context()->FindPropertyValues("transport_security_type");
     if (security.empty() || security.front() != "ssl") {
       return absl::UnauthenticatedError("this server takes calls over TLS only");
     }
@@ -205,30 +148,31 @@ absl::Status RefinerService::Authorize(grpc::CallbackServerContext* context,
   return absl::OkStatus();
 }
 
-grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* RefinerService::Refine(
-    grpc::CallbackServerContext* context) {
+absl::StatusOr<std::string> RefinerService::Admit(const grpc::ServerContextBase& context) {
   Rejection reason = Rejection::kUnauthenticated;
   absl::Status admitted = Authorize(context, &reason);
-  std::string session_id;
   if (admitted.ok()) {
     absl::StatusOr<std::string> reserved = sessions_.Reserve();
     if (reserved.ok()) {
-      session_id = *std::move(reserved);
-    } else {
-      reason =
-          absl::IsUnavailable(reserved.status()) ? Rejection::kDraining : Rejection::kMaxSessions;
-      admitted = reserved.status();
+      metrics_->SessionStarted();
+      return reserved;
     }
+    reason =
+        absl::IsUnavailable(reserved.status()) ? Rejection::kDraining : Rejection::kMaxSessions;
+    admitted = reserved.status();
   }
-  if (!admitted.ok()) {
-    metrics_->Rejected(reason);
-    logger_->Warning("stream_rejected", "",
-                     {{"peer", context->peer()},
-                      {"status", absl::StatusCodeToString(admitted.code())},
-                      {"message", std::string(admitted.message())}});
-    return new RejectReactor(admitted);
-  }
-  metrics_->SessionStarted();
+  metrics_->Rejected(reason);
+  logger_->Warning("stream_rejected", "",
+                   {{"peer", context.peer()},
+                    {"status", absl::StatusCodeToString(admitted.code())},
+                    {"message", std::string(admitted.message())}});
+  return admitted;
+}
+
+std::shared_ptr<SessionStream> RefinerService::OpenStream(const std::string& session_id,
+                                                          const std::string& peer,
+                                                          StreamTransport* transport,
+                                                          StreamEnd* end) {
   Session::Options session_options;
   session_options.session_id = session_id;
   session_options.defaults = options_.defaults;
@@ -253,8 +197,70 @@ grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* RefinerService::
   options.open_timeout = options_.open_timeout;
   options.idle_timeout = options_.idle_timeout;
   options.frame_rate = options_.frame_rate;
-  return new SessionReactor(this, context, std::move(options), std::move(session_options),
-                            context->peer());
+
+  SessionStreamHooks hooks;
+  ServerMetrics* metrics = metrics_;
+  JsonLogger* logger = logger_;
+  hooks.on_opened = [logger, session_id, peer](const v1::SessionOpened& opened) {
+    logger->Info("session_opened", session_id,
+                 {{"peer", peer},
+                  {"skeleton", opened.skeleton().name()},
+                  {"method", opened.method_name()},
+                  {"lag_ms", opened.lag_ms()},
+                  {"checkpoint_interval_frames", opened.checkpoint_interval_frames()}});
+  };
+  hooks.on_frame = [metrics](FrameOutcome outcome, absl::Duration processing) {
+    metrics->FrameHandled(outcome, processing);
+  };
+  hooks.on_result_written = [metrics](absl::Duration end_to_end) {
+    metrics->ResultWritten(end_to_end);
+  };
+  hooks.on_inbox_change = [metrics](int delta) { metrics->InboxChanged(delta); };
+  hooks.on_over_rate_frame = [metrics] { metrics->FrameOverRate(); };
+  hooks.on_finish = [end](const absl::Status& status, const v1::SessionSummary& summary) {
+    end->Set(status, summary);
+  };
+  auto stream = std::make_shared<SessionStream>(
+      std::move(options), std::make_unique<Session>(std::move(session_options)), transport, pool_,
+      std::move(hooks));
+  sessions_.Attach(session_id, stream);
+  stream->Start();
+  return stream;
+}
+
+void RefinerService::CloseStream(const std::string& session_id, const StreamEnd& end,
+                                 bool cancelled) {
+  auto [status, summary] = end.Get();
+  if (status.ok() && cancelled) {
+    status = absl::CancelledError(
+        "the client cancelled or the connection broke before the stream's status was delivered");
+  }
+  metrics_->SessionFinished(status);
+  const std::string code = absl::StatusCodeToString(status.code());
+  const std::string message(status.message());
+  if (status.ok() || absl::IsUnavailable(status) || absl::IsCancelled(status)) {
+    logger_->Info("session_finished", session_id,
+                  {{"status", code},
+                   {"message", message},
+                   {"frames_received", summary.frames_received()},
+                   {"frames_refined", summary.frames_refined()},
+                   {"duplicates_ignored", summary.duplicates_ignored()},
+                   {"missing_joint_frames", summary.missing_joint_frames()}});
+  } else {
+    logger_->Warning("session_failed", session_id,
+                     {{"status", code},
+                      {"message", message},
+                      {"frames_received", summary.frames_received()},
+                      {"frames_refined", summary.frames_refined()}});
+  }
+  sessions_.Remove(session_id);
+}
+
+grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* RefinerService::Refine(
+    grpc::CallbackServerContext* context) {
+  absl::StatusOr<std::string> session_id = Admit(*context);
+  if (!session_id.ok()) return new RejectReactor(session_id.status());
+  return new SessionReactor(this, context, *std::move(session_id));
 }
 
 grpc::ServerUnaryReactor* RefinerService::DescribeSkeletons(
@@ -262,7 +268,7 @@ grpc::ServerUnaryReactor* RefinerService::DescribeSkeletons(
     v1::DescribeSkeletonsResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   Rejection reason = Rejection::kUnauthenticated;
-  if (absl::Status authorized = Authorize(context, &reason); !authorized.ok()) {
+  if (absl::Status authorized = Authorize(*context, &reason); !authorized.ok()) {
     metrics_->Rejected(reason);
     reactor->Finish(wire::ToGrpcStatus(authorized));
     return reactor;

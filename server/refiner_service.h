@@ -1,6 +1,10 @@
-// RefinerService: the gRPC callback service mocap.refine.v1.Refiner.
+// RefinerService: the gRPC service mocap.refine.v1.Refiner, and the rules of
+// its streams whichever gRPC API carries them.
 //
-// Refine gets one reactor per stream. Admission, in this order:
+// Registered as it is, it serves Refine on gRPC's callback API: one reactor
+// per stream. The completion-queue server (completion_queue_server.h) serves
+// Refine on its own polling threads instead and uses the same admission,
+// stream and end rules (Admit, OpenStream, CloseStream). Admission, in this order:
 //   tokens configured and the call has none or a wrong one -> UNAUTHENTICATED
 //   TLS configured and the call came in on the plaintext health port -> UNAUTHENTICATED
 //   draining                                  -> UNAVAILABLE
@@ -29,6 +33,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <utility>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
@@ -90,6 +95,33 @@ class RefinerService final : public ::mocap::refine::v1::Refiner::CallbackServic
                  JsonLogger* logger);
   ~RefinerService() override;
 
+  // How a stream ended: what Finish was given and the session's counters
+  // (SessionStreamHooks::on_finish); thread-safe.
+  class StreamEnd {
+   public:
+    void Set(const absl::Status& status, const v1::SessionSummary& summary);
+    // The status, or CANCELLED when Finish was never reached.
+    std::pair<absl::Status, v1::SessionSummary> Get() const;
+
+   private:
+    mutable absl::Mutex mutex_;
+    std::optional<absl::Status> status_ ABSL_GUARDED_BY(mutex_);
+    v1::SessionSummary summary_ ABSL_GUARDED_BY(mutex_);
+  };
+
+  // Admits a Refine call: its session id and slot, or the refusal (counted
+  // and logged here). Every admitted id must reach CloseStream.
+  absl::StatusOr<std::string> Admit(const grpc::ServerContextBase& context);
+  // The SessionStream of an admitted call over `transport`, attached to the
+  // session table and started; its end is recorded in *end. transport and
+  // end must outlive every call into the stream.
+  std::shared_ptr<SessionStream> OpenStream(const std::string& session_id, const std::string& peer,
+                                            StreamTransport* transport, StreamEnd* end);
+  // gRPC is done with an admitted call: counts and logs how it really ended
+  // (a stream finished OK whose client cancelled, `cancelled`, ended
+  // CANCELLED) and frees its slot.
+  void CloseStream(const std::string& session_id, const StreamEnd& end, bool cancelled);
+
   grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* Refine(
       grpc::CallbackServerContext* context) override;
   grpc::ServerUnaryReactor* DescribeSkeletons(grpc::CallbackServerContext* context,
@@ -107,7 +139,7 @@ class RefinerService final : public ::mocap::refine::v1::Refiner::CallbackServic
   class RejectReactor;
 
   // OK, or the status to refuse the call with (and the metric reason).
-  absl::Status Authorize(grpc::CallbackServerContext* context, Rejection* reason) const;
+  absl::Status Authorize(const grpc::ServerContextBase& context, Rejection* reason) const;
   // Checks every open stream's timeouts every kReapInterval until destruction.
   void ReapLoop();
 

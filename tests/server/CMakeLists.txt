@@ -85,6 +85,20 @@ target_compile_definitions(hostile_process_test PRIVATE
   MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
 add_dependencies(hostile_process_test mocap-refine-server mocap-refine)
 
+# The same suites once more against the completion-queue server (two polling
+# threads, MOCAP_TEST_COMPLETION_QUEUE_THREADS in test_server.h), named
+# "cq/<suite>.<test>", label completion_queue: both of the server's gRPC APIs
+# pass the same tests.
+foreach(suite server_test server_process_test failover_process_test fault_process_test
+        hostile_process_test)
+  gtest_discover_tests(${suite}
+    TEST_PREFIX "cq/"
+    WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}"
+    PROPERTIES LABELS "service;completion_queue"
+               ENVIRONMENT "MOCAP_TEST_COMPLETION_QUEUE_THREADS=2"
+    DISCOVERY_TIMEOUT 60)
+endforeach()
+
 # The hostile tests' attacks at once against a running server, for
 # scripts/attack_mix_benchmark (not a test: build/bin/mocap_attack_mix).
 add_executable(mocap_attack_mix attack_mix.cc tcp_proxy.cc tcp_proxy.h)

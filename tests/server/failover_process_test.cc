@@ -94,10 +94,13 @@ class Replica {
  public:
   Replica(const std::string& name, int port) {
     static int started = 0;
+    std::vector<std::string> flags{absl::StrCat("--listen=127.0.0.1:", port), "--workers=2",
+                                   "--drain_timeout_s=5"};
+    if (const int threads = TestCompletionQueueThreads(); threads > 0) {
+      flags.push_back(absl::StrCat("--completion_queue_threads=", threads));
+    }
     child_ = std::make_unique<Child>(
-        MOCAP_SERVER_BINARY,
-        std::vector<std::string>{absl::StrCat("--listen=127.0.0.1:", port), "--workers=2",
-                                 "--drain_timeout_s=5"},
+        MOCAP_SERVER_BINARY, std::move(flags),
         absl::StrCat(::testing::TempDir(), "/replica_", name, "_", ++started, ".log"));
     const absl::Time deadline = absl::Now() + absl::Seconds(20);
     while (absl::Now() < deadline && port_ == 0) {

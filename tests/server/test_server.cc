@@ -1,9 +1,11 @@
 #include "tests/server/test_server.h"
 
+#include <cstdlib>
 #include <cstring>
 #include <random>
 #include <utility>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
@@ -14,6 +16,13 @@
 #include "proto/wire/frame_conversion.h"
 
 namespace mocap::testing {
+
+int TestCompletionQueueThreads() {
+  const char* value = std::getenv("MOCAP_TEST_COMPLETION_QUEUE_THREADS");
+  int threads = 0;
+  if (value == nullptr || !absl::SimpleAtoi(value, &threads) || threads < 1) return 0;
+  return threads;
+}
 
 TestServer::TestServer()
     : logger_([this](const std::string& line) {
@@ -27,6 +36,9 @@ TestServer::~TestServer() {
 
 absl::StatusOr<std::unique_ptr<TestServer>> TestServer::Start(server::ServerOptions options) {
   options.listen_address = "127.0.0.1:0";
+  if (options.completion_queue_threads == 0) {
+    options.completion_queue_threads = TestCompletionQueueThreads();
+  }
   std::unique_ptr<TestServer> test_server(new TestServer());
   absl::StatusOr<std::unique_ptr<server::RefinerServer>> server =
       server::RefinerServer::Start(options, &test_server->logger_);

@@ -26,13 +26,20 @@ namespace mocap::testing {
 
 namespace v1 = ::mocap::refine::v1;
 
+// The completion-queue threads the tests' servers get: the environment's
+// MOCAP_TEST_COMPLETION_QUEUE_THREADS (a number >= 1), or 0, the server's
+// default (gRPC's callback API). tests/server/CMakeLists.txt registers the
+// service suites a second time with it set, so both APIs pass the same tests.
+int TestCompletionQueueThreads();
+
 class TestServer final {
  public:
   TestServer(const TestServer&) = delete;
   TestServer& operator=(const TestServer&) = delete;
   ~TestServer();
 
-  // options.listen_address is replaced by 127.0.0.1:0.
+  // options.listen_address is replaced by 127.0.0.1:0, and
+  // completion_queue_threads, when 0, by TestCompletionQueueThreads().
   static absl::StatusOr<std::unique_ptr<TestServer>> Start(server::ServerOptions options);
 
   server::RefinerServer& server() { return *server_; }
