@@ -10,6 +10,9 @@
 #   mocap_server_proto (mocap::server_proto)      mocap/refine/server/checkpoint_state.proto,
 #                                                 the checkpoint envelope's fields: internal,
 #                                                 not installed, built in the TSan stage too
+#   mocap_health_proto (mocap::health_proto)      mocap/refine/server/health.proto,
+#                                                 grpc.health.v1 for the completion-queue
+#                                                 server: internal, not installed
 # Without MOCAP_BUILD_SERVICE (the TSan configuration) only the messages are
 # built.
 find_package(Protobuf REQUIRED)
@@ -62,6 +65,23 @@ protobuf_generate(TARGET mocap_proto LANGUAGE grpc
 # refiner.grpc.pb.h includes refiner.pb.h: build the messages first.
 add_dependencies(mocap_proto mocap_proto_messages)
 target_link_libraries(mocap_proto PUBLIC mocap::proto_messages gRPC::grpc++)
+
+# grpc.health.v1 for the completion-queue server (server/health_service.h):
+# messages and service code, internal like the checkpoint fields. Include as
+# "mocap/refine/server/health.grpc.pb.h".
+set(mocap_health_proto_files mocap/refine/server/health.proto)
+add_library(mocap_health_proto STATIC ${mocap_health_proto_files})
+add_library(mocap::health_proto ALIAS mocap_health_proto)
+protobuf_generate(TARGET mocap_health_proto LANGUAGE cpp
+  IMPORT_DIRS "${CMAKE_CURRENT_SOURCE_DIR}"
+  PROTOC_OUT_DIR "${mocap_server_proto_out}")
+protobuf_generate(TARGET mocap_health_proto LANGUAGE grpc
+  GENERATE_EXTENSIONS .grpc.pb.h .grpc.pb.cc
+  PLUGIN "protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>"
+  IMPORT_DIRS "${CMAKE_CURRENT_SOURCE_DIR}"
+  PROTOC_OUT_DIR "${mocap_server_proto_out}")
+target_include_directories(mocap_health_proto PUBLIC "${mocap_server_proto_out}")
+target_link_libraries(mocap_health_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 
 # Installed for stations (find_package(mocap_refine COMPONENTS client)): the
 # libraries, the generated headers beside the core ones, and the .proto files

@@ -34,13 +34,14 @@ find_package(gRPC CONFIG REQUIRED)
 
 add_library(mocap_server STATIC
   completion_queue_server.cc completion_queue_server.h
+  health_service.cc health_service.h
   listener_probe.cc listener_probe.h
   refiner_server.cc refiner_server.h
   refiner_service.cc refiner_service.h
   session.cc session.h)
 add_library(mocap::server ALIAS mocap_server)
 target_link_libraries(mocap_server PUBLIC
-  mocap::server_base mocap::wire mocap::proto mocap::skeleton
+  mocap::server_base mocap::wire mocap::proto mocap::health_proto mocap::skeleton
   gRPC::grpc++ gRPC::grpc++_reflection prometheus-cpp::pull OpenSSL::SSL
   absl::flat_hash_map absl::span)
 mocap_set_warnings(mocap_server)

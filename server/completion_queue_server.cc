@@ -1,39 +1,185 @@
 #include "server/completion_queue_server.h"
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <utility>
 
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
+#include "grpcpp/ext/health_check_service_server_builder_option.h"
 #include "proto/wire/status_conversion.h"
 
 namespace mocap::server {
 namespace {
 
-// Requests posted per queue for streams not yet opened. One would do (gRPC
-// keeps unmatched calls until a request is posted); a few let a burst of
-// opens be matched without waiting for the replacements.
-constexpr int kRequestsPerQueue = 8;
+namespace health = ::grpc::health::v1;
+
+// Refine requests posted per queue for streams not yet opened. One would do
+// (gRPC keeps unmatched calls until a request is posted); a few let a burst
+// of opens be matched without waiting for the replacements. The rare unary
+// calls and watches get one each.
+constexpr int kRefineRequestsPerQueue = 8;
 // While Stop waits for calls, how often it logs that it still waits.
 constexpr absl::Duration kStopReportInterval = absl::Seconds(5);
 
 }  // namespace
 
-// The service registered with gRPC: Refine as a completion-queue method,
-// DescribeSkeletons answered by RefinerService on the callback API.
-class CompletionQueueServer::Service final : public AsyncService {
+// Whatever a queue's tag points at: a call, told which of its operations
+// completed.
+class CompletionQueueServer::Reactor {
  public:
-  explicit Service(RefinerService* service) : service_(service) {}
+  virtual ~Reactor() = default;
+  // May delete the call.
+  virtual void OnEvent(int op, bool ok) = 0;
+};
 
-  grpc::ServerUnaryReactor* DescribeSkeletons(grpc::CallbackServerContext* context,
-                                              const v1::DescribeSkeletonsRequest* request,
-                                              v1::DescribeSkeletonsResponse* response) override {
-    return service_->DescribeSkeletons(context, request, response);
+struct CompletionQueueServer::Tag {
+  Reactor* reactor;
+  int op;
+};
+
+// How a unary method is requested from gRPC and answered.
+template <class Request, class Response>
+struct UnaryMethod {
+  std::function<void(grpc::ServerContext*, Request*, grpc::ServerAsyncResponseWriter<Response>*,
+                     grpc::ServerCompletionQueue*, void*)>
+      request;
+  std::function<grpc::Status(const grpc::ServerContext&, const Request&, Response*)> answer;
+};
+
+struct CompletionQueueServer::Methods {
+  UnaryMethod<v1::DescribeSkeletonsRequest, v1::DescribeSkeletonsResponse> describe;
+  UnaryMethod<health::HealthCheckRequest, health::HealthCheckResponse> check;
+};
+
+// One unary call: answered on the queue's thread when it arrives, deleted
+// when its Finish completes.
+template <class Request, class Response>
+class CompletionQueueServer::UnaryCall final : public Reactor {
+ public:
+  enum Op { kNew, kFinish };
+
+  UnaryCall(CompletionQueueServer* server, int queue_index,
+            const UnaryMethod<Request, Response>* method)
+      : server_(server), queue_index_(queue_index), method_(method) {
+    grpc::ServerCompletionQueue* queue = server->queues_[queue_index].get();
+    method->request(&context_, &request_, &writer_, queue, &new_tag_);
+  }
+
+  void OnEvent(int op, bool ok) override {
+    if (op == kNew && ok) {
+      server_->CallCreated();
+      new UnaryCall(server_, queue_index_, method_);  // the next request
+      Response response;
+      const grpc::Status status = method_->answer(context_, request_, &response);
+      if (status.ok()) {
+        writer_.Finish(response, status, &finish_tag_);
+      } else {
+        writer_.FinishWithError(status, &finish_tag_);
+      }
+      return;
+    }
+    // kFinish, or a request never matched (the queue is shutting down).
+    CompletionQueueServer* server = server_;
+    delete this;
+    server->CallDeleted();
   }
 
  private:
-  RefinerService* const service_;
+  CompletionQueueServer* const server_;
+  const int queue_index_;
+  const UnaryMethod<Request, Response>* const method_;
+  grpc::ServerContext context_;
+  Request request_;
+  grpc::ServerAsyncResponseWriter<Response> writer_{&context_};
+  Tag new_tag_{this, kNew};
+  Tag finish_tag_{this, kFinish};
+};
+
+// One grpc.health.v1.Health/Watch stream: the name's status at once, then
+// each change, until the client goes away or the server shuts down. The
+// HealthService calls OnStatus from whichever thread changes a status.
+class CompletionQueueServer::WatchCall final : public Reactor {
+ public:
+  enum Op { kNew, kWrite, kDone };
+
+  WatchCall(CompletionQueueServer* server, int queue_index)
+      : server_(server), queue_index_(queue_index) {
+    grpc::ServerCompletionQueue* queue = server->queues_[queue_index].get();
+    context_.AsyncNotifyWhenDone(&done_tag_);
+    server->health_async_.RequestWatch(&context_, &request_, &writer_, queue, queue, &new_tag_);
+  }
+
+  void OnEvent(int op, bool ok) override {
+    switch (op) {
+      case kNew:
+        if (!ok) {  // never matched: no done-notification will come
+          Delete();
+          return;
+        }
+        server_->CallCreated();
+        new WatchCall(server_, queue_index_);
+        watch_id_ = server_->health_->Watch(request_.service(),
+                                            [this](HealthStatus status) { OnStatus(status); });
+        break;
+      case kWrite: {
+        absl::MutexLock lock(&mutex_);
+        writing_ = false;
+        if (ok && pending_ && !done_) WriteLocked();
+        break;
+      }
+      case kDone: {
+        if (watch_id_.has_value()) server_->health_->Unwatch(*watch_id_);
+        absl::MutexLock lock(&mutex_);
+        done_ = true;
+        break;
+      }
+    }
+    {
+      absl::MutexLock lock(&mutex_);
+      if (!done_ || writing_) return;
+    }
+    Delete();
+  }
+
+ private:
+  void OnStatus(HealthStatus status) {
+    absl::MutexLock lock(&mutex_);
+    latest_ = status;
+    pending_ = true;
+    if (!writing_ && !done_) WriteLocked();
+  }
+
+  void WriteLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mutex_) {
+    pending_ = false;
+    writing_ = true;
+    response_.set_status(latest_);
+    writer_.Write(response_, &write_tag_);
+  }
+
+  void Delete() {
+    CompletionQueueServer* server = server_;
+    delete this;
+    server->CallDeleted();
+  }
+
+  CompletionQueueServer* const server_;
+  const int queue_index_;
+  grpc::ServerContext context_;
+  health::HealthCheckRequest request_;
+  grpc::ServerAsyncWriter<health::HealthCheckResponse> writer_{&context_};
+  Tag new_tag_{this, kNew};
+  Tag write_tag_{this, kWrite};
+  Tag done_tag_{this, kDone};
+  std::optional<int64_t> watch_id_;  // set and read on the queue's thread
+
+  absl::Mutex mutex_;
+  health::HealthCheckResponse response_ ABSL_GUARDED_BY(mutex_);  // the one in flight
+  HealthStatus latest_ ABSL_GUARDED_BY(mutex_) = health::HealthCheckResponse::UNKNOWN;
+  bool pending_ ABSL_GUARDED_BY(mutex_) = false;  // latest_ not written yet
+  bool writing_ ABSL_GUARDED_BY(mutex_) = false;
+  bool done_ ABSL_GUARDED_BY(mutex_) = false;
 };
 
 // One Refine call, from its request to its deletion. It is the
@@ -41,27 +187,15 @@ class CompletionQueueServer::Service final : public AsyncService {
 // mutex held (one read and one write in flight at most, nothing after
 // Finish); completions come back through OnEvent on the queue's thread,
 // which never holds this call's mutex while it calls into the stream.
-class CompletionQueueServer::Call final : public StreamTransport {
+class CompletionQueueServer::RefineCall final : public Reactor, public StreamTransport {
  public:
-  enum class Op { kNew, kRead, kWrite, kFinish, kDone };
+  enum Op { kNew, kRead, kWrite, kFinish, kDone };
 
-  // What a queue hands back: the call and which of its operations completed.
-  struct Tag {
-    Call* call;
-    Op op;
-  };
-
-  Call(CompletionQueueServer* server, int queue_index)
-      : server_(server),
-        queue_index_(queue_index),
-        queue_(server->queues_[queue_index].get()),
-        new_tag_{this, Op::kNew},
-        read_tag_{this, Op::kRead},
-        write_tag_{this, Op::kWrite},
-        finish_tag_{this, Op::kFinish},
-        done_tag_{this, Op::kDone} {
+  RefineCall(CompletionQueueServer* server, int queue_index)
+      : server_(server), queue_index_(queue_index) {
+    grpc::ServerCompletionQueue* queue = server->queues_[queue_index].get();
     context_.AsyncNotifyWhenDone(&done_tag_);
-    server->grpc_service_->RequestRefine(&context_, &stream_, queue_, queue_, &new_tag_);
+    server->refiner_async_.RequestRefine(&context_, &stream_, queue, queue, &new_tag_);
   }
 
   void StartRead(v1::RefineRequest* request) override {
@@ -79,40 +213,36 @@ class CompletionQueueServer::Call final : public StreamTransport {
     stream_.Write(*response, &write_tag_);
   }
   void Finish(const absl::Status& status) override {
-    {
-      absl::MutexLock lock(&mutex_);
-      finish_started_ = true;
-    }
     stream_.Finish(wire::ToGrpcStatus(status), &finish_tag_);
   }
   void Cancel() override { context_.TryCancel(); }
 
-  // A completion of this call's operation `op`; may delete the call.
-  void OnEvent(Op op, bool ok) {
+  void OnEvent(int op, bool ok) override {
     switch (op) {
-      case Op::kNew:
-        if (!ok) {  // the queue is shutting down: the request was never matched
+      case kNew:
+        if (!ok) {  // never matched: no done-notification will come
           Delete();
           return;
         }
-        server_->RequestCall(queue_index_);
+        server_->CallCreated();
+        new RefineCall(server_, queue_index_);
         Open();
         break;
-      case Op::kRead:
+      case kRead:
         session_->OnReadDone(ok);
         OperationCompleted();
         break;
-      case Op::kWrite:
+      case kWrite:
         session_->OnWriteDone(ok);
         OperationCompleted();
         break;
-      case Op::kFinish: {
+      case kFinish: {
         absl::MutexLock lock(&mutex_);
         finish_done_ = true;
         break;
       }
-      case Op::kDone: {
-        // IsCancelled is valid once the done notification has come.
+      case kDone: {
+        // IsCancelled is valid once the done-notification has come.
         const bool cancelled = context_.IsCancelled();
         {
           absl::MutexLock lock(&mutex_);
@@ -123,7 +253,13 @@ class CompletionQueueServer::Call final : public StreamTransport {
         break;
       }
     }
-    MaybeDelete();
+    // Gone from gRPC, Finish completed and no read or write outstanding:
+    // nothing can reach the call after that.
+    {
+      absl::MutexLock lock(&mutex_);
+      if (!done_ || !finish_done_ || outstanding_ > 0) return;
+    }
+    Delete();
   }
 
  private:
@@ -144,16 +280,6 @@ class CompletionQueueServer::Call final : public StreamTransport {
     --outstanding_;
   }
 
-  // Deletes the call once gRPC is done with it, its Finish has completed and
-  // no read or write is outstanding: nothing can reach it after that.
-  void MaybeDelete() {
-    {
-      absl::MutexLock lock(&mutex_);
-      if (!done_ || !finish_done_ || outstanding_ > 0) return;
-    }
-    Delete();
-  }
-
   void Delete() {
     if (session_id_.has_value()) {
       bool cancelled = false;
@@ -170,10 +296,13 @@ class CompletionQueueServer::Call final : public StreamTransport {
 
   CompletionQueueServer* const server_;
   const int queue_index_;
-  grpc::ServerCompletionQueue* const queue_;
   grpc::ServerContext context_;
   grpc::ServerAsyncReaderWriter<v1::RefineResponse, v1::RefineRequest> stream_{&context_};
-  Tag new_tag_, read_tag_, write_tag_, finish_tag_, done_tag_;
+  Tag new_tag_{this, kNew};
+  Tag read_tag_{this, kRead};
+  Tag write_tag_{this, kWrite};
+  Tag finish_tag_{this, kFinish};
+  Tag done_tag_{this, kDone};
 
   // Set by Open on the queue's thread before any other event of the call.
   std::optional<std::string> session_id_;
@@ -182,7 +311,6 @@ class CompletionQueueServer::Call final : public StreamTransport {
 
   absl::Mutex mutex_;
   int outstanding_ ABSL_GUARDED_BY(mutex_) = 0;  // reads and writes started, not completed
-  bool finish_started_ ABSL_GUARDED_BY(mutex_) = false;
   bool finish_done_ ABSL_GUARDED_BY(mutex_) = false;
   bool done_ ABSL_GUARDED_BY(mutex_) = false;
   bool cancelled_ ABSL_GUARDED_BY(mutex_) = false;
@@ -193,12 +321,43 @@ CompletionQueueServer::CompletionQueueServer(RefinerService* service, int thread
     : service_(service),
       logger_(logger),
       thread_count_(threads),
-      grpc_service_(std::make_unique<Service>(service)) {}
+      methods_(std::make_unique<Methods>()) {
+  methods_->describe.request =
+      [this](grpc::ServerContext* context, v1::DescribeSkeletonsRequest* request,
+             grpc::ServerAsyncResponseWriter<v1::DescribeSkeletonsResponse>* writer,
+             grpc::ServerCompletionQueue* queue, void* tag) {
+        refiner_async_.RequestDescribeSkeletons(context, request, writer, queue, queue, tag);
+      };
+  methods_->describe.answer = [this](const grpc::ServerContext& context,
+                                     const v1::DescribeSkeletonsRequest& request,
+                                     v1::DescribeSkeletonsResponse* response) {
+    return service_->Describe(context, request, response);
+  };
+  methods_->check.request =
+      [this](grpc::ServerContext* context, health::HealthCheckRequest* request,
+             grpc::ServerAsyncResponseWriter<health::HealthCheckResponse>* writer,
+             grpc::ServerCompletionQueue* queue, void* tag) {
+        health_async_.RequestCheck(context, request, writer, queue, queue, tag);
+      };
+  methods_->check.answer = [this](const grpc::ServerContext&,
+                                  const health::HealthCheckRequest& request,
+                                  health::HealthCheckResponse* response) {
+    const std::optional<HealthStatus> status = health_->Status(request.service());
+    if (!status.has_value()) return grpc::Status(grpc::StatusCode::NOT_FOUND, "unknown service");
+    response->set_status(*status);
+    return grpc::Status::OK;
+  };
+}
 
 CompletionQueueServer::~CompletionQueueServer() { Stop(); }
 
 void CompletionQueueServer::AddTo(grpc::ServerBuilder& builder) {
-  builder.RegisterService(grpc_service_.get());
+  auto health = std::make_unique<HealthService>();
+  health_ = health.get();
+  builder.SetOption(
+      std::make_unique<grpc::HealthCheckServiceServerBuilderOption>(std::move(health)));
+  builder.RegisterService(&refiner_async_);
+  builder.RegisterService(&health_async_);
   for (int i = 0; i < thread_count_; ++i) queues_.push_back(builder.AddCompletionQueue());
 }
 
@@ -208,20 +367,29 @@ void CompletionQueueServer::Start() {
     if (started_) return;
     started_ = true;
   }
-  for (int i = 0; i < static_cast<int>(queues_.size()); ++i) {
-    for (int r = 0; r < kRequestsPerQueue; ++r) RequestCall(i);
-  }
+  for (int i = 0; i < static_cast<int>(queues_.size()); ++i) RequestCalls(i);
   for (int i = 0; i < static_cast<int>(queues_.size()); ++i) {
     threads_.emplace_back([this, i] { Poll(i); });
   }
 }
 
-void CompletionQueueServer::RequestCall(int index) {
+void CompletionQueueServer::RequestCalls(int index) {
+  // Each request counts as a call until it completes; a matched one then
+  // counts itself again (CallCreated) for the replacement it posts.
+  const int requests = kRefineRequestsPerQueue + 3;
   {
     absl::MutexLock lock(&mutex_);
-    ++live_calls_;
+    live_calls_ += requests;
   }
-  new Call(this, index);  // deletes itself
+  for (int r = 0; r < kRefineRequestsPerQueue; ++r) new RefineCall(this, index);
+  new WatchCall(this, index);
+  new UnaryCall(this, index, &methods_->describe);
+  new UnaryCall(this, index, &methods_->check);
+}
+
+void CompletionQueueServer::CallCreated() {
+  absl::MutexLock lock(&mutex_);
+  ++live_calls_;
 }
 
 void CompletionQueueServer::CallDeleted() {
@@ -234,8 +402,8 @@ void CompletionQueueServer::Poll(int index) {
   void* tag = nullptr;
   bool ok = false;
   while (queue->Next(&tag, &ok)) {
-    Call::Tag* event = static_cast<Call::Tag*>(tag);
-    event->call->OnEvent(event->op, ok);
+    const Tag* event = static_cast<const Tag*>(tag);
+    event->reactor->OnEvent(event->op, ok);
   }
 }
 

@@ -1,35 +1,47 @@
-// CompletionQueueServer: Refine on gRPC's completion-queue API, polled by the
-// server's own threads, one completion queue each.
+// CompletionQueueServer: the Refiner service and grpc.health.v1 on gRPC's
+// completion-queue API, polled by the server's own threads, one completion
+// queue each.
 //
 // On the callback API every read and write completion of a stream is handed
-// from gRPC's poller to one of its callback threads before the reactor sees
-// it (a futex and a context switch per frame, docs/benchmarks.md, "gRPC's
+// from the thread that polled the socket to one of gRPC's two callback
+// threads before the reactor sees it, and the two take turns at polling (a
+// futex and a context switch per wake-up, docs/benchmarks.md, "gRPC's
 // floor"). Here the thread that takes a completion from its queue is the one
 // that reacts to it: it moves the frame into the session's inbox, refines a
 // cheap session's frame right there (SessionStream's inline rule) and starts
 // the result's write, then goes back to its queue. Expensive sessions still
-// go to the WorkerPool, as on the callback API.
+// go to the WorkerPool, as on the callback API. With one thread nothing
+// crosses threads at all; every further thread polls the same sockets and
+// brings hand-offs back, so one is the default.
+//
+// No callback-API service may stay in the process, or gRPC starts its
+// callback threads and they poll too: so DescribeSkeletons is answered here
+// (RefinerService::Describe), and grpc.health.v1 too, from a HealthService
+// (health_service.h) given to the builder in place of gRPC's built-in one,
+// which runs on the callback API. Server reflection stays gRPC's (sync API:
+// its thread waits on a queue of its own and polls no socket of ours).
 //
 // Admission, the stream's flow and how a session ends are RefinerService's
 // (Admit, OpenStream, CloseStream), shared with the callback API, so the two
-// differ only in who runs the reactions. DescribeSkeletons stays on the
-// callback API.
+// differ only in who runs the reactions.
 //
-// A call's life: a request is posted on a queue with its done-notification;
-// when a client opens a stream the request completes (a new one is posted in
-// its place), the call is admitted or refused (Finish at once), and an
-// admitted call becomes a SessionStream over this call as its
-// StreamTransport. The call is deleted once gRPC has reported it done, its
-// Finish has completed and no read or write is outstanding; only then is the
-// session closed (counted, logged, its slot freed).
+// A call's life: a request is posted on a queue (a stream's with its
+// done-notification); when a client opens a call the request completes (a
+// new one is posted in its place) and the call is answered: a unary one at
+// once, a Refine stream admitted (a SessionStream over this call as its
+// StreamTransport) or refused (Finish at once), a health Watch registered
+// with the HealthService. A call is deleted once gRPC is done with it and no
+// operation of it is outstanding; only then is its session closed (counted,
+// logged, its slot freed).
 //
-//   CompletionQueueServer refine(&service, /*threads=*/2);
-//   refine.AddTo(builder);                 // instead of builder.RegisterService(&service)
+//   CompletionQueueServer queues(&service, /*threads=*/1, &logger);
+//   queues.AddTo(builder);                 // instead of builder.RegisterService(&service)
 //   server = builder.BuildAndStart();
-//   refine.Start();
+//   queues.Start();
+//   server->GetHealthCheckService()->SetServingStatus(true);  // the HealthService
 //   ...
-//   server->Shutdown(deadline);            // cancels the calls still open
-//   refine.Stop();                         // waits for the calls, then the queues
+//   server->Shutdown(deadline);            // ends the calls still open
+//   queues.Stop();                         // waits for the calls, then the queues
 #ifndef MOCAP_SERVER_COMPLETION_QUEUE_SERVER_H_
 #define MOCAP_SERVER_COMPLETION_QUEUE_SERVER_H_
 
@@ -40,7 +52,9 @@
 #include "absl/base/thread_annotations.h"
 #include "absl/synchronization/mutex.h"
 #include "grpcpp/server_builder.h"
+#include "mocap/refine/server/health.grpc.pb.h"
 #include "mocap/refine/v1/refiner.grpc.pb.h"
+#include "server/health_service.h"
 #include "server/json_logger.h"
 #include "server/refiner_service.h"
 
@@ -57,8 +71,9 @@ class CompletionQueueServer final {
   // Stop().
   ~CompletionQueueServer();
 
-  // Registers Refine (completion queue) and DescribeSkeletons (callback API,
-  // answered by service) and adds the queues. Before builder.BuildAndStart().
+  // Registers the Refiner and health services, gives the builder the
+  // HealthService in place of gRPC's and adds the queues. Before
+  // builder.BuildAndStart().
   void AddTo(grpc::ServerBuilder& builder);
   // Posts the first requests and starts the polling threads. After
   // BuildAndStart succeeded.
@@ -71,13 +86,18 @@ class CompletionQueueServer final {
   int thread_count() const { return static_cast<int>(queues_.size()); }
 
  private:
-  class Call;
-  using AsyncService = v1::Refiner::WithCallbackMethod_DescribeSkeletons<
-      v1::Refiner::WithAsyncMethod_Refine<v1::Refiner::Service>>;
-  class Service;
+  class Reactor;
+  struct Tag;
+  class RefineCall;
+  template <class Request, class Response>
+  class UnaryCall;
+  class WatchCall;
+  struct Methods;
 
-  // Posts one request for a new Refine call on queue `index`.
-  void RequestCall(int index);
+  // Posts one request for a new call of each kind on queue `index`.
+  void RequestCalls(int index);
+  // Counts a call made; the call deletes itself and calls CallDeleted.
+  void CallCreated();
   // The polling loop of queue `index`, until the queue is shut down and empty.
   void Poll(int index);
   // A call was deleted.
@@ -86,7 +106,10 @@ class CompletionQueueServer final {
   RefinerService* const service_;
   JsonLogger* const logger_;
   const int thread_count_;
-  std::unique_ptr<Service> grpc_service_;
+  v1::Refiner::AsyncService refiner_async_;
+  ::grpc::health::v1::Health::AsyncService health_async_;
+  HealthService* health_ = nullptr;   // owned by the grpc::Server (AddTo)
+  std::unique_ptr<Methods> methods_;  // how the unary calls are requested and answered
   std::vector<std::unique_ptr<grpc::ServerCompletionQueue>> queues_;
   std::vector<std::thread> threads_;
 

@@ -263,29 +263,31 @@ grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* RefinerService::
   return new SessionReactor(this, context, *std::move(session_id));
 }
 
-grpc::ServerUnaryReactor* RefinerService::DescribeSkeletons(
-    grpc::CallbackServerContext* context, const v1::DescribeSkeletonsRequest* request,
-    v1::DescribeSkeletonsResponse* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+grpc::Status RefinerService::Describe(const grpc::ServerContextBase& context,
+                                      const v1::DescribeSkeletonsRequest& request,
+                                      v1::DescribeSkeletonsResponse* response) {
   Rejection reason = Rejection::kUnauthenticated;
-  if (absl::Status authorized = Authorize(*context, &reason); !authorized.ok()) {
+  if (absl::Status authorized = Authorize(context, &reason); !authorized.ok()) {
     metrics_->Rejected(reason);
-    reactor->Finish(wire::ToGrpcStatus(authorized));
-    return reactor;
+    return wire::ToGrpcStatus(authorized);
   }
   std::vector<std::string> names = skeleton::BuiltInNames();
-  if (!request->name().empty()) names = {request->name()};
+  if (!request.name().empty()) names = {request.name()};
   for (const std::string& name : names) {
     absl::StatusOr<skeleton::Skeleton> skeleton = skeleton::BuiltIn(name);
-    if (!skeleton.ok()) {
-      reactor->Finish(wire::ToGrpcStatus(skeleton.status()));
-      return reactor;
-    }
+    if (!skeleton.ok()) return wire::ToGrpcStatus(skeleton.status());
     *response->add_skeletons() = wire::DescribeSkeleton(*skeleton);
   }
   for (const std::string& method : pipeline::MethodNames()) response->add_method_names(method);
   response->set_default_method(wire::MethodToProto(options_.defaults.method.method));
-  reactor->Finish(grpc::Status::OK);
+  return grpc::Status::OK;
+}
+
+grpc::ServerUnaryReactor* RefinerService::DescribeSkeletons(
+    grpc::CallbackServerContext* context, const v1::DescribeSkeletonsRequest* request,
+    v1::DescribeSkeletonsResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  reactor->Finish(Describe(*context, *request, response));
   return reactor;
 }
 

@@ -122,6 +122,12 @@ class RefinerService final : public ::mocap::refine::v1::Refiner::CallbackServic
   // CANCELLED) and frees its slot.
   void CloseStream(const std::string& session_id, const StreamEnd& end, bool cancelled);
 
+  // DescribeSkeletons' answer (same admission checks except the session
+  // limit), for either API.
+  grpc::Status Describe(const grpc::ServerContextBase& context,
+                        const v1::DescribeSkeletonsRequest& request,
+                        v1::DescribeSkeletonsResponse* response);
+
   grpc::ServerBidiReactor<v1::RefineRequest, v1::RefineResponse>* Refine(
       grpc::CallbackServerContext* context) override;
   grpc::ServerUnaryReactor* DescribeSkeletons(grpc::CallbackServerContext* context,

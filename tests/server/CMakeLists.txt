@@ -32,6 +32,7 @@ mocap_set_warnings(mocap_server_test_support)
 
 mocap_test(server_test
   SOURCES
+    health_service_test.cc
     refiner_server_test.cc
     session_test.cc
   DEPS mocap_server_test_support
@@ -85,17 +86,25 @@ target_compile_definitions(hostile_process_test PRIVATE
   MOCAP_CLI_BINARY="$<TARGET_FILE:mocap-refine>")
 add_dependencies(hostile_process_test mocap-refine-server mocap-refine)
 
-# The same suites once more against the completion-queue server (two polling
-# threads, MOCAP_TEST_COMPLETION_QUEUE_THREADS in test_server.h), named
-# "cq/<suite>.<test>", label completion_queue: both of the server's gRPC APIs
-# pass the same tests.
+# The completion-queue server as a process: no gRPC callback thread beside its own.
+mocap_test(completion_queue_process_test
+  SOURCES completion_queue_process_test.cc
+  DEPS mocap_server_process_support
+  LABELS service)
+add_dependencies(completion_queue_process_test mocap-refine-server)
+
+# The same suites once more against the completion-queue server (one polling
+# thread, MOCAP_TEST_COMPLETION_QUEUE_THREADS in test_server.h), named
+# "cq/<suite>.<test>" (ctest -R "^cq/"): both of the server's gRPC APIs
+# pass the same tests. Their files go to a folder of their own (test_server.h),
+# so a suite and its cq/ copy may run at the same time.
 foreach(suite server_test server_process_test failover_process_test fault_process_test
         hostile_process_test)
   gtest_discover_tests(${suite}
     TEST_PREFIX "cq/"
     WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}"
-    PROPERTIES LABELS "service;completion_queue"
-               ENVIRONMENT "MOCAP_TEST_COMPLETION_QUEUE_THREADS=2"
+    PROPERTIES LABELS service
+               ENVIRONMENT "MOCAP_TEST_COMPLETION_QUEUE_THREADS=1"
     DISCOVERY_TIMEOUT 60)
 endforeach()
 

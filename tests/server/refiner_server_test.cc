@@ -27,6 +27,7 @@
 #include "grpcpp/create_channel.h"
 #include "grpcpp/security/credentials.h"
 #include "gtest/gtest.h"
+#include "mocap/refine/server/health.grpc.pb.h"
 #include "mocap/refine/v1/refiner.grpc.pb.h"
 #include "proto/wire/session_config.h"
 #include "server/checkpoint_state.h"
@@ -586,6 +587,36 @@ TEST(RefinerServer, TlsAndMutualTlsWithCertificatesMadeByOpenssl) {
     EXPECT_EQ(describe(channel(port, false, certs->ca_cert)),
               grpc::StatusCode::UNAVAILABLE);  // no client certificate
   }
+}
+
+// Watch, on either API: the name's status at once, then its change when
+// the drain starts; an unknown name is SERVICE_UNKNOWN.
+TEST(RefinerServer, HealthWatchFollowsTheDrain) {
+  std::unique_ptr<TestServer> server = StartServer();
+  ASSERT_NE(server, nullptr);
+  auto stub = grpc::health::v1::Health::NewStub(server->Channel());
+  using grpc::health::v1::HealthCheckResponse;
+  auto watch = [&stub](const std::string& name, grpc::ClientContext* context) {
+    context->set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(20)));
+    grpc::health::v1::HealthCheckRequest request;
+    request.set_service(name);
+    return stub->Watch(context, request);
+  };
+  grpc::ClientContext unknown_context;
+  auto unknown = watch("no.such.Service", &unknown_context);
+  HealthCheckResponse response;
+  ASSERT_TRUE(unknown->Read(&response));
+  EXPECT_EQ(response.status(), HealthCheckResponse::SERVICE_UNKNOWN);
+  unknown_context.TryCancel();
+
+  grpc::ClientContext context;
+  auto refiner = watch("mocap.refine.v1.Refiner", &context);
+  ASSERT_TRUE(refiner->Read(&response));
+  EXPECT_EQ(response.status(), HealthCheckResponse::SERVING);
+  server->server().StartDrain();
+  ASSERT_TRUE(refiner->Read(&response));
+  EXPECT_EQ(response.status(), HealthCheckResponse::NOT_SERVING);
+  context.TryCancel();
 }
 
 TEST(RefinerServer, HealthReflectionAndMetricsAnswer) {

@@ -1,5 +1,7 @@
 #include "tests/server/test_server.h"
 
+#include <sys/stat.h>
+
 #include <cstdlib>
 #include <cstring>
 #include <random>
@@ -23,6 +25,22 @@ int TestCompletionQueueThreads() {
   if (value == nullptr || !absl::SimpleAtoi(value, &threads) || threads < 1) return 0;
   return threads;
 }
+
+namespace {
+
+// The completion-queue copies' own TempDir (test_server.h): gtest reads
+// TEST_TMPDIR at each TempDir() call.
+const bool kSeparateTempDir = [] {
+  if (TestCompletionQueueThreads() == 0) return false;
+  const char* base = std::getenv("TEST_TMPDIR");
+  const std::string dir =
+      absl::StrCat(base != nullptr && base[0] != '\0' ? base : "/tmp", "/mocap-completion-queue/");
+  ::mkdir(dir.c_str(), 0700);
+  ::setenv("TEST_TMPDIR", dir.c_str(), /*overwrite=*/1);
+  return true;
+}();
+
+}  // namespace
 
 TestServer::TestServer()
     : logger_([this](const std::string& line) {

@@ -30,6 +30,9 @@ namespace v1 = ::mocap::refine::v1;
 // MOCAP_TEST_COMPLETION_QUEUE_THREADS (a number >= 1), or 0, the server's
 // default (gRPC's callback API). tests/server/CMakeLists.txt registers the
 // service suites a second time with it set, so both APIs pass the same tests.
+// With it set, ::testing::TempDir() is a folder of its own
+// (<TEST_TMPDIR or /tmp>/mocap-completion-queue/, set before main), so a test
+// and its copy may run at the same time without sharing files.
 int TestCompletionQueueThreads();
 
 class TestServer final {
