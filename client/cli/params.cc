@@ -1,10 +1,15 @@
 #include "client/cli/params.h"
 
 #include <cmath>
+#include <cstdint>
 #include <fstream>
+#include <iterator>
+#include <limits>
 #include <optional>
 #include <sstream>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "absl/strings/numbers.h"
@@ -12,180 +17,315 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "core/base/field_visitor.h"
 #include "core/pipeline/sensor_profile.h"
 
 namespace mocap::cli {
 namespace {
 
-// filter_method: the filter of `default` and `offline`, named as the method
-// that runs that filter alone (its MethodSpec row, method_spec.cc); its index is the code of
-// older files (0 KF, 1 EKF, 2 UKF, 3 TKF), the filters::FilterMethod value.
-struct NamedFilter {
-  const char* name;
-  filters::FilterMethod filter;
-};
-constexpr NamedFilter kFilterMethods[] = {{"kf", filters::FilterMethod::kKalman},
-                                          {"ekf", filters::FilterMethod::kExtended},
-                                          {"ukf", filters::FilterMethod::kUnscented},
-                                          {"tkf", filters::FilterMethod::kTobit}};
+using ButterworthOptions = filters::ButterworthFilter::Options;
 
-// The filter_method value of a line: a name's code, or the code itself as
-// older files write it (ApplyParam checks its range, as it always did).
-std::optional<double> FilterMethodValue(absl::string_view text) {
-  for (const NamedFilter& named : kFilterMethods) {
-    if (text == named.name) return static_cast<double>(named.filter);
+// The short keys of older files, each another name of one field's path. A
+// key that is its own path needs no entry (smoothing_process_noise,
+// process_noise_rate_hz, smoothing_adaptive_noise, projection_feedback,
+// debias_bone_lengths, bone_debias_fraction), and a field without an entry is
+// a key by its path alone. measurement_sigma_m, a σ stored as variances, is
+// the one key with a conversion (kMeasurementSigmaKey below).
+struct ShortKey {
+  const char* key;
+  const char* path;
+};
+constexpr ShortKey kKeyTable[] = {
+    {"process_noise", "filter.model.process_noise"},
+    {"velocity_window_frames", "filter.velocity_window_frames"},
+    {"band_margin_sigmas", "filter.band_margin_sigmas"},
+    {"missing_velocity_decay_s", "filter.missing_velocity_decay_s"},
+    {"adaptive_measurement_noise", "filter.adaptive_noise.measurement"},
+    {"adaptive_noise_window_s", "filter.adaptive_noise.window_s"},
+    {"adaptive_noise_prior_samples", "filter.adaptive_noise.prior_samples"},
+    {"adaptive_noise_start_sigma_m", "filter.adaptive_noise.start_sigma_m"},
+    {"adaptive_noise_min_sigma_m", "filter.adaptive_noise.min_sigma_m"},
+    {"adaptive_noise_max_sigma_m", "filter.adaptive_noise.max_sigma_m"},
+    {"bone_window_frames", "bone_estimator.window_frames"},
+    {"bone_gate_m", "bone_estimator.gate_m"},
+    {"bone_prior_weight", "bone_estimator.prior_weight"},
+    {"bone_symmetry_weight", "bone_estimator.symmetry_weight"},
+    {"bone_prior_sigma_m", "bone_estimator.prior_sample_sigma_m"},
+    {"bone_range_guard", "bone_estimator.range_guard"},
+    {"bone_range_guard_floor", "bone_estimator.range_guard_floor"},
+    {"population_size", "evolution.population_size"},
+    {"scale_factor", "evolution.scale_factor"},
+    {"crossover_rate", "evolution.crossover_rate"},
+    {"max_generations", "evolution.max_generations"},
+    {"stall_tolerance", "evolution.stall_tolerance"},
+    {"stall_generations", "evolution.stall_generations"},
+    {"de_data_weight_m", "objective.data_weight_m"},
+    {"projection_tolerance_m", "projection.tolerance_m"},
+    {"projection_fast_iterations", "projection.fast_iterations"},
+    {"projection_accept_violation_m", "projection.accept_violation_m"},
+    {"min_cutoff_hz", "one_euro.min_cutoff_hz"},
+    {"beta", "one_euro.beta"},
+    {"derivative_cutoff_hz", "one_euro.derivative_cutoff_hz"},
+    {"filter_method", "default_filter"},
+    {"cutoff_hz", "butterworth.cutoff_hz"},
+};
+
+// σ per axis (m), the same on every axis: filter.measurement_noise =
+// MeasurementNoise::FromSigma(value), read back as its σ.
+constexpr char kMeasurementSigmaKey[] = "measurement_sigma_m";
+constexpr char kMeasurementNoisePath[] = "filter.measurement_noise";
+
+// Fields that are not keys: the method name of the line decides method and
+// bone_lengths (skipped by type in KeyFields), the commands set lag_ms
+// (--lag_ms) and nominal_rate_hz (the recording's rate) after the file is
+// applied, and the Refiner overwrites the others from the method
+// (MethodSpec::filter) and nominal_rate_hz (Refiner::filter_options()).
+constexpr const char* kNotKeys[] = {"lag_ms", "nominal_rate_hz", "filter.method",
+                                    "filter.model.nominal_rate_hz", "one_euro.nominal_rate_hz"};
+
+// The names of an enum field's values, each at its code (the enumerators are
+// 0, 1, ... in order). An enum field of an Options struct without names here
+// does not compile (EnumNames<T> is incomplete).
+template <typename E>
+struct EnumNames;
+// The methods that run that filter alone (MethodSpec, method_spec.cc); the
+// codes 0 KF, 1 EKF, 2 UKF, 3 TKF are what older files write.
+template <>
+struct EnumNames<filters::FilterMethod> {
+  static constexpr const char* kNames[] = {"kf", "ekf", "ukf", "tkf"};
+};
+template <>
+struct EnumNames<filters::ProcessNoiseForm> {
+  static constexpr const char* kNames[] = {"piecewise_white_acceleration",
+                                           "continuous_white_acceleration"};
+};
+template <>
+struct EnumNames<optimise::BoundsHandling> {
+  static constexpr const char* kNames[] = {"none", "redraw_uniform", "midpoint_to_parent"};
+};
+template <>
+struct EnumNames<optimise::BoneLengthEstimator::AfterCalibration> {
+  static constexpr const char* kNames[] = {"freeze", "track_median", "running_mean"};
+};
+template <>
+struct EnumNames<optimise::BoneProjection::Weighting> {
+  static constexpr const char* kNames[] = {"covariance", "equal"};
+};
+template <>
+struct EnumNames<angles::AbductionConvention> {
+  static constexpr const char* kNames[] = {"joint_coordinate_system", "frontal_projection"};
+};
+
+template <typename E>
+std::vector<std::string> ChoicesOf() {
+  return {std::begin(EnumNames<E>::kNames), std::end(EnumNames<E>::kNames)};
+}
+
+// "kf, ekf, ukf or tkf (or 0..3)"
+std::string ChoiceList(const std::vector<std::string>& choices) {
+  std::string text;
+  for (size_t i = 0; i < choices.size(); ++i) {
+    if (i > 0) text += i + 1 == choices.size() ? " or " : ", ";
+    text += choices[i];
+  }
+  return absl::StrCat(text, " (or 0..", choices.size() - 1, ")");
+}
+
+// Calls on_field(path, field) for every field of an Options struct that is a
+// key, at its dotted path: the numbers, bools and enums, nested structs
+// recursed; vectors and kNotKeys skipped.
+template <typename OnField>
+class KeyFields {
+ public:
+  KeyFields(std::string prefix, OnField& on_field)
+      : prefix_(std::move(prefix)), on_field_(on_field) {}
+
+  template <typename T>
+  void operator()(const char* name, T& field, base::FieldRole = base::FieldRole::kBound) {
+    if constexpr (std::is_same_v<T, pipeline::Method> ||
+                  std::is_same_v<T, pipeline::BoneLengthSource>) {
+      return;  // the line's method name
+    } else {
+      std::string path = prefix_.empty() ? std::string(name) : absl::StrCat(prefix_, ".", name);
+      for (const char* not_key : kNotKeys) {
+        if (path == not_key) return;
+      }
+      if constexpr (base::HasVisitFields<T>::value) {
+        KeyFields inner(std::move(path), on_field_);
+        field.VisitFields(inner);
+      } else if constexpr (std::is_enum_v<T> || std::is_arithmetic_v<T>) {
+        static_assert(std::is_enum_v<T> || std::is_same_v<T, double> || std::is_same_v<T, int> ||
+                          std::is_same_v<T, bool> || std::is_same_v<T, uint64_t>,
+                      "a number type --params does not convert (SetField, FieldValue)");
+        on_field_(path, field);
+      }
+      // Otherwise a vector (std::vector, Eigen): not a key.
+    }
+  }
+
+ private:
+  std::string prefix_;
+  OnField& on_field_;
+};
+
+// Every key field of options and butterworth (under "butterworth.").
+template <typename OnField>
+void VisitKeyFields(pipeline::Options& options, ButterworthOptions& butterworth, OnField on_field) {
+  KeyFields<OnField> visitor("", on_field);
+  options.VisitFields(visitor);
+  visitor("butterworth", butterworth);
+}
+
+template <typename T>
+Params::Field::Type TypeOf() {
+  if constexpr (std::is_enum_v<T>) return Params::Field::Type::kChoice;
+  if constexpr (std::is_same_v<T, bool>) return Params::Field::Type::kBool;
+  if constexpr (std::is_same_v<T, double>) return Params::Field::Type::kReal;
+  return Params::Field::Type::kInteger;
+}
+
+template <typename T>
+absl::Status SetField(const std::string& key, double value, T& field) {
+  if constexpr (std::is_enum_v<T>) {
+    const long code = std::lround(value);
+    if (!(std::abs(value) < 1e9) || code < 0 ||
+        code >= static_cast<long>(std::size(EnumNames<T>::kNames))) {
+      return absl::InvalidArgumentError(absl::StrCat(key, " must be ", ChoiceList(ChoicesOf<T>())));
+    }
+    field = static_cast<T>(code);
+  } else if constexpr (std::is_same_v<T, bool>) {
+    field = value != 0.0;
+  } else if constexpr (std::is_same_v<T, int>) {
+    if (!(std::abs(value) <= std::numeric_limits<int>::max())) {
+      return absl::InvalidArgumentError(absl::StrCat(key, " must be an int, got ", value));
+    }
+    field = static_cast<int>(std::lround(value));
+  } else if constexpr (std::is_same_v<T, uint64_t>) {
+    // Doubles hold every integer up to 2⁵³ exactly.
+    if (!(value >= 0.0 && value <= 9007199254740992.0)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(key, " must be an integer in [0, 2^53], got ", value));
+    }
+    field = static_cast<uint64_t>(std::llround(value));
+  } else {
+    field = value;
+  }
+  return absl::OkStatus();
+}
+
+template <typename T>
+double FieldValue(const T& field) {
+  if constexpr (std::is_same_v<T, bool>) return field ? 1.0 : 0.0;
+  return static_cast<double>(field);
+}
+
+// The path a key sets: its kKeyTable entry's, measurement_sigma_m's, or the
+// key itself.
+std::string PathOf(const std::string& key) {
+  for (const ShortKey& entry : kKeyTable) {
+    if (key == entry.key) return entry.path;
+  }
+  if (key == kMeasurementSigmaKey) return kMeasurementNoisePath;
+  return key;
+}
+
+// Keys(): the short keys, measurement_sigma_m, every key field's path.
+std::vector<std::string> ListKeys() {
+  std::vector<std::string> keys;
+  for (const ShortKey& entry : kKeyTable) keys.push_back(entry.key);
+  keys.push_back(kMeasurementSigmaKey);
+  pipeline::Options options;
+  ButterworthOptions butterworth;
+  VisitKeyFields(options, butterworth,
+                 [&](const std::string& path, auto&) { keys.push_back(path); });
+  return keys;
+}
+
+// The code of an enum value as a line writes it: a name's index, or the code
+// itself as older files write filter_method (ApplyParam checks its range).
+std::optional<double> ChoiceValue(const std::vector<std::string>& choices, absl::string_view text) {
+  for (size_t i = 0; i < choices.size(); ++i) {
+    if (text == choices[i]) return static_cast<double>(i);
   }
   double code = 0.0;
   if (absl::SimpleAtod(text, &code) && std::isfinite(code)) return code;
   return std::nullopt;
 }
 
-// The name of a filter_method value that is exactly a code; nullptr otherwise.
-const char* FilterMethodName(double value) {
-  for (const NamedFilter& named : kFilterMethods) {
-    if (value == static_cast<double>(named.filter)) return named.name;
+// The number in the fewest significant digits (at least 6, as files have
+// always been written) that reads back to the same double.
+std::string ShortestNumber(double value) {
+  for (int digits = 6; digits < 17; ++digits) {
+    const std::string text = absl::StrFormat("%.*g", digits, value);
+    double back = 0.0;
+    if (absl::SimpleAtod(text, &back) && back == value) return text;
   }
-  return nullptr;
+  return absl::StrFormat("%.17g", value);
 }
 
 }  // namespace
 
 const std::vector<std::string>& Params::Keys() {
-  static const auto* const kKeys = new std::vector<std::string>{"process_noise",
-                                                                "measurement_sigma_m",
-                                                                "velocity_window_frames",
-                                                                "band_margin_sigmas",
-                                                                "bone_window_frames",
-                                                                "population_size",
-                                                                "max_generations",
-                                                                "stall_generations",
-                                                                "stall_tolerance",
-                                                                "de_data_weight_m",
-                                                                "scale_factor",
-                                                                "crossover_rate",
-                                                                "min_cutoff_hz",
-                                                                "beta",
-                                                                "derivative_cutoff_hz",
-                                                                "cutoff_hz",
-                                                                "projection_feedback",
-                                                                "debias_bone_lengths",
-                                                                "filter_method",
-                                                                "projection_tolerance_m",
-                                                                "projection_fast_iterations",
-                                                                "projection_accept_violation_m",
-                                                                "bone_debias_fraction",
-                                                                "bone_prior_weight",
-                                                                "bone_symmetry_weight",
-                                                                "bone_prior_sigma_m",
-                                                                "bone_gate_m",
-                                                                "missing_velocity_decay_s",
-                                                                "bone_range_guard",
-                                                                "bone_range_guard_floor",
-                                                                "smoothing_process_noise",
-                                                                "process_noise_rate_hz",
-                                                                "adaptive_measurement_noise",
-                                                                "adaptive_noise_window_s",
-                                                                "smoothing_adaptive_noise",
-                                                                "adaptive_noise_min_sigma_m",
-                                                                "adaptive_noise_max_sigma_m",
-                                                                "adaptive_noise_prior_samples",
-                                                                "adaptive_noise_start_sigma_m"};
+  static const auto* const kKeys = new std::vector<std::string>(ListKeys());
   return *kKeys;
 }
 
+std::optional<Params::Field> Params::FieldOf(const std::string& key) {
+  const std::string path = PathOf(key);
+  if (path == kMeasurementNoisePath) return Field{path, Field::Type::kReal, {}};
+  std::optional<Field> found;
+  pipeline::Options options;
+  ButterworthOptions butterworth;
+  VisitKeyFields(options, butterworth, [&](const std::string& field_path, auto& field) {
+    using T = std::decay_t<decltype(field)>;
+    if (field_path != path) return;
+    found = Field{path, TypeOf<T>(), {}};
+    if constexpr (std::is_enum_v<T>) found->choices = ChoicesOf<T>();
+  });
+  return found;
+}
+
 absl::Status ApplyParam(const std::string& key, double value, pipeline::Options& options,
-                        filters::ButterworthFilter::Options* butterworth) {
-  if (key == "process_noise") {
-    options.filter.model.process_noise = value;
-  } else if (key == "smoothing_process_noise") {
-    options.smoothing_process_noise = value;
-  } else if (key == "process_noise_rate_hz") {
-    options.process_noise_rate_hz = value;
-  } else if (key == "adaptive_measurement_noise") {
-    options.filter.adaptive_noise.measurement = value != 0.0;
-  } else if (key == "adaptive_noise_window_s") {
-    options.filter.adaptive_noise.window_s = value;
-  } else if (key == "adaptive_noise_min_sigma_m") {
-    options.filter.adaptive_noise.min_sigma_m = value;
-  } else if (key == "adaptive_noise_start_sigma_m") {
-    options.filter.adaptive_noise.start_sigma_m = value;
-  } else if (key == "adaptive_noise_prior_samples") {
-    options.filter.adaptive_noise.prior_samples = value;
-  } else if (key == "adaptive_noise_max_sigma_m") {
-    options.filter.adaptive_noise.max_sigma_m = value;
-  } else if (key == "smoothing_adaptive_noise") {
-    options.smoothing_adaptive_noise = value != 0.0;
-  } else if (key == "measurement_sigma_m") {
+                        ButterworthOptions* butterworth) {
+  const std::string path = PathOf(key);
+  if (path == kMeasurementNoisePath) {
     options.filter.measurement_noise = filters::MeasurementNoise::FromSigma(value);
-  } else if (key == "velocity_window_frames") {
-    options.filter.velocity_window_frames = static_cast<int>(std::lround(value));
-  } else if (key == "band_margin_sigmas") {
-    options.filter.band_margin_sigmas = value;
-  } else if (key == "bone_window_frames") {
-    options.bone_estimator.window_frames = static_cast<int>(std::lround(value));
-  } else if (key == "population_size") {
-    options.evolution.population_size = static_cast<int>(std::lround(value));
-  } else if (key == "max_generations") {
-    options.evolution.max_generations = static_cast<int>(std::lround(value));
-  } else if (key == "stall_generations") {
-    options.evolution.stall_generations = static_cast<int>(std::lround(value));
-  } else if (key == "stall_tolerance") {
-    options.evolution.stall_tolerance = value;
-  } else if (key == "de_data_weight_m") {
-    options.objective.data_weight_m = value;
-  } else if (key == "scale_factor") {
-    options.evolution.scale_factor = value;
-  } else if (key == "crossover_rate") {
-    options.evolution.crossover_rate = value;
-  } else if (key == "min_cutoff_hz") {
-    options.one_euro.min_cutoff_hz = value;
-  } else if (key == "beta") {
-    options.one_euro.beta = value;
-  } else if (key == "derivative_cutoff_hz") {
-    options.one_euro.derivative_cutoff_hz = value;
-  } else if (key == "projection_feedback") {
-    options.projection_feedback = value != 0.0;
-  } else if (key == "bone_prior_weight") {
-    options.bone_estimator.prior_weight = value;
-  } else if (key == "bone_symmetry_weight") {
-    options.bone_estimator.symmetry_weight = value;
-  } else if (key == "bone_prior_sigma_m") {
-    options.bone_estimator.prior_sample_sigma_m = value;
-  } else if (key == "bone_range_guard_floor") {
-    options.bone_estimator.range_guard_floor = value;
-  } else if (key == "bone_range_guard") {
-    options.bone_estimator.range_guard = value != 0.0;
-  } else if (key == "missing_velocity_decay_s") {
-    options.filter.missing_velocity_decay_s = value;
-  } else if (key == "bone_gate_m") {
-    options.bone_estimator.gate_m = value;
-  } else if (key == "bone_debias_fraction") {
-    options.bone_debias_fraction = value;
-  } else if (key == "debias_bone_lengths") {
-    options.debias_bone_lengths = value != 0.0;
-  } else if (key == "projection_tolerance_m") {
-    options.projection.tolerance_m = value;
-  } else if (key == "projection_fast_iterations") {
-    options.projection.fast_iterations = static_cast<int>(std::lround(value));
-  } else if (key == "projection_accept_violation_m") {
-    options.projection.accept_violation_m = value;
-  } else if (key == "filter_method") {
-    // The code of kFilterMethods (Parse turns a name into it).
-    const int method = static_cast<int>(std::lround(value));
-    if (method < 0 || method > 3) {
-      return absl::InvalidArgumentError("filter_method must be kf, ekf, ukf or tkf (or 0..3)");
-    }
-    options.default_filter = kFilterMethods[method].filter;
-  } else if (key == "cutoff_hz") {
-    if (butterworth != nullptr) butterworth->cutoff_hz = value;
-  } else {
-    return absl::InvalidArgumentError(absl::StrCat("unknown parameter '", key, "'"));
+    return absl::OkStatus();
   }
-  return absl::OkStatus();
+  ButterworthOptions ignored;
+  ButterworthOptions& target = butterworth != nullptr ? *butterworth : ignored;
+  std::optional<absl::Status> applied;
+  VisitKeyFields(options, target, [&](const std::string& field_path, auto& field) {
+    if (field_path == path) applied = SetField(key, value, field);
+  });
+  if (!applied) return absl::InvalidArgumentError(absl::StrCat("unknown parameter '", key, "'"));
+  return *applied;
+}
+
+absl::StatusOr<double> ParamValue(const std::string& key, const pipeline::Options& options,
+                                  const ButterworthOptions& butterworth) {
+  const std::string path = PathOf(key);
+  if (path == kMeasurementNoisePath) {
+    const Eigen::Vector3d sigmas_m = options.filter.measurement_noise.sigmas_m();
+    if (!(sigmas_m.x() == sigmas_m.y() && sigmas_m.y() == sigmas_m.z())) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(key, ": the measurement noise differs between axes"));
+    }
+    return sigmas_m.x();
+  }
+  pipeline::Options options_copy = options;  // VisitFields is not const
+  ButterworthOptions butterworth_copy = butterworth;
+  std::optional<double> value;
+  VisitKeyFields(options_copy, butterworth_copy, [&](const std::string& field_path, auto& field) {
+    if (field_path == path) value = FieldValue(field);
+  });
+  if (!value) return absl::InvalidArgumentError(absl::StrCat("unknown parameter '", key, "'"));
+  return *value;
 }
 
 absl::StatusOr<Params> Params::Parse(const std::string& text, const std::string& origin) {
   Params params;
+  std::map<std::string, std::map<std::string, std::string>> paths;  // method → path → key
   int line_number = 0;
   for (absl::string_view line : absl::StrSplit(text, '\n')) {
     ++line_number;
@@ -199,23 +339,31 @@ absl::StatusOr<Params> Params::Parse(const std::string& text, const std::string&
       return absl::InvalidArgumentError(absl::StrCat(where(), "expected 'method.key = value'"));
     }
     const absl::string_view name = absl::StripAsciiWhitespace(sides[0]);
-    const size_t dot = name.rfind('.');
+    // The method is up to the first '.', the key (a path may have dots) after it.
+    const size_t dot = name.find('.');
     if (dot == absl::string_view::npos || dot == 0) {
       return absl::InvalidArgumentError(
           absl::StrCat(where(), "expected 'method.key', got '", name, "'"));
     }
     const std::string method(name.substr(0, dot));
     const std::string key(name.substr(dot + 1));
-    bool known = false;
-    for (const std::string& k : Keys()) known = known || k == key;
-    if (!known)
+    const std::optional<Field> field = FieldOf(key);
+    if (!field)
       return absl::InvalidArgumentError(absl::StrCat(where(), "unknown parameter '", key, "'"));
+    // Two names of one field on one method: which wins would be the keys'
+    // order. (One key twice: the last line wins, as it always has.)
+    const auto [other, inserted] = paths[method].emplace(field->path, key);
+    if (!inserted && other->second != key) {
+      return absl::InvalidArgumentError(absl::StrCat(where(), method, ".", key, " sets ",
+                                                     field->path, " as ", method, ".",
+                                                     other->second, " does"));
+    }
     const absl::string_view text = absl::StripAsciiWhitespace(sides[1]);
-    if (key == "filter_method") {
-      const std::optional<double> code = FilterMethodValue(text);
+    if (field->type == Field::Type::kChoice) {
+      const std::optional<double> code = ChoiceValue(field->choices, text);
       if (!code) {
         return absl::InvalidArgumentError(absl::StrCat(
-            where(), "filter_method must be kf, ekf, ukf or tkf (or 0..3), got '", text, "'"));
+            where(), key, " must be ", ChoiceList(field->choices), ", got '", text, "'"));
       }
       params.Set(method, key, *code);
       continue;
@@ -251,12 +399,14 @@ std::string Params::Format() const {
   std::string text;
   for (const auto& [method, entries] : values_) {
     for (const auto& [key, value] : entries) {
-      const char* name = key == "filter_method" ? FilterMethodName(value) : nullptr;
-      if (name != nullptr) {
-        absl::StrAppendFormat(&text, "%s.%s = %s\n", method, key, name);
-      } else {
-        absl::StrAppendFormat(&text, "%s.%s = %.6g\n", method, key, value);
+      const std::optional<Field> field = FieldOf(key);
+      const std::string* name = nullptr;
+      if (field && field->type == Field::Type::kChoice && value >= 0 &&
+          value < static_cast<double>(field->choices.size()) && value == std::floor(value)) {
+        name = &field->choices[static_cast<size_t>(value)];
       }
+      absl::StrAppend(&text, method, ".", key, " = ",
+                      name != nullptr ? *name : ShortestNumber(value), "\n");
     }
   }
   return text;

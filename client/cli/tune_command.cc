@@ -51,12 +51,11 @@ double CurrentValue(const std::string& method, const std::string& key, const Par
   } else {
     options = *params.StreamingOptions(method);
   }
-  if (key == "process_noise") return options.filter.model.process_noise;
-  if (key == "band_margin_sigmas") return options.filter.band_margin_sigmas;
-  if (key == "min_cutoff_hz") return options.one_euro.min_cutoff_hz;
-  if (key == "beta") return options.one_euro.beta > 0 ? options.one_euro.beta : 0.1;
-  if (key == "cutoff_hz") return butterworth.cutoff_hz;
-  return 1.0;
+  absl::StatusOr<double> value = ParamValue(key, options, butterworth);
+  if (!value.ok()) return 1.0;
+  // The search multiplies: One Euro's β starts from 0.1 where it is 0.
+  if (key == "beta" && !(*value > 0)) return 0.1;
+  return *value;
 }
 
 int Fail(const absl::Status& status) { return ReportFailure("tune", status); }

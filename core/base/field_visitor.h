@@ -9,8 +9,9 @@
 //   }
 //
 // so that what must see every field (the checkpoint binding hash of
-// core/pipeline/refiner_checkpoint.cc) is one visitor instead of a hand-kept
-// copy of the list that drifts when a field is added. A visitor is called as
+// core/pipeline/refiner_checkpoint.cc; the `--params` keys of the CLI,
+// client/cli/params.cc, which are the fields' dotted paths) is one visitor
+// instead of a hand-kept copy of the list that drifts when a field is added. A visitor is called as
 // v(name, field) or v(name, field, role); a field that has VisitFields of its
 // own (a nested Options struct) is the visitor's to recurse into
 // (HasVisitFields). VisitFields is not const: visit a copy of a const value.

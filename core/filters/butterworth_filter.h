@@ -40,6 +40,14 @@ class ButterworthFilter final {
     bool correct_double_pass = false;  // make cutoff_hz the −3 dB point of the filtfilt cascade
     int pad_samples = 9;               // odd-reflection padding per end, ≥ 0 (capped at n − 1)
 
+    // Every field once (core/base/field_visitor.h).
+    template <class V>
+    void VisitFields(V& v) {
+      v("cutoff_hz", cutoff_hz);
+      v("correct_double_pass", correct_double_pass);
+      v("pad_samples", pad_samples);
+    }
+
     absl::Status Validate() const;
   };
 
