@@ -1,3 +1,9 @@
+# The Refine stream's request builders of every server suite (messages only).
+add_library(mocap_server_test_requests STATIC requests.cc requests.h)
+target_include_directories(mocap_server_test_requests PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(mocap_server_test_requests PUBLIC mocap::proto_messages)
+mocap_set_warnings(mocap_server_test_requests)
+
 # The transport pieces (no refiner, no sockets, no gRPC): also built and run
 # in the TSan stage (MOCAP_BUILD_SERVER_BASE). tsan_absl_sync.cc is empty
 # unless built with -fsanitize=thread; there it makes Debian's uninstrumented
@@ -14,7 +20,7 @@ mocap_test(server_base_test
     token_authenticator_test.cc
     tsan_absl_sync.cc
     worker_pool_test.cc
-  DEPS mocap::server_base ${CMAKE_DL_LIBS}
+  DEPS mocap::server_base mocap_server_test_requests ${CMAKE_DL_LIBS}
   LABELS service)
 
 if(NOT MOCAP_BUILD_SERVICE)
@@ -27,7 +33,7 @@ add_library(mocap_server_test_support STATIC
   test_certificates.cc test_certificates.h
   test_server.cc test_server.h)
 target_link_libraries(mocap_server_test_support PUBLIC
-  mocap::server mocap::client mocap::synth mocap::testing GTest::gmock)
+  mocap_server_test_requests mocap::server mocap::client mocap::synth mocap::testing GTest::gmock)
 mocap_set_warnings(mocap_server_test_support)
 
 mocap_test(server_test

@@ -98,44 +98,13 @@ std::shared_ptr<grpc::Channel> OwnChannel(int port) {
                                    grpc::InsecureChannelCredentials(), args);
 }
 
-v1::RefineRequest Open(const std::string& skeleton, double rate_hz, uint32_t lag_ms,
-                       pipeline::Method method, uint32_t checkpoint_interval_frames = 0) {
-  v1::RefineRequest request;
-  v1::SessionOpen* open = request.mutable_open();
-  open->set_skeleton(skeleton);
-  open->set_method(wire::MethodToProto(method));
-  open->set_nominal_rate_hz(rate_hz);
-  open->set_lag_ms(lag_ms);
-  open->set_checkpoint_interval_frames(checkpoint_interval_frames);
-  return request;
-}
-
-v1::RefineRequest FrameRequest(const v1::Frame& frame) {
-  v1::RefineRequest request;
-  *request.mutable_frame() = frame;
-  return request;
-}
-
-// One SessionOpen, half-closed at once; how the stream ended.
-grpc::Status OpenOnce(v1::Refiner::Stub& stub, const v1::RefineRequest& open,
-                      std::chrono::system_clock::time_point deadline) {
-  grpc::ClientContext context;
-  context.set_deadline(deadline);
-  std::unique_ptr<Stream> stream = stub.Refine(&context);
-  stream->Write(open);
-  stream->WritesDone();
-  v1::RefineResponse response;
-  while (stream->Read(&response)) {
-  }
-  return stream->Finish();
-}
-
 // A fresh lower6 session's checkpoint with a pending input 2⁶⁴ − 1, resealed
 // without a key (what a client can forge).
 std::string ForgedCheckpoint() {
   server::Session session(server::Session::Options{});
   std::vector<v1::RefineResponse> out;
-  if (!session.Handle(Open("lower6", 30.0, 0, pipeline::Method::kKalman), 0, out).ok()) return "";
+  if (!session.Handle(BareOpenRequest("lower6", 30.0, 0, pipeline::Method::kKalman), 0, out).ok())
+    return "";
   out.clear();
   session.AppendCheckpoint(out);
   if (out.size() != 1) return "";
@@ -250,8 +219,8 @@ int Run(const Args& args) {
     threads.emplace_back([&, context] {
       auto stub = v1::Refiner::NewStub(OwnChannel(args.port));
       std::unique_ptr<Stream> stream = stub->Refine(context);
-      stream->Write(Open("cmu21", 30.0, static_cast<uint32_t>(args.stalled_lag_ms),
-                         pipeline::Method::kDefault, 64));
+      stream->Write(BareOpenRequest("cmu21", 30.0, static_cast<uint32_t>(args.stalled_lag_ms),
+                                    pipeline::Method::kDefault, 64));
       for (int n = 0; n < 1'000'000 && running(); ++n) {
         v1::Frame frame = cmu21[n % cmu21.size()];
         frame.set_sequence(n + 1);
@@ -268,17 +237,19 @@ int Run(const Args& args) {
 
   auto stub = v1::Refiner::NewStub(OwnChannel(args.port));
   every(absl::Milliseconds(100), [&] {
-    tally.Add("huge_name",
-              OpenOnce(*stub, Open(std::string(900'000, 'x'), 30.0, 0, pipeline::Method::kKalman),
-                       call_deadline));
+    tally.Add("huge_name", OpenOnce(*stub,
+                                    BareOpenRequest(std::string(900'000, 'x'), 30.0, 0,
+                                                    pipeline::Method::kKalman),
+                                    call_deadline));
   });
   every(absl::Milliseconds(100), [&] {
     tally.Add("absurd_rate",
-              OpenOnce(*stub, Open("cmu21", 4e8, 5000, pipeline::Method::kDefault), call_deadline));
+              OpenOnce(*stub, BareOpenRequest("cmu21", 4e8, 5000, pipeline::Method::kDefault),
+                       call_deadline));
   });
   const std::string forged = ForgedCheckpoint();
   every(absl::Milliseconds(100), [&] {
-    v1::RefineRequest open = Open("lower6", 30.0, 0, pipeline::Method::kKalman);
+    v1::RefineRequest open = BareOpenRequest("lower6", 30.0, 0, pipeline::Method::kKalman);
     open.mutable_open()->set_resume_checkpoint(forged);
     tally.Add("forged", OpenOnce(*stub, open, call_deadline));
   });
@@ -292,7 +263,7 @@ int Run(const Args& args) {
     context.set_deadline(call_deadline);
     std::unique_ptr<Stream> stream = cut_stub->Refine(&context);
     v1::RefineResponse response;
-    bool ok = stream->Write(Open("lower6", 30.0, 0, pipeline::Method::kKalman)) &&
+    bool ok = stream->Write(BareOpenRequest("lower6", 30.0, 0, pipeline::Method::kKalman)) &&
               stream->Read(&response);
     for (int k = 0; ok && k < 10; ++k) {
       ok = stream->Write(FrameRequest(lower6[k])) && stream->Read(&response);

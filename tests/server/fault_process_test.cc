@@ -71,20 +71,6 @@ std::vector<std::string> Words(const std::string& text) {
   return words;
 }
 
-v1::RefineRequest OpenRequest(const std::string& skeleton) {
-  pipeline::Options options;
-  options.method = pipeline::Method::kKalman;
-  v1::RefineRequest request;
-  *request.mutable_open() = wire::SessionOpenToProto(skeleton, options);
-  return request;
-}
-
-v1::RefineRequest FrameRequest(const v1::Frame& frame) {
-  v1::RefineRequest request;
-  *request.mutable_frame() = frame;
-  return request;
-}
-
 // Writes the frame and reads until its result (checkpoints in between are
 // skipped); false if the stream broke first.
 bool RoundTrip(Stream& stream, const v1::Frame& frame, v1::RefinedFrame& result) {
@@ -153,7 +139,7 @@ TEST(FaultProcess, ClientsKilledMidStreamLeaveNoSessionAndNoLeak) {
   grpc::ClientContext context;
   context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
   std::unique_ptr<Stream> stream = stub->Refine(&context);
-  ASSERT_TRUE(stream->Write(OpenRequest("lower6")));
+  ASSERT_TRUE(stream->Write(OpenRequest("lower6", "kf")));
   v1::RefineResponse opened;
   ASSERT_TRUE(stream->Read(&opened));
   EXPECT_TRUE(opened.has_opened());
@@ -177,7 +163,7 @@ TEST(FaultProcess, AClientThatStopsReadingIsBoundedAndOthersAreUnaffected) {
   grpc::ClientContext stalled_context;
   stalled_context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
   std::unique_ptr<Stream> stalled = stub->Refine(&stalled_context);
-  ASSERT_TRUE(stalled->Write(OpenRequest("cmu21")));
+  ASSERT_TRUE(stalled->Write(OpenRequest("cmu21", "kf")));
   v1::RefineResponse opened;
   ASSERT_TRUE(stalled->Read(&opened));
   ASSERT_TRUE(opened.has_opened());
@@ -222,7 +208,7 @@ TEST(FaultProcess, AClientThatStopsReadingIsBoundedAndOthersAreUnaffected) {
 
   // Another session meanwhile: every result, bit-identical to the refiner's.
   const std::vector<v1::Frame> frames = WalkFrames("cmu21", 1.0, 30.0, 12);
-  const v1::RefineRequest open = OpenRequest("cmu21");
+  const v1::RefineRequest open = OpenRequest("cmu21", "kf");
   const std::vector<v1::RefinedFrame> expected = ReferenceResults(open.open(), frames, {});
   ASSERT_EQ(expected.size(), frames.size());
   grpc::ClientContext context;
@@ -271,7 +257,7 @@ TEST(FaultProcess, ADeadlineExpiringMidStreamEndsAndFreesTheSession) {
   const absl::Time start = absl::Now();
   context.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(1500));
   std::unique_ptr<Stream> stream = stub->Refine(&context);
-  ASSERT_TRUE(stream->Write(OpenRequest("lower6")));
+  ASSERT_TRUE(stream->Write(OpenRequest("lower6", "kf")));
   v1::RefineResponse response;
   if (!stream->Read(&response)) {
     const grpc::Status refused = stream->Finish();
@@ -294,7 +280,7 @@ TEST(FaultProcess, ADeadlineExpiringMidStreamEndsAndFreesTheSession) {
   grpc::ClientContext next_context;
   next_context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
   std::unique_ptr<Stream> next = stub->Refine(&next_context);
-  ASSERT_TRUE(next->Write(OpenRequest("lower6")));
+  ASSERT_TRUE(next->Write(OpenRequest("lower6", "kf")));
   ASSERT_TRUE(next->Read(&response));
   EXPECT_TRUE(response.has_opened());
 }

@@ -55,41 +55,8 @@ namespace {
 using ::testing::HasSubstr;
 using Stream = grpc::ClientReaderWriter<v1::RefineRequest, v1::RefineResponse>;
 
-v1::RefineRequest Open(const std::string& skeleton, double rate_hz, uint32_t lag_ms,
-                       pipeline::Method method = pipeline::Method::kDefault,
-                       uint32_t checkpoint_interval_frames = 0) {
-  v1::RefineRequest request;
-  v1::SessionOpen* open = request.mutable_open();
-  open->set_skeleton(skeleton);
-  open->set_method(wire::MethodToProto(method));
-  open->set_nominal_rate_hz(rate_hz);
-  open->set_lag_ms(lag_ms);
-  open->set_checkpoint_interval_frames(checkpoint_interval_frames);
-  return request;
-}
-
-v1::RefineRequest FrameRequest(const v1::Frame& frame) {
-  v1::RefineRequest request;
-  *request.mutable_frame() = frame;
-  return request;
-}
-
 std::chrono::system_clock::time_point In(int seconds) {
   return std::chrono::system_clock::now() + std::chrono::seconds(seconds);
-}
-
-// Sends one SessionOpen and returns how the stream ended (OK = it opened:
-// the client half-closed and drained it).
-grpc::Status OpenOnce(v1::Refiner::Stub& stub, const v1::RefineRequest& open) {
-  grpc::ClientContext context;
-  context.set_deadline(In(30));
-  std::unique_ptr<Stream> stream = stub.Refine(&context);
-  stream->Write(open);
-  stream->WritesDone();
-  v1::RefineResponse response;
-  while (stream->Read(&response)) {
-  }
-  return stream->Finish();
 }
 
 // A well-behaved lower6 session: opens, refines 5 frames, half-closes; true
@@ -99,7 +66,7 @@ bool ServesAWellBehavedClient(const Server& server) {
   grpc::ClientContext context;
   context.set_deadline(In(30));
   std::unique_ptr<Stream> stream = stub->Refine(&context);
-  if (!stream->Write(Open("lower6", 30.0, 0, pipeline::Method::kKalman))) return false;
+  if (!stream->Write(BareOpenRequest("lower6", 30.0, 0, pipeline::Method::kKalman))) return false;
   for (const v1::Frame& frame : WalkFrames("lower6", 5.0 / 30.0, 30.0, 5)) {
     if (!stream->Write(FrameRequest(frame))) return false;
   }
@@ -137,22 +104,22 @@ TEST(HostileProcess, AnAbsurdRateOrLagIsRefusedNamingTheLimitAndTheServerLives) 
   ASSERT_GT(server.port(), 0);
   auto stub = v1::Refiner::NewStub(server.Channel());
 
-  const grpc::Status rate = OpenOnce(*stub, Open("cmu21", 4e8, 5000));
+  const grpc::Status rate = OpenOnce(*stub, BareOpenRequest("cmu21", 4e8, 5000), In(30));
   EXPECT_EQ(rate.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(rate.error_message(), HasSubstr("SessionOpen.nominal_rate_hz"));
   EXPECT_THAT(rate.error_message(), HasSubstr("1000"));
 
   // 1000 Hz is allowed, but 5 s of it is 5000 frames: above the 600-frame window.
-  const grpc::Status window = OpenOnce(*stub, Open("cmu21", 1000.0, 5000));
+  const grpc::Status window = OpenOnce(*stub, BareOpenRequest("cmu21", 1000.0, 5000), In(30));
   EXPECT_EQ(window.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(window.error_message(), HasSubstr("SessionOpen.lag_ms"));
   EXPECT_THAT(window.error_message(), HasSubstr("600 frames"));
 
   // One lag limit everywhere: 5000 ms is the proto's, the wire layer's and the core's.
-  const grpc::Status lag = OpenOnce(*stub, Open("lower6", 30.0, 5001));
+  const grpc::Status lag = OpenOnce(*stub, BareOpenRequest("lower6", 30.0, 5001), In(30));
   EXPECT_EQ(lag.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(lag.error_message(), HasSubstr("at most 5000 ms"));
-  EXPECT_TRUE(OpenOnce(*stub, Open("lower6", 30.0, 5000)).ok());
+  EXPECT_TRUE(OpenOnce(*stub, BareOpenRequest("lower6", 30.0, 5000), In(30)).ok());
 
   EXPECT_FALSE(server.process().Wait(absl::ZeroDuration()).has_value()) << server.process().log();
   EXPECT_TRUE(ServesAWellBehavedClient(server));
@@ -167,7 +134,7 @@ TEST(HostileProcess, ASessionWhoseCheckpointsWouldNotFitIsRefusedAtOpen) {
   Server server("checkpoint_size");
   ASSERT_GT(server.port(), 0);
   auto stub = v1::Refiner::NewStub(server.Channel());
-  const grpc::Status big = OpenOnce(*stub, Open("cmu21", 120.0, 5000));
+  const grpc::Status big = OpenOnce(*stub, BareOpenRequest("cmu21", 120.0, 5000), In(30));
   EXPECT_EQ(big.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(big.error_message(), HasSubstr("--max_checkpoint_bytes"));
   EXPECT_THAT(big.error_message(), HasSubstr("524288"));
@@ -177,7 +144,7 @@ TEST(HostileProcess, ASessionWhoseCheckpointsWouldNotFitIsRefusedAtOpen) {
   grpc::ClientContext context;
   context.set_deadline(In(60));
   std::unique_ptr<Stream> stream = stub->Refine(&context);
-  ASSERT_TRUE(stream->Write(Open("cmu21", 30.0, 1000, pipeline::Method::kDefault, 30)));
+  ASSERT_TRUE(stream->Write(BareOpenRequest("cmu21", 30.0, 1000, pipeline::Method::kDefault, 30)));
   const std::vector<v1::Frame> frames = WalkFrames("cmu21", 3.0, 30.0, 21);
   for (const v1::Frame& frame : frames) ASSERT_TRUE(stream->Write(FrameRequest(frame)));
   stream->WritesDone();
@@ -205,7 +172,7 @@ TEST(HostileProcess, ACheckpointEveryFrameOfALargeStateIsRefused) {
   ASSERT_GT(server.port(), 0);
   auto stub = v1::Refiner::NewStub(server.Channel());
   const grpc::Status every_frame =
-      OpenOnce(*stub, Open("cmu21", 30.0, 1000, pipeline::Method::kDefault, 1));
+      OpenOnce(*stub, BareOpenRequest("cmu21", 30.0, 1000, pipeline::Method::kDefault, 1), In(30));
   EXPECT_EQ(every_frame.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_THAT(every_frame.error_message(), HasSubstr("SessionOpen.checkpoint_interval_frames"));
   EXPECT_THAT(every_frame.error_message(), HasSubstr("--max_checkpoint_bytes_per_frame"));
@@ -219,7 +186,8 @@ TEST(HostileProcess, AHugeSkeletonNameIsNotEchoedWhole) {
   Server server("huge_name");
   ASSERT_GT(server.port(), 0);
   auto stub = v1::Refiner::NewStub(server.Channel());
-  const grpc::Status status = OpenOnce(*stub, Open(std::string(900'000, 'x'), 30.0, 0));
+  const grpc::Status status =
+      OpenOnce(*stub, BareOpenRequest(std::string(900'000, 'x'), 30.0, 0), In(30));
   EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << status.error_message();
   EXPECT_THAT(status.error_message(), HasSubstr("SessionOpen.skeleton"));
   EXPECT_THAT(status.error_message(), HasSubstr("(900000 bytes)"));
@@ -250,7 +218,7 @@ TEST(HostileProcess, CutAndCancelledStreamsAreCountedAsCancelledNotOk) {
     grpc::ClientContext context;
     context.set_deadline(In(30));
     std::unique_ptr<Stream> stream = stub->Refine(&context);
-    ASSERT_TRUE(stream->Write(Open("lower6", 30.0, 0, pipeline::Method::kKalman)));
+    ASSERT_TRUE(stream->Write(BareOpenRequest("lower6", 30.0, 0, pipeline::Method::kKalman)));
     v1::RefineResponse response;
     ASSERT_TRUE(stream->Read(&response));
     for (int k = 0; k < 10; ++k) {
@@ -269,7 +237,7 @@ TEST(HostileProcess, CutAndCancelledStreamsAreCountedAsCancelledNotOk) {
     grpc::ClientContext context;
     context.set_deadline(In(30));
     std::unique_ptr<Stream> stream = stub->Refine(&context);
-    ASSERT_TRUE(stream->Write(Open("lower6", 30.0, 0, pipeline::Method::kKalman)));
+    ASSERT_TRUE(stream->Write(BareOpenRequest("lower6", 30.0, 0, pipeline::Method::kKalman)));
     v1::RefineResponse response;
     ASSERT_TRUE(stream->Read(&response));
     context.TryCancel();
@@ -341,7 +309,7 @@ TEST(HostileProcess, AnIdleSessionEndsAfterTheIdleTimeout) {
   grpc::ClientContext context;
   context.set_deadline(In(30));
   std::unique_ptr<Stream> stream = stub->Refine(&context);
-  ASSERT_TRUE(stream->Write(Open("lower6", 30.0, 0, pipeline::Method::kKalman)));
+  ASSERT_TRUE(stream->Write(BareOpenRequest("lower6", 30.0, 0, pipeline::Method::kKalman)));
   v1::RefineResponse response;
   ASSERT_TRUE(stream->Read(&response));
   EXPECT_TRUE(response.has_opened());
@@ -374,7 +342,7 @@ TEST(HostileProcess, AHalfOpenPeerIsFoundByKeepaliveAndItsSessionEnds) {
   grpc::ClientContext context;
   context.set_deadline(In(60));
   std::unique_ptr<Stream> stream = stub->Refine(&context);
-  ASSERT_TRUE(stream->Write(Open("lower6", 30.0, 0, pipeline::Method::kKalman)));
+  ASSERT_TRUE(stream->Write(BareOpenRequest("lower6", 30.0, 0, pipeline::Method::kKalman)));
   v1::RefineResponse response;
   ASSERT_TRUE(stream->Read(&response));
   ASSERT_TRUE(response.has_opened());
@@ -555,11 +523,11 @@ TEST(HostileProcess, TheLargestAdmittedSessionWithAStalledReaderIsBounded) {
     options.max_checkpoint_bytes = 512 << 10;
     server::Session largest(options);
     std::vector<v1::RefineResponse> out;
-    ASSERT_TRUE(largest.Handle(Open("cmu21", rate, lag), 0, out).ok());
+    ASSERT_TRUE(largest.Handle(BareOpenRequest("cmu21", rate, lag), 0, out).ok());
     std::printf("largest admitted session: worst-case checkpoint %lld bytes\n",
                 static_cast<long long>(largest.WorstCaseCheckpointBytes()));
     server::Session longer(options);
-    EXPECT_FALSE(longer.Handle(Open("cmu21", rate, lag + 100), 0, out).ok());
+    EXPECT_FALSE(longer.Handle(BareOpenRequest("cmu21", rate, lag + 100), 0, out).ok());
   }
   Server server("largest_stalled");
   ASSERT_GT(server.port(), 0);
@@ -578,7 +546,8 @@ TEST(HostileProcess, TheLargestAdmittedSessionWithAStalledReaderIsBounded) {
     auto stub = v1::Refiner::NewStub(server.Channel());
     s.context.set_deadline(In(120));
     s.stream = stub->Refine(&s.context);
-    ASSERT_TRUE(s.stream->Write(Open("cmu21", rate, lag, pipeline::Method::kDefault, 64)));
+    ASSERT_TRUE(
+        s.stream->Write(BareOpenRequest("cmu21", rate, lag, pipeline::Method::kDefault, 64)));
     v1::RefineResponse opened;
     ASSERT_TRUE(s.stream->Read(&opened));
     ASSERT_TRUE(opened.has_opened()) << s.stream->Finish().error_message();
@@ -649,7 +618,7 @@ TEST(HostileProcess, AClientSendingFasterThanItsRateIsServedAfterTheOthersAndLos
   Server server("rate_bound", {"--frame_rate_factor=1", "--frame_burst_s=1"});
   ASSERT_GT(server.port(), 0);
   auto stub = v1::Refiner::NewStub(server.Channel());
-  const v1::RefineRequest open = Open("lower6", 30.0, 0, pipeline::Method::kKalman);
+  const v1::RefineRequest open = BareOpenRequest("lower6", 30.0, 0, pipeline::Method::kKalman);
   const std::vector<v1::Frame> frames = WalkFrames("lower6", 20.0, 30.0, 5);  // 600
   ASSERT_EQ(frames.size(), 600u);
   const absl::Time start = absl::Now();
@@ -736,7 +705,7 @@ TEST(HostileProcess, SessionsBeyondTheMemoryBudgetAreRefusedAtOpenNamingIt) {
     options.max_checkpoint_bytes = 512 << 10;
     server::Session largest(options);
     std::vector<v1::RefineResponse> out;
-    ASSERT_TRUE(largest.Handle(Open("cmu21", 30.0, 4800), 0, out).ok());
+    ASSERT_TRUE(largest.Handle(BareOpenRequest("cmu21", 30.0, 4800), 0, out).ok());
     charge =
         server::SessionCharge(largest.WorstCaseCheckpointBytes(), 256 << 10, 1 << 20, 64 << 10);
   }
@@ -754,13 +723,13 @@ TEST(HostileProcess, SessionsBeyondTheMemoryBudgetAreRefusedAtOpenNamingIt) {
     open.push_back(std::make_unique<HeldSession>());
     open.back()->context.set_deadline(In(60));
     open.back()->stream = stub->Refine(&open.back()->context);
-    ASSERT_TRUE(open.back()->stream->Write(Open("cmu21", 30.0, 4800)));
+    ASSERT_TRUE(open.back()->stream->Write(BareOpenRequest("cmu21", 30.0, 4800)));
     v1::RefineResponse opened;
     ASSERT_TRUE(open.back()->stream->Read(&opened));
     ASSERT_TRUE(opened.has_opened());
   }
   EXPECT_EQ(server.Metric("mocap_session_memory_bytes").value_or(-1), 2.0 * charge);
-  const grpc::Status third = OpenOnce(*stub, Open("cmu21", 30.0, 4800));
+  const grpc::Status third = OpenOnce(*stub, BareOpenRequest("cmu21", 30.0, 4800), In(30));
   EXPECT_EQ(third.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << third.error_message();
   EXPECT_THAT(third.error_message(), HasSubstr("--session_memory_budget_bytes"));
   EXPECT_THAT(third.error_message(), HasSubstr(absl::StrCat(charge)));
@@ -774,7 +743,7 @@ TEST(HostileProcess, SessionsBeyondTheMemoryBudgetAreRefusedAtOpenNamingIt) {
   EXPECT_TRUE(WaitUntil(
       [&] { return server.Metric("mocap_session_memory_bytes").value_or(-1) == 1.0 * charge; },
       absl::Seconds(10)));
-  EXPECT_TRUE(OpenOnce(*stub, Open("cmu21", 30.0, 4800)).ok());
+  EXPECT_TRUE(OpenOnce(*stub, BareOpenRequest("cmu21", 30.0, 4800), In(30)).ok());
   open.back()->context.TryCancel();
   open.back()->stream->Finish();
   EXPECT_TRUE(server.ActiveSessionsBecome(0, absl::Seconds(20)));
@@ -880,9 +849,9 @@ TEST(HostileProcess, ATlsListenerIsCheckedByAHandshakeAndReportedNotServingWhenS
 // it opened and was closed cleanly).
 grpc::Status Resume(const Server& server, const std::string& checkpoint) {
   auto stub = v1::Refiner::NewStub(server.Channel());
-  v1::RefineRequest open = Open("lower6", 30.0, 0, pipeline::Method::kKalman);
+  v1::RefineRequest open = BareOpenRequest("lower6", 30.0, 0, pipeline::Method::kKalman);
   open.mutable_open()->set_resume_checkpoint(checkpoint);
-  return OpenOnce(*stub, open);
+  return OpenOnce(*stub, open, In(30));
 }
 
 // Checkpoints carried an unkeyed checksum: a client could reseal a forged
@@ -917,7 +886,7 @@ TEST(HostileProcess, ForgedCheckpointsAreRefusedWithAndWithoutAKey) {
     grpc::ClientContext context;
     context.set_deadline(In(30));
     std::unique_ptr<Stream> stream = stub->Refine(&context);
-    ASSERT_TRUE(stream->Write(Open("lower6", 30.0, 0, pipeline::Method::kKalman, 5)));
+    ASSERT_TRUE(stream->Write(BareOpenRequest("lower6", 30.0, 0, pipeline::Method::kKalman, 5)));
     for (const v1::Frame& frame : WalkFrames("lower6", 10.0 / 30.0, 30.0, 3)) {
       ASSERT_TRUE(stream->Write(FrameRequest(frame)));
     }
@@ -937,7 +906,8 @@ TEST(HostileProcess, ForgedCheckpointsAreRefusedWithAndWithoutAKey) {
   // resealed without the key (all a client can do).
   server::Session session(server::Session::Options{});
   std::vector<v1::RefineResponse> out;
-  ASSERT_TRUE(session.Handle(Open("lower6", 30.0, 0, pipeline::Method::kKalman), 0, out).ok());
+  ASSERT_TRUE(
+      session.Handle(BareOpenRequest("lower6", 30.0, 0, pipeline::Method::kKalman), 0, out).ok());
   out.clear();
   session.AppendCheckpoint(out);
   ASSERT_EQ(out.size(), 1u);

@@ -69,25 +69,6 @@ StreamRun RunStream(v1::Refiner::Stub& stub, const std::vector<v1::RefineRequest
   return run;
 }
 
-v1::RefineRequest OpenRequest(const v1::SessionOpen& open) {
-  v1::RefineRequest request;
-  *request.mutable_open() = open;
-  return request;
-}
-
-v1::RefineRequest FrameRequest(const v1::Frame& frame) {
-  v1::RefineRequest request;
-  *request.mutable_frame() = frame;
-  return request;
-}
-
-std::vector<v1::RefineRequest> SessionRequests(const v1::SessionOpen& open,
-                                               const std::vector<v1::Frame>& frames) {
-  std::vector<v1::RefineRequest> requests{OpenRequest(open)};
-  for (const v1::Frame& frame : frames) requests.push_back(FrameRequest(frame));
-  return requests;
-}
-
 // A SessionOpen for a CLI method name; "_ref" methods get the true bone
 // lengths of the synthetic walk (seed 1) as reference.
 v1::SessionOpen OpenFor(const std::string& skeleton, const std::string& method_name,

@@ -130,14 +130,6 @@ class ServerProcess {
   std::vector<std::string> lines_ ABSL_GUARDED_BY(mutex_);
 };
 
-v1::RefineRequest OpenRequest() {
-  pipeline::Options options;
-  options.method = pipeline::Method::kTobit;
-  v1::RefineRequest request;
-  *request.mutable_open() = wire::SessionOpenToProto("lower6", options);
-  return request;
-}
-
 TEST(ServerProcess, SigtermDrainsOpenStreamsAndExitsZero) {
   constexpr double kDrainTimeoutS = 5.0;
   ServerProcess process(
@@ -157,14 +149,12 @@ TEST(ServerProcess, SigtermDrainsOpenStreamsAndExitsZero) {
     contexts.push_back(std::make_unique<grpc::ClientContext>());
     contexts.back()->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
     streams.push_back(stub->Refine(contexts.back().get()));
-    ASSERT_TRUE(streams.back()->Write(OpenRequest()));
+    ASSERT_TRUE(streams.back()->Write(OpenRequest("lower6", "tkf")));
     v1::RefineResponse response;
     ASSERT_TRUE(streams.back()->Read(&response));
     ASSERT_TRUE(response.has_opened());
     for (int k = 0; k <= i; ++k) {  // stream i has refined frames 1..i+1
-      v1::RefineRequest request;
-      *request.mutable_frame() = frames[k];
-      ASSERT_TRUE(streams.back()->Write(request));
+      ASSERT_TRUE(streams.back()->Write(FrameRequest(frames[k])));
       ASSERT_TRUE(streams.back()->Read(&response));
       ASSERT_TRUE(response.has_result());
     }

@@ -22,9 +22,12 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "server/worker_pool.h"
+#include "tests/server/requests.h"
 
 namespace mocap::server {
 namespace {
+
+using ::mocap::testing::FrameRequest;
 
 // Records what the stream asks of gRPC and checks the callback API's rules:
 // one read and one write in flight, nothing after Finish, Finish once.
@@ -196,12 +199,6 @@ class EchoHandler final : public SessionHandler {
   v1::SessionSummary summary_;
 };
 
-v1::RefineRequest FrameRequest(uint64_t sequence) {
-  v1::RefineRequest request;
-  request.mutable_frame()->set_sequence(sequence);
-  return request;
-}
-
 struct Fixture {
   explicit Fixture(int inbox_capacity = 8, int outbox_capacity = 8, bool run_inline = false,
                    const std::function<void(SessionStream::Options&)>& configure = {})
@@ -277,7 +274,7 @@ std::vector<uint64_t> Range(uint64_t first, uint64_t last) {
 
 // The flow guarantees hold whether a session runs on the pool (false) or in
 // the reaction that read its frame (true: a cheap session).
-class SessionStreamOnPoolAndInline : public testing::TestWithParam<bool> {};
+class SessionStreamOnPoolAndInline : public ::testing::TestWithParam<bool> {};
 
 TEST_P(SessionStreamOnPoolAndInline, HandlesMessagesInOrderAndFinishesOkAfterTheLastWrite) {
   Fixture f(8, 8, GetParam());
@@ -390,8 +387,8 @@ TEST_P(SessionStreamOnPoolAndInline, DrainSendsAFinalCheckpointThenUnavailable) 
   EXPECT_EQ(f.transport.violations(), 0);
 }
 
-INSTANTIATE_TEST_SUITE_P(RunPlaces, SessionStreamOnPoolAndInline, testing::Bool(),
-                         [](const testing::TestParamInfo<bool>& info) {
+INSTANTIATE_TEST_SUITE_P(RunPlaces, SessionStreamOnPoolAndInline, ::testing::Bool(),
+                         [](const ::testing::TestParamInfo<bool>& info) {
                            return info.param ? "Inline" : "Pool";
                          });
 
@@ -549,7 +546,7 @@ TEST(SessionStream, AResponseAboveTheMessageLimitEndsTheSessionNamingTheLimit) {
   ASSERT_TRUE(f.WaitUntil([](const FakeTransport::State& s) { return s.finished; }));
   EXPECT_EQ(f.transport.status().code(), absl::StatusCode::kResourceExhausted);
   EXPECT_THAT(std::string(f.transport.status().message()),
-              testing::HasSubstr("--max_message_bytes"));
+              ::testing::HasSubstr("--max_message_bytes"));
   for (const v1::RefineResponse& response : f.transport.written()) {
     EXPECT_FALSE(response.has_checkpoint());
   }
@@ -591,7 +588,7 @@ TEST(SessionStream, CheckTimeoutsEndsSilentAndIdleStreams) {
     EXPECT_TRUE(f.transport.state().finished);
     EXPECT_EQ(f.transport.status().code(), absl::StatusCode::kDeadlineExceeded);
     EXPECT_THAT(std::string(f.transport.status().message()),
-                testing::HasSubstr("--open_timeout_s"));
+                ::testing::HasSubstr("--open_timeout_s"));
   }
   {
     Fixture f(8, 8, false, [](SessionStream::Options& options) {
@@ -609,7 +606,7 @@ TEST(SessionStream, CheckTimeoutsEndsSilentAndIdleStreams) {
     EXPECT_TRUE(f.transport.state().finished);
     EXPECT_EQ(f.transport.status().code(), absl::StatusCode::kDeadlineExceeded);
     EXPECT_THAT(std::string(f.transport.status().message()),
-                testing::HasSubstr("--idle_timeout_s"));
+                ::testing::HasSubstr("--idle_timeout_s"));
     EXPECT_EQ(f.transport.violations(), 0);
   }
 }

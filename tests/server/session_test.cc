@@ -18,27 +18,11 @@
 namespace mocap::server {
 namespace {
 
+using ::mocap::testing::FrameRequest;
 using ::mocap::testing::IsOk;
+using ::mocap::testing::OpenRequest;
 using ::mocap::testing::StatusIs;
 using ::testing::HasSubstr;
-
-v1::RefineRequest Open(const std::string& skeleton, const std::string& method, int lag_ms = 0,
-                       uint32_t checkpoint_interval = 0) {
-  pipeline::Options options;
-  const pipeline::MethodChoice choice = *pipeline::ParseMethodName(method);
-  options.method = choice.method;
-  options.bone_lengths = choice.bone_lengths;
-  options.lag_ms = lag_ms;
-  v1::RefineRequest request;
-  *request.mutable_open() = wire::SessionOpenToProto(skeleton, options, checkpoint_interval);
-  return request;
-}
-
-v1::RefineRequest Request(const v1::Frame& frame) {
-  v1::RefineRequest request;
-  *request.mutable_frame() = frame;
-  return request;
-}
 
 Session MakeSession() {
   Session::Options options;
@@ -50,7 +34,7 @@ Session MakeSession() {
 TEST(Session, OpensOnceAndDescribesTheSession) {
   Session session = MakeSession();
   std::vector<v1::RefineResponse> out;
-  ASSERT_THAT(session.Handle(Open("lower6", "tkf"), 0, out), IsOk());
+  ASSERT_THAT(session.Handle(OpenRequest("lower6", "tkf"), 0, out), IsOk());
   ASSERT_EQ(out.size(), 1u);
   ASSERT_TRUE(out[0].has_opened());
   const v1::SessionOpened& opened = out[0].opened();
@@ -62,7 +46,7 @@ TEST(Session, OpensOnceAndDescribesTheSession) {
   EXPECT_EQ(opened.method(), v1::METHOD_TKF);
   EXPECT_EQ(opened.inbox_capacity(), 16u);
   EXPECT_TRUE(session.is_open());
-  EXPECT_THAT(session.Handle(Open("lower6", "tkf"), 0, out),
+  EXPECT_THAT(session.Handle(OpenRequest("lower6", "tkf"), 0, out),
               StatusIs(absl::StatusCode::kFailedPrecondition, HasSubstr("already open")));
 }
 
@@ -71,7 +55,7 @@ TEST(Session, AFrameBeforeOpenIsAFailedPrecondition) {
   std::vector<v1::RefineResponse> out;
   FrameOutcome outcome = FrameOutcome::kRefined;
   const std::vector<v1::Frame> frames = testing::WalkFrames("lower6", 0.1, 30.0, 1);
-  EXPECT_THAT(session.Handle(Request(frames[0]), 0, out, &outcome),
+  EXPECT_THAT(session.Handle(FrameRequest(frames[0]), 0, out, &outcome),
               StatusIs(absl::StatusCode::kFailedPrecondition, HasSubstr("frame 1")));
   EXPECT_EQ(outcome, FrameOutcome::kRejected);
   EXPECT_TRUE(out.empty());
@@ -80,11 +64,11 @@ TEST(Session, AFrameBeforeOpenIsAFailedPrecondition) {
 TEST(Session, IgnoresDuplicateAndOlderSequences) {
   Session session = MakeSession();
   std::vector<v1::RefineResponse> out;
-  ASSERT_THAT(session.Handle(Open("lower6", "kf"), 0, out), IsOk());
+  ASSERT_THAT(session.Handle(OpenRequest("lower6", "kf"), 0, out), IsOk());
   const std::vector<v1::Frame> frames = testing::WalkFrames("lower6", 0.2, 30.0, 2);
   FrameOutcome outcome = FrameOutcome::kRejected;
   for (int k : {0, 1, 2, 2, 0, 3}) {
-    ASSERT_THAT(session.Handle(Request(frames[k]), 0, out, &outcome), IsOk());
+    ASSERT_THAT(session.Handle(FrameRequest(frames[k]), 0, out, &outcome), IsOk());
   }
   EXPECT_EQ(outcome, FrameOutcome::kRefined);  // the last one, frame 4
   const std::vector<v1::RefinedFrame> results = testing::Results(out);
@@ -94,7 +78,7 @@ TEST(Session, IgnoresDuplicateAndOlderSequences) {
   EXPECT_EQ(session.summary().duplicates_ignored(), 2u);
   // The results are the Refiner's for frames 1..4 only.
   const std::vector<v1::RefinedFrame> expected = testing::ReferenceResults(
-      Open("lower6", "kf").open(), {frames[0], frames[1], frames[2], frames[3]}, {});
+      OpenRequest("lower6", "kf").open(), {frames[0], frames[1], frames[2], frames[3]}, {});
   for (size_t k = 0; k < 4; ++k) EXPECT_TRUE(testing::SameRefinedValues(results[k], expected[k]));
 }
 
@@ -102,19 +86,19 @@ TEST(Session, LaggedResultsKeepTheirOwnInputReportsAndEndFlushesTheRest) {
   Session session = MakeSession();
   std::vector<v1::RefineResponse> out;
   // 100 ms at 30 Hz: the smoother holds a few frames back.
-  ASSERT_THAT(session.Handle(Open("lower6", "kf", /*lag_ms=*/100), 0, out), IsOk());
+  ASSERT_THAT(session.Handle(OpenRequest("lower6", "kf", /*lag_ms=*/100), 0, out), IsOk());
   std::vector<v1::Frame> frames = testing::WalkFrames("lower6", 0.4, 30.0, 3);  // 12 frames
   frames[4].set_positions_m(0, std::numeric_limits<float>::quiet_NaN());        // frame 5
   frames[6].set_capture_time_us(frames[5].capture_time_us());  // frame 7: time stands
   for (const v1::Frame& frame : frames)
-    ASSERT_THAT(session.Handle(Request(frame), 42, out), IsOk());
+    ASSERT_THAT(session.Handle(FrameRequest(frame), 42, out), IsOk());
   const size_t before_end = testing::Results(out).size();
   EXPECT_LT(before_end, frames.size());  // some results are still held by the lag
   session.End(out);
   ASSERT_TRUE(out.back().has_summary());
   const std::vector<v1::RefinedFrame> results = testing::Results(out);
   const std::vector<v1::RefinedFrame> expected =
-      testing::ReferenceResults(Open("lower6", "kf", 100).open(), frames, {});
+      testing::ReferenceResults(OpenRequest("lower6", "kf", 100).open(), frames, {});
   ASSERT_EQ(results.size(), expected.size());
   for (size_t k = 0; k < results.size(); ++k) {
     EXPECT_TRUE(testing::SameRefinedValues(results[k], expected[k]));
@@ -130,9 +114,11 @@ TEST(Session, ChecksInEveryNFramesAndOnRequest) {
   std::vector<v1::RefineResponse> out;
   session.AppendCheckpoint(out);
   EXPECT_TRUE(out.empty());  // nothing to check in before open
-  ASSERT_THAT(session.Handle(Open("lower6", "tkf", 0, /*checkpoint_interval=*/4), 0, out), IsOk());
+  ASSERT_THAT(session.Handle(OpenRequest("lower6", "tkf", 0, /*checkpoint_interval=*/4), 0, out),
+              IsOk());
   const std::vector<v1::Frame> frames = testing::WalkFrames("lower6", 0.3, 30.0, 4);  // 9 frames
-  for (const v1::Frame& frame : frames) ASSERT_THAT(session.Handle(Request(frame), 0, out), IsOk());
+  for (const v1::Frame& frame : frames)
+    ASSERT_THAT(session.Handle(FrameRequest(frame), 0, out), IsOk());
   session.AppendCheckpoint(out);  // as on drain
   std::vector<uint64_t> checkpoints;
   for (const v1::RefineResponse& response : out) {
@@ -168,9 +154,9 @@ void ExpectResumeIsSeamless(const std::string& method, int lag_ms, size_t cut) {
   std::vector<v1::RefineResponse> whole;
   {
     Session session = MakeSession();
-    ASSERT_THAT(session.Handle(Open("lower6", method, lag_ms), 0, whole), IsOk());
+    ASSERT_THAT(session.Handle(OpenRequest("lower6", method, lag_ms), 0, whole), IsOk());
     for (const v1::Frame& frame : frames)
-      ASSERT_THAT(session.Handle(Request(frame), 0, whole), IsOk());
+      ASSERT_THAT(session.Handle(FrameRequest(frame), 0, whole), IsOk());
     session.End(whole);
   }
   std::vector<v1::RefineResponse> first;
@@ -178,10 +164,11 @@ void ExpectResumeIsSeamless(const std::string& method, int lag_ms, size_t cut) {
   uint64_t checkpoint_sequence = 0;
   {
     Session session = MakeSession();
-    ASSERT_THAT(session.Handle(Open("lower6", method, lag_ms, /*checkpoint_interval=*/5), 0, first),
-                IsOk());
+    ASSERT_THAT(
+        session.Handle(OpenRequest("lower6", method, lag_ms, /*checkpoint_interval=*/5), 0, first),
+        IsOk());
     for (size_t k = 0; k < cut; ++k)
-      ASSERT_THAT(session.Handle(Request(frames[k]), 0, first), IsOk());
+      ASSERT_THAT(session.Handle(FrameRequest(frames[k]), 0, first), IsOk());
     for (const v1::RefineResponse& response : first) {
       if (!response.has_checkpoint()) continue;
       checkpoint = response.checkpoint().state();
@@ -189,14 +176,14 @@ void ExpectResumeIsSeamless(const std::string& method, int lag_ms, size_t cut) {
     }
   }  // the session dies here without End
   ASSERT_FALSE(checkpoint.empty());
-  v1::RefineRequest resume = Open("lower6", method, lag_ms);
+  v1::RefineRequest resume = OpenRequest("lower6", method, lag_ms);
   resume.mutable_open()->set_resume_checkpoint(checkpoint);
   std::vector<v1::RefineResponse> second;
   Session session = MakeSession();
   ASSERT_THAT(session.Handle(resume, 0, second), IsOk());
   for (const v1::Frame& frame : frames) {
     FrameOutcome outcome = FrameOutcome::kRejected;
-    ASSERT_THAT(session.Handle(Request(frame), 0, second, &outcome), IsOk());
+    ASSERT_THAT(session.Handle(FrameRequest(frame), 0, second, &outcome), IsOk());
     EXPECT_EQ(outcome, frame.sequence() <= checkpoint_sequence ? FrameOutcome::kDuplicate
                                                                : FrameOutcome::kRefined);
   }
@@ -229,15 +216,15 @@ TEST(Session, ResumesFromACheckpointWithResultsIdenticalToAnUninterruptedRun) {
 TEST(Session, RefusesAForeignOrCorruptedResumeCheckpoint) {
   std::vector<v1::RefineResponse> out;
   Session session = MakeSession();
-  ASSERT_THAT(session.Handle(Open("lower6", "tkf", 0, 4), 0, out), IsOk());
+  ASSERT_THAT(session.Handle(OpenRequest("lower6", "tkf", 0, 4), 0, out), IsOk());
   for (const v1::Frame& frame : testing::WalkFrames("lower6", 0.2, 30.0, 2))
-    ASSERT_THAT(session.Handle(Request(frame), 0, out), IsOk());
+    ASSERT_THAT(session.Handle(FrameRequest(frame), 0, out), IsOk());
   session.AppendCheckpoint(out);  // as on drain
   ASSERT_TRUE(out.back().has_checkpoint());
   const std::string checkpoint = out.back().checkpoint().state();
   auto open_with = [&](const std::string& skeleton, const std::string& method, int lag_ms,
                        const std::string& bytes) {
-    v1::RefineRequest request = Open(skeleton, method, lag_ms);
+    v1::RefineRequest request = OpenRequest(skeleton, method, lag_ms);
     request.mutable_open()->set_resume_checkpoint(bytes);
     std::vector<v1::RefineResponse> ignored;
     Session fresh = MakeSession();
@@ -269,7 +256,7 @@ TEST(Session, EveryCheckpointFitsTheWorstCaseBound) {
     Session session = MakeSession();
     std::vector<v1::RefineResponse> out;
     ASSERT_THAT(
-        session.Handle(Open(skeleton, "default", lag_ms, /*checkpoint_interval=*/7), 0, out),
+        session.Handle(OpenRequest(skeleton, "default", lag_ms, /*checkpoint_interval=*/7), 0, out),
         IsOk());
     const int64_t bound = session.WorstCaseCheckpointBytes();
     std::printf("%s, default, lag %d ms at 30 Hz: worst-case checkpoint %lld bytes\n",
@@ -278,7 +265,7 @@ TEST(Session, EveryCheckpointFitsTheWorstCaseBound) {
     for (v1::Frame frame : testing::WalkFrames(skeleton, 3.0, 30.0, 4)) {
       frame.set_capture_time_us(frame.capture_time_us() / 2);  // some times repeat: problems
       out.clear();
-      ASSERT_THAT(session.Handle(Request(frame), 0, out), IsOk());
+      ASSERT_THAT(session.Handle(FrameRequest(frame), 0, out), IsOk());
       for (const v1::RefineResponse& response : out) {
         if (!response.has_checkpoint()) continue;
         ++checkpoints;
@@ -298,7 +285,7 @@ TEST(Session, RefusesSetUpsWhoseCheckpointsWouldNotFit) {
   std::vector<v1::RefineResponse> out;
   {
     Session session(options);
-    v1::RefineRequest open = Open("cmu21", "default", 5000);
+    v1::RefineRequest open = OpenRequest("cmu21", "default", 5000);
     open.mutable_open()->set_nominal_rate_hz(120.0);
     EXPECT_THAT(session.Handle(open, 0, out),
                 StatusIs(absl::StatusCode::kInvalidArgument, HasSubstr("--max_message_bytes")));
@@ -306,13 +293,15 @@ TEST(Session, RefusesSetUpsWhoseCheckpointsWouldNotFit) {
   }
   {
     Session session(options);
-    EXPECT_THAT(session.Handle(Open("cmu21", "default", 0, /*checkpoint_interval=*/1), 0, out),
-                StatusIs(absl::StatusCode::kInvalidArgument,
-                         HasSubstr("--max_checkpoint_bytes_per_frame")));
+    EXPECT_THAT(
+        session.Handle(OpenRequest("cmu21", "default", 0, /*checkpoint_interval=*/1), 0, out),
+        StatusIs(absl::StatusCode::kInvalidArgument,
+                 HasSubstr("--max_checkpoint_bytes_per_frame")));
   }
   Session session(options);
-  EXPECT_THAT(session.Handle(Open("cmu21", "default", 0, /*checkpoint_interval=*/30), 0, out),
-              IsOk());
+  EXPECT_THAT(
+      session.Handle(OpenRequest("cmu21", "default", 0, /*checkpoint_interval=*/30), 0, out),
+      IsOk());
 }
 
 // A cheap method is refined inline only with a fixed-lag window of at most
@@ -330,12 +319,12 @@ TEST(Session, OnlyCheapMethodsWithShortLagWindowsAreCheap) {
        {Case{"default", 0, true}, Case{"default", 333, true}, Case{"default", 367, false},
         Case{"kf", 4800, false}, Case{"tkf_u-de_tkf", 0, false}}) {
     Session session = MakeSession();
-    ASSERT_THAT(session.Handle(Open("lower6", c.method, c.lag_ms), 0, out), IsOk());
+    ASSERT_THAT(session.Handle(OpenRequest("lower6", c.method, c.lag_ms), 0, out), IsOk());
     EXPECT_EQ(session.cheap(), c.cheap) << c.method << " " << c.lag_ms;
     EXPECT_EQ(session.nominal_rate_hz(), 30.0);
   }
   // An unknown rate (0) is the 30 Hz the refiner assumes, for the bound too.
-  v1::RefineRequest unknown = Open("lower6", "kf");
+  v1::RefineRequest unknown = OpenRequest("lower6", "kf");
   unknown.mutable_open()->set_nominal_rate_hz(0.0);
   Session session = MakeSession();
   ASSERT_THAT(session.Handle(unknown, 0, out), IsOk());
@@ -354,7 +343,7 @@ TEST(Session, ReservesItsChargeFromTheMemoryBudgetAtOpen) {
   int64_t charge = 0;
   {
     Session probe(options);
-    ASSERT_THAT(probe.Handle(Open("lower6", "kf"), 0, out), IsOk());
+    ASSERT_THAT(probe.Handle(OpenRequest("lower6", "kf"), 0, out), IsOk());
     charge = SessionCharge(probe.WorstCaseCheckpointBytes(), 1000, 2000, 500);
   }
   SessionMemoryBudget budget(2 * charge + charge / 2);
@@ -362,13 +351,13 @@ TEST(Session, ReservesItsChargeFromTheMemoryBudgetAtOpen) {
   {
     Session first(options);
     Session second(options);
-    ASSERT_THAT(first.Handle(Open("lower6", "kf"), 0, out), IsOk());
-    ASSERT_THAT(second.Handle(Open("lower6", "kf"), 0, out), IsOk());
+    ASSERT_THAT(first.Handle(OpenRequest("lower6", "kf"), 0, out), IsOk());
+    ASSERT_THAT(second.Handle(OpenRequest("lower6", "kf"), 0, out), IsOk());
     EXPECT_EQ(first.reserved_memory_bytes(), charge);
     EXPECT_EQ(budget.reserved_bytes(), 2 * charge);
     Session third(options);
     EXPECT_THAT(
-        third.Handle(Open("lower6", "kf"), 0, out),
+        third.Handle(OpenRequest("lower6", "kf"), 0, out),
         StatusIs(absl::StatusCode::kResourceExhausted, HasSubstr("--session_memory_budget_bytes")));
     EXPECT_FALSE(third.is_open());
     EXPECT_EQ(budget.reserved_bytes(), 2 * charge);

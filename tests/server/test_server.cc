@@ -9,11 +9,51 @@
 #include "absl/time/time.h"
 #include "core/pipeline/refiner.h"
 #include "core/synth/walk.h"
+#include "grpcpp/client_context.h"
 #include "grpcpp/create_channel.h"
 #include "grpcpp/security/credentials.h"
 #include "proto/wire/frame_conversion.h"
 
 namespace mocap::testing {
+
+v1::RefineRequest OpenRequest(const std::string& skeleton, const std::string& method_name,
+                              int lag_ms, uint32_t checkpoint_interval_frames) {
+  absl::StatusOr<pipeline::MethodChoice> choice = pipeline::ParseMethodName(method_name);
+  EXPECT_TRUE(choice.ok()) << choice.status();
+  pipeline::Options options;
+  if (choice.ok()) {
+    options.method = choice->method;
+    options.bone_lengths = choice->bone_lengths;
+  }
+  options.lag_ms = lag_ms;
+  return OpenRequest(wire::SessionOpenToProto(skeleton, options, checkpoint_interval_frames));
+}
+
+v1::RefineRequest BareOpenRequest(const std::string& skeleton, double rate_hz, uint32_t lag_ms,
+                                  pipeline::Method method, uint32_t checkpoint_interval_frames) {
+  v1::RefineRequest request;
+  v1::SessionOpen* open = request.mutable_open();
+  open->set_skeleton(skeleton);
+  open->set_method(wire::MethodToProto(method));
+  open->set_nominal_rate_hz(rate_hz);
+  open->set_lag_ms(lag_ms);
+  open->set_checkpoint_interval_frames(checkpoint_interval_frames);
+  return request;
+}
+
+grpc::Status OpenOnce(v1::Refiner::Stub& stub, const v1::RefineRequest& open,
+                      std::chrono::system_clock::time_point deadline) {
+  grpc::ClientContext context;
+  context.set_deadline(deadline);
+  std::unique_ptr<grpc::ClientReaderWriter<v1::RefineRequest, v1::RefineResponse>> stream =
+      stub.Refine(&context);
+  stream->Write(open);
+  stream->WritesDone();
+  v1::RefineResponse response;
+  while (stream->Read(&response)) {
+  }
+  return stream->Finish();
+}
 
 TestServer::TestServer()
     : logger_([this](const std::string& line) {

@@ -1,6 +1,8 @@
 // Test support for the service: the real RefinerServer on 127.0.0.1:0 with
-// its logs captured, seeded input frames from the synthetic walk, and the
-// in-process reference a gRPC result must equal bit for bit.
+// its logs captured, seeded input frames from the synthetic walk, the
+// in-process reference a gRPC result must equal bit for bit, and the request
+// builders that need the wire conversions or a stub (the plain message
+// builders are in requests.h, included here).
 //
 //   absl::StatusOr<std::unique_ptr<TestServer>> server = TestServer::Start({});
 //   auto stub = mocap::refine::v1::Refiner::NewStub((*server)->Channel());
@@ -9,18 +11,23 @@
 #ifndef MOCAP_TESTS_SERVER_TEST_SERVER_H_
 #define MOCAP_TESTS_SERVER_TEST_SERVER_H_
 
+#include <chrono>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
+#include "core/pipeline/method_spec.h"
 #include "grpcpp/channel.h"
+#include "grpcpp/support/status.h"
 #include "gtest/gtest.h"
 #include "mocap/refine/v1/refiner.grpc.pb.h"
 #include "proto/wire/session_config.h"
 #include "server/json_logger.h"
 #include "server/refiner_server.h"
+#include "tests/server/requests.h"
 
 namespace mocap::testing {
 
@@ -53,6 +60,23 @@ class TestServer final {
 // server (waiting up to 20 s; a test failure if they are not), lets frames
 // flow for 300 ms, then drains it (final checkpoints, UNAVAILABLE, stop).
 void DrainOnceOpen(TestServer& server, int sessions);
+
+// An open of a method by its CLI name ("kf", "tkf", "default_ref", ...):
+// wire::SessionOpenToProto of pipeline::Options with that method, bone-length
+// source and lag, every other option its default.
+v1::RefineRequest OpenRequest(const std::string& skeleton, const std::string& method_name,
+                              int lag_ms = 0, uint32_t checkpoint_interval_frames = 0);
+
+// An open with only these fields set; the rest stay unset, so the server
+// fills them from its own defaults (what a hostile or minimal client sends).
+v1::RefineRequest BareOpenRequest(const std::string& skeleton, double rate_hz, uint32_t lag_ms,
+                                  pipeline::Method method = pipeline::Method::kDefault,
+                                  uint32_t checkpoint_interval_frames = 0);
+
+// Sends one open, half-closes at once and drains the stream; how it ended
+// (OK = the session opened).
+grpc::Status OpenOnce(v1::Refiner::Stub& stub, const v1::RefineRequest& open,
+                      std::chrono::system_clock::time_point deadline);
 
 // Frames of a seeded synthetic walk as a station sends them, sequences 1..K,
 // with mild seeded noise so the filters have work to do.
