@@ -85,7 +85,8 @@ constexpr const char* kNotKeys[] = {"lag_ms", "nominal_rate_hz", "filter.method"
 
 // The names of an enum field's values, each at its code (the enumerators are
 // 0, 1, ... in order). An enum field of an Options struct without names here
-// does not compile (EnumNames<T> is incomplete).
+// does not compile (EnumNames<T> is incomplete); an enumerator added to one of
+// these enums needs its name added here, or its code is refused.
 template <typename E>
 struct EnumNames;
 // The methods that run that filter alone (MethodSpec, method_spec.cc); the

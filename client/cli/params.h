@@ -1,5 +1,5 @@
-// Method parameters as text: what `mocap-refine tune` writes and
-// `eval --params FILE` reads. One `method.key = value` per line; `#` starts a
+// Method parameters as text: what `mocap-refine tune` writes and `eval`,
+// `refine` and `tune --params FILE` read. One `method.key = value` per line; `#` starts a
 // comment. A method without an entry keeps pipeline::DefaultOptions.
 //
 //   default.process_noise = 30
