@@ -11,8 +11,10 @@
 // cheap session's frame right there (SessionStream's inline rule) and starts
 // the result's write, then goes back to its queue. Expensive sessions still
 // go to the WorkerPool, as on the callback API. With one thread nothing
-// crosses threads at all; every further thread polls the same sockets and
-// brings hand-offs back, so one is the default.
+// crosses threads at all; a second polls the same sockets and brings some
+// hand-offs back, but also a second core: on the 2-core machines of
+// docs/benchmarks.md two carried the most sessions, so two is the default
+// (ServerOptions::completion_queue_threads).
 //
 // No callback-API service may stay in the process, or gRPC starts its
 // callback threads and they poll too: so DescribeSkeletons is answered here

@@ -26,9 +26,10 @@ ABSL_FLAG(int, workers, 0,
 ABSL_FLAG(bool, inline_cheap_sessions, true,
           "refine a cheap session's frames (no DE) on the gRPC thread that read them; false = "
           "every frame on the workers");
-ABSL_FLAG(int, completion_queue_threads, 0,
-          "serve Refine on gRPC's completion-queue API with this many polling threads, each "
-          "reacting to its own streams (no hand-off per frame); 0 = gRPC's callback API");
+ABSL_FLAG(int, completion_queue_threads, 2,
+          "serve the Refiner and health services on gRPC's completion-queue API with this many "
+          "polling threads, each reacting to what it polls (no hand-off to gRPC's callback "
+          "threads); 0 = gRPC's callback API");
 ABSL_FLAG(int, max_sessions, 256, "open sessions; beyond it new streams get RESOURCE_EXHAUSTED");
 ABSL_FLAG(int, inbox_frames, 64, "frames buffered per session before the server stops reading");
 ABSL_FLAG(int, outbox_messages, 64, "responses buffered per session before its worker pauses");

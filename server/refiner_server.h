@@ -49,8 +49,10 @@ struct ServerOptions {
   // (session_stream.h has the rule); false: every frame goes to the workers.
   bool inline_cheap_sessions = true;
   // Refine on gRPC's completion-queue API with this many polling threads
-  // (completion_queue_server.h); 0 = gRPC's callback API.
-  int completion_queue_threads = 0;
+  // (completion_queue_server.h); 0 = gRPC's callback API. Two: on the 2-core
+  // machines of docs/benchmarks.md two threads carried the most sessions
+  // ("The completion-queue server").
+  int completion_queue_threads = 2;
   int max_sessions = 256;           // open sessions; beyond -> RESOURCE_EXHAUSTED
   int inbox_capacity = 64;          // frames buffered per session before reading stops
   int outbox_capacity = 64;         // responses buffered per session

@@ -99,18 +99,18 @@ mocap_test(completion_queue_process_test
   LABELS service)
 add_dependencies(completion_queue_process_test mocap-refine-server)
 
-# The same suites once more against the completion-queue server (one polling
-# thread, MOCAP_TEST_COMPLETION_QUEUE_THREADS in test_server.h), named
-# "cq/<suite>.<test>" (ctest -R "^cq/"): both of the server's gRPC APIs
-# pass the same tests. Their files go to a folder of their own (test_server.h),
+# The same suites once more on gRPC's callback API (the server runs on its
+# completion queues by default; MOCAP_TEST_COMPLETION_QUEUE_THREADS=0 in
+# test_server.h), named "callback_api/<suite>.<test>" (ctest -R
+# "^callback_api/"): both of the server's gRPC APIs pass the same tests. Their files go to a folder of their own (test_server.h),
 # so a suite and its cq/ copy may run at the same time.
 foreach(suite server_test server_process_test failover_process_test fault_process_test
         hostile_process_test)
   gtest_discover_tests(${suite}
-    TEST_PREFIX "cq/"
+    TEST_PREFIX "callback_api/"
     WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}"
     PROPERTIES LABELS service
-               ENVIRONMENT "MOCAP_TEST_COMPLETION_QUEUE_THREADS=1"
+               ENVIRONMENT "MOCAP_TEST_COMPLETION_QUEUE_THREADS=0"
     DISCOVERY_TIMEOUT 60)
 endforeach()
 

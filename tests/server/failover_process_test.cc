@@ -96,8 +96,8 @@ class Replica {
     static int started = 0;
     std::vector<std::string> flags{absl::StrCat("--listen=127.0.0.1:", port), "--workers=2",
                                    "--drain_timeout_s=5"};
-    if (const int threads = TestCompletionQueueThreads(); threads > 0) {
-      flags.push_back(absl::StrCat("--completion_queue_threads=", threads));
+    if (const std::optional<int> threads = TestCompletionQueueThreads(); threads.has_value()) {
+      flags.push_back(absl::StrCat("--completion_queue_threads=", *threads));
     }
     child_ = std::make_unique<Child>(
         MOCAP_SERVER_BINARY, std::move(flags),

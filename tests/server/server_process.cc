@@ -115,8 +115,8 @@ Server::Server(const std::string& name, std::vector<std::string> extra_flags,
                std::optional<std::pair<uint64_t, uint64_t>> nofile_limit) {
   std::vector<std::string> args = {"--listen=127.0.0.1:0", "--metrics_address=127.0.0.1:0",
                                    "--workers=2"};
-  if (const int threads = TestCompletionQueueThreads(); threads > 0) {
-    args.push_back(absl::StrCat("--completion_queue_threads=", threads));
+  if (const std::optional<int> threads = TestCompletionQueueThreads(); threads.has_value()) {
+    args.push_back(absl::StrCat("--completion_queue_threads=", *threads));
   }
   args.insert(args.end(), extra_flags.begin(), extra_flags.end());
   process_ = std::make_unique<Process>(MOCAP_SERVER_BINARY, std::move(args),

@@ -20,22 +20,23 @@
 
 namespace mocap::testing {
 
-int TestCompletionQueueThreads() {
+std::optional<int> TestCompletionQueueThreads() {
   const char* value = std::getenv("MOCAP_TEST_COMPLETION_QUEUE_THREADS");
   int threads = 0;
-  if (value == nullptr || !absl::SimpleAtoi(value, &threads) || threads < 1) return 0;
+  if (value == nullptr || !absl::SimpleAtoi(value, &threads) || threads < 0) return std::nullopt;
   return threads;
 }
 
 namespace {
 
-// The completion-queue copies' own TempDir (test_server.h): gtest reads
-// TEST_TMPDIR at each TempDir() call.
+// The copies' own TempDir (test_server.h): gtest reads TEST_TMPDIR at each
+// TempDir() call.
 const bool kSeparateTempDir = [] {
-  if (TestCompletionQueueThreads() == 0) return false;
+  const std::optional<int> threads = TestCompletionQueueThreads();
+  if (!threads.has_value()) return false;
   const char* base = std::getenv("TEST_TMPDIR");
-  const std::string dir =
-      absl::StrCat(base != nullptr && base[0] != '\0' ? base : "/tmp", "/mocap-completion-queue/");
+  const std::string dir = absl::StrCat(base != nullptr && base[0] != '\0' ? base : "/tmp",
+                                       "/mocap-completion-queue-", *threads, "/");
   ::mkdir(dir.c_str(), 0700);
   ::setenv("TEST_TMPDIR", dir.c_str(), /*overwrite=*/1);
   return true;
@@ -94,8 +95,8 @@ TestServer::~TestServer() {
 
 absl::StatusOr<std::unique_ptr<TestServer>> TestServer::Start(server::ServerOptions options) {
   options.listen_address = "127.0.0.1:0";
-  if (options.completion_queue_threads == 0) {
-    options.completion_queue_threads = TestCompletionQueueThreads();
+  if (const std::optional<int> threads = TestCompletionQueueThreads(); threads.has_value()) {
+    options.completion_queue_threads = *threads;
   }
   std::unique_ptr<TestServer> test_server(new TestServer());
   absl::StatusOr<std::unique_ptr<server::RefinerServer>> server =

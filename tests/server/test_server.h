@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -33,14 +34,15 @@ namespace mocap::testing {
 
 namespace v1 = ::mocap::refine::v1;
 
-// The completion-queue threads the tests' servers get: the environment's
-// MOCAP_TEST_COMPLETION_QUEUE_THREADS (a number >= 1), or 0, the server's
-// default (gRPC's callback API). tests/server/CMakeLists.txt registers the
-// service suites a second time with it set, so both APIs pass the same tests.
-// With it set, ::testing::TempDir() is a folder of its own
-// (<TEST_TMPDIR or /tmp>/mocap-completion-queue/, set before main), so a test
-// and its copy may run at the same time without sharing files.
-int TestCompletionQueueThreads();
+// The completion-queue threads the tests' servers get in place of the
+// server's default: the environment's MOCAP_TEST_COMPLETION_QUEUE_THREADS (a
+// number >= 0; 0 = gRPC's callback API), or nullopt when it is not set.
+// tests/server/CMakeLists.txt registers the service suites a second time with
+// it 0, so both APIs pass the same tests. With it set, ::testing::TempDir()
+// is a folder of its own (<TEST_TMPDIR or /tmp>/mocap-completion-queue-<N>/,
+// set before main), so a test and its copy may run at the same time without
+// sharing files.
+std::optional<int> TestCompletionQueueThreads();
 
 class TestServer final {
  public:
@@ -49,7 +51,7 @@ class TestServer final {
   ~TestServer();
 
   // options.listen_address is replaced by 127.0.0.1:0, and
-  // completion_queue_threads, when 0, by TestCompletionQueueThreads().
+  // completion_queue_threads by TestCompletionQueueThreads() when that is set.
   static absl::StatusOr<std::unique_ptr<TestServer>> Start(server::ServerOptions options);
 
   server::RefinerServer& server() { return *server_; }
