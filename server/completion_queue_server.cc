@@ -39,6 +39,21 @@ struct CompletionQueueServer::Tag {
   int op;
 };
 
+template <class CallType, class... Args>
+void CompletionQueueServer::Post(Args... args) {
+  {
+    absl::MutexLock lock(&mutex_);
+    ++live_calls_;
+  }
+  new CallType(this, args...);  // deleted by Retire
+}
+
+void CompletionQueueServer::Retire(Reactor* call) {
+  delete call;
+  absl::MutexLock lock(&mutex_);
+  --live_calls_;
+}
+
 // How a unary method is requested from gRPC and answered.
 template <class Request, class Response>
 struct UnaryMethod {
@@ -69,8 +84,7 @@ class CompletionQueueServer::UnaryCall final : public Reactor {
 
   void OnEvent(int op, bool ok) override {
     if (op == kNew && ok) {
-      server_->CallCreated();
-      new UnaryCall(server_, queue_index_, method_);  // the next request
+      server_->Post<UnaryCall>(queue_index_, method_);  // the next request
       Response response;
       const grpc::Status status = method_->answer(context_, request_, &response);
       if (status.ok()) {
@@ -81,9 +95,7 @@ class CompletionQueueServer::UnaryCall final : public Reactor {
       return;
     }
     // kFinish, or a request never matched (the queue is shutting down).
-    CompletionQueueServer* server = server_;
-    delete this;
-    server->CallDeleted();
+    server_->Retire(this);
   }
 
  private:
@@ -115,11 +127,10 @@ class CompletionQueueServer::WatchCall final : public Reactor {
     switch (op) {
       case kNew:
         if (!ok) {  // never matched: no done-notification will come
-          Delete();
+          server_->Retire(this);
           return;
         }
-        server_->CallCreated();
-        new WatchCall(server_, queue_index_);
+        server_->Post<WatchCall>(queue_index_);
         watch_id_ = server_->health_->Watch(request_.service(),
                                             [this](HealthStatus status) { OnStatus(status); });
         break;
@@ -140,7 +151,7 @@ class CompletionQueueServer::WatchCall final : public Reactor {
       absl::MutexLock lock(&mutex_);
       if (!done_ || writing_) return;
     }
-    Delete();
+    server_->Retire(this);
   }
 
  private:
@@ -156,12 +167,6 @@ class CompletionQueueServer::WatchCall final : public Reactor {
     writing_ = true;
     response_.set_status(latest_);
     writer_.Write(response_, &write_tag_);
-  }
-
-  void Delete() {
-    CompletionQueueServer* server = server_;
-    delete this;
-    server->CallDeleted();
   }
 
   CompletionQueueServer* const server_;
@@ -221,11 +226,10 @@ class CompletionQueueServer::RefineCall final : public Reactor, public StreamTra
     switch (op) {
       case kNew:
         if (!ok) {  // never matched: no done-notification will come
-          Delete();
+          Retire();
           return;
         }
-        server_->CallCreated();
-        new RefineCall(server_, queue_index_);
+        server_->Post<RefineCall>(queue_index_);
         Open();
         break;
       case kRead:
@@ -259,7 +263,7 @@ class CompletionQueueServer::RefineCall final : public Reactor, public StreamTra
       absl::MutexLock lock(&mutex_);
       if (!done_ || !finish_done_ || outstanding_ > 0) return;
     }
-    Delete();
+    Retire();
   }
 
  private:
@@ -280,7 +284,8 @@ class CompletionQueueServer::RefineCall final : public Reactor, public StreamTra
     --outstanding_;
   }
 
-  void Delete() {
+  // Closes the session, if one was admitted, and deletes the call.
+  void Retire() {
     if (session_id_.has_value()) {
       bool cancelled = false;
       {
@@ -289,9 +294,7 @@ class CompletionQueueServer::RefineCall final : public Reactor, public StreamTra
       }
       server_->service_->CloseStream(*session_id_, end_, cancelled);
     }
-    CompletionQueueServer* server = server_;
-    delete this;
-    server->CallDeleted();
+    server_->Retire(this);
   }
 
   CompletionQueueServer* const server_;
@@ -374,27 +377,11 @@ void CompletionQueueServer::Start() {
 }
 
 void CompletionQueueServer::RequestCalls(int index) {
-  // Each request counts as a call until it completes; a matched one then
-  // counts itself again (CallCreated) for the replacement it posts.
-  const int requests = kRefineRequestsPerQueue + 3;
-  {
-    absl::MutexLock lock(&mutex_);
-    live_calls_ += requests;
-  }
-  for (int r = 0; r < kRefineRequestsPerQueue; ++r) new RefineCall(this, index);
-  new WatchCall(this, index);
-  new UnaryCall(this, index, &methods_->describe);
-  new UnaryCall(this, index, &methods_->check);
-}
-
-void CompletionQueueServer::CallCreated() {
-  absl::MutexLock lock(&mutex_);
-  ++live_calls_;
-}
-
-void CompletionQueueServer::CallDeleted() {
-  absl::MutexLock lock(&mutex_);
-  --live_calls_;
+  for (int r = 0; r < kRefineRequestsPerQueue; ++r) Post<RefineCall>(index);
+  Post<WatchCall>(index);
+  Post<UnaryCall<v1::DescribeSkeletonsRequest, v1::DescribeSkeletonsResponse>>(index,
+                                                                               &methods_->describe);
+  Post<UnaryCall<health::HealthCheckRequest, health::HealthCheckResponse>>(index, &methods_->check);
 }
 
 void CompletionQueueServer::Poll(int index) {

@@ -98,12 +98,13 @@ class CompletionQueueServer final {
 
   // Posts one request for a new call of each kind on queue `index`.
   void RequestCalls(int index);
-  // Counts a call made; the call deletes itself and calls CallDeleted.
-  void CallCreated();
+  // Posts a new call (it requests itself from gRPC) and counts it.
+  template <class CallType, class... Args>
+  void Post(Args... args);
+  // Deletes a call gRPC is done with and uncounts it.
+  void Retire(Reactor* call);
   // The polling loop of queue `index`, until the queue is shut down and empty.
   void Poll(int index);
-  // A call was deleted.
-  void CallDeleted();
 
   RefinerService* const service_;
   JsonLogger* const logger_;
